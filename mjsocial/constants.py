@@ -31,3 +31,12 @@ def area_class(area_m2: float) -> str:
         if lo <= area_m2 < hi:
             return name
     raise ValueError(f"floor area must be a non-negative number of m², got {area_m2!r}")
+
+CONTROL_DT = 0.25            # s, one control step (FORWARD 0.25 m => robot speed 1 m/s)
+PHYSICS_DT = 0.01            # s, MuJoCo timestep (implicitfast); CONTROL_DT / PHYSICS_DT substeps
+
+# Geom groups (MuJoCo hides groups 3-5 in the default MjvOption).
+GROUP_SCENE_VISUAL = 0       # the scene's visual mesh and the floor
+GROUP_HUMANS = 1             # human capsules
+GROUP_ROBOT = 2              # robot visuals; hidden from the robot's own depth camera
+GROUP_COLLISION = 3          # CoACD hulls: collide, never rendered
