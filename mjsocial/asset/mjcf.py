@@ -1,0 +1,63 @@
+"""The static scene as a `mujoco.MjSpec`: box floor, CoACD hulls for collision, the mesh for the eye.
+
+Geoms (groups from `mjsocial.constants`):
+- ``floor``: a box whose top is the floor height, covering the navigability map (a box, not a plane:
+  planes render as a fine grid of quads and cost milliseconds per depth frame in software);
+- ``hull_{i}``: convex mesh geoms, group 3 (never rendered), contype = conaffinity = `SCENE_COLLISION_BITS`;
+- ``scene_visual``: the full mesh, group 0, contype = conaffinity = 0 (rendered, never collided with).
+The robot and the humans are attached afterwards by `mjsocial.robot` and `mjsocial.humans`, to the
+spec this module returns (its ``worldbody``); nothing here knows about them.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjsocial import constants
+
+SCENE_COLLISION_BITS = 1   # contype and conaffinity of the floor and the hulls
+
+
+def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = True,
+               floor_friction=(1.0, 0.005, 0.0001)) -> mujoco.MjSpec:
+    """An MjSpec of ``asset`` (a `SceneAsset`) with physics options set; compile it after attaching
+    the robot and humans. ``visual=False`` leaves out the visual mesh (state-only simulation)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = asset.name
+    spec.option.timestep = timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.quality.shadowsize = 0
+    world = spec.worldbody
+
+    nm = asset.navmap
+    lo = nm.origin
+    hi = nm.origin + np.array([nm.shape[1], nm.shape[0]]) * nm.resolution
+    thickness = 0.1
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX,
+                   pos=[*(0.5 * (lo + hi)), asset.floor_height - thickness / 2],
+                   size=[*(0.5 * (hi - lo)), thickness / 2], rgba=[0.55, 0.5, 0.45, 1],
+                   friction=list(floor_friction), group=constants.GROUP_SCENE_VISUAL,
+                   contype=SCENE_COLLISION_BITS, conaffinity=SCENE_COLLISION_BITS)
+
+    for i, (v, f) in enumerate(asset.hulls):
+        spec.add_mesh(name=f"hull_{i}", uservert=np.asarray(v, np.float32).ravel().tolist(),
+                      userface=np.asarray(f, np.int32).ravel().tolist())
+        world.add_geom(name=f"hull_{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{i}",
+                       group=constants.GROUP_COLLISION, rgba=[0.3, 0.6, 0.9, 0.5],
+                       contype=SCENE_COLLISION_BITS, conaffinity=SCENE_COLLISION_BITS)
+
+    if visual and len(asset.visual_faces):
+        mesh = spec.add_mesh(name="scene_visual", uservert=np.asarray(asset.visual_vertices, np.float32).ravel().tolist(),
+                             userface=np.asarray(asset.visual_faces, np.int32).ravel().tolist())
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # open scan surfaces have no volume
+        world.add_geom(name="scene_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="scene_visual",
+                       group=constants.GROUP_SCENE_VISUAL, rgba=[0.8, 0.78, 0.74, 1],
+                       contype=0, conaffinity=0)
+
+    centre = 0.5 * (lo + hi)
+    world.add_light(name="sun", pos=[*map(float, centre), asset.floor_height + 6.0], dir=[0, 0, -1],
+                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.6, 0.6, 0.6])
+    return spec

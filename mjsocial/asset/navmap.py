@@ -1,0 +1,241 @@
+"""The 2-D navigability map: where the robot's centre may be, and how far it is to anywhere else.
+
+A `NavMap` is a grid over the scene's floor in the MuJoCo world frame (x, y in metres). Cell ``(i, j)``
+(row ``i`` along +y, column ``j`` along +x) covers ``origin + [j, j+1) x [i, i+1) * resolution``.
+
+- ``free``: floor beneath and no geometry in the robot's height band (uninflated occupancy).
+- ``navigable``: ``free`` eroded by a disk of the robot's radius: cells where the robot's centre fits.
+
+Geodesic distances run over ``navigable`` on a 16-connected grid (the 8 neighbours plus the 8 knight
+moves), whose worst-case error against the true Euclidean shortest path is under 3 %; `shortest_path`
+string-pulls the grid path with line-of-sight checks, so `geodesic_distance` is tighter still.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import csgraph, csr_matrix
+
+_OFFSETS = np.array(
+    [(di, dj) for di in range(-2, 3) for dj in range(-2, 3)
+     if (di, dj) != (0, 0) and (max(abs(di), abs(dj)) == 1 or abs(di) + abs(dj) == 3)],
+    dtype=np.int64,
+)  # 8 neighbours + 8 knight moves
+
+
+def disk(radius_cells: float) -> np.ndarray:
+    """A boolean disk structuring element of the given radius in cells."""
+    r = int(np.ceil(radius_cells))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    return xx**2 + yy**2 <= radius_cells**2
+
+
+@dataclasses.dataclass
+class NavMap:
+    """Navigability of one scene at the robot's height.
+
+    free:         (H, W) bool, uninflated free floor.
+    origin:       (2,) x, y of the corner of cell (0, 0), metres, world frame.
+    resolution:   cell size, metres.
+    robot_radius: inflation radius, metres.
+    """
+
+    free: np.ndarray
+    origin: np.ndarray
+    resolution: float
+    robot_radius: float
+
+    def __post_init__(self):
+        self.free = np.asarray(self.free, dtype=bool)
+        self.origin = np.asarray(self.origin, dtype=np.float64).reshape(2)
+        if self.free.ndim != 2:
+            raise ValueError(f"NavMap.free must be a 2-D array, got shape {self.free.shape}")
+        if not self.resolution > 0:
+            raise ValueError(f"NavMap.resolution must be > 0 m, got {self.resolution!r}")
+        # Erode the free space by the robot disk; cells outside the grid count as blocked.
+        self.navigable = ndimage.binary_erosion(
+            self.free, structure=disk(self.robot_radius / self.resolution), border_value=0)
+        self.labels, self.num_components = ndimage.label(self.navigable, structure=np.ones((3, 3)))
+
+    # ----------------------------------------------------------------------------------------------
+    # Frames
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.free.shape
+
+    def world_to_cell(self, xy) -> np.ndarray:
+        """(..., 2) world x, y in metres -> (..., 2) integer (row, col); may lie outside the grid."""
+        xy = np.asarray(xy, dtype=np.float64)
+        jf = np.floor((xy[..., 0] - self.origin[0]) / self.resolution)
+        if_ = np.floor((xy[..., 1] - self.origin[1]) / self.resolution)
+        return np.stack([if_, jf], axis=-1).astype(np.int64)
+
+    def cell_to_world(self, ij) -> np.ndarray:
+        """(..., 2) (row, col) -> (..., 2) world x, y of the cell centres, metres."""
+        ij = np.asarray(ij, dtype=np.float64)
+        return np.stack([self.origin[0] + (ij[..., 1] + 0.5) * self.resolution,
+                         self.origin[1] + (ij[..., 0] + 0.5) * self.resolution], axis=-1)
+
+    def _inside(self, ij: np.ndarray) -> np.ndarray:
+        h, w = self.shape
+        return (ij[..., 0] >= 0) & (ij[..., 0] < h) & (ij[..., 1] >= 0) & (ij[..., 1] < w)
+
+    def _lookup(self, grid: np.ndarray, xy, outside):
+        ij = self.world_to_cell(xy)
+        inside = self._inside(ij)
+        ij = np.where(inside[..., None], ij, 0)
+        return np.where(inside, grid[ij[..., 0], ij[..., 1]], outside)
+
+    def is_navigable(self, xy) -> np.ndarray:
+        """Whether the robot's centre fits at world x, y (metres); False outside the map."""
+        return self._lookup(self.navigable, xy, False)
+
+    def component(self, xy) -> np.ndarray:
+        """Navigable component label at world x, y (0 = not navigable)."""
+        return self._lookup(self.labels, xy, 0)
+
+    @property
+    def navigable_area(self) -> float:
+        """Area in m² where the robot's centre fits."""
+        return float(self.navigable.sum()) * self.resolution**2
+
+    @property
+    def free_area(self) -> float:
+        """Area in m² of uninflated free floor."""
+        return float(self.free.sum()) * self.resolution**2
+
+    def component_areas(self) -> np.ndarray:
+        """(num_components + 1,) area in m² of each label; index 0 is the non-navigable cells."""
+        return np.bincount(self.labels.ravel(), minlength=self.num_components + 1) * self.resolution**2
+
+    def largest_component(self) -> int:
+        if self.num_components == 0:
+            raise ValueError("the navigability map has no navigable cell")
+        return int(np.argmax(self.component_areas()[1:]) + 1)
+
+    def robot_footprint(self) -> np.ndarray:
+        """(H, W) bool: the floor the robot's body can cover (navigable dilated by its radius)."""
+        return ndimage.binary_dilation(self.navigable, structure=disk(self.robot_radius / self.resolution)) & self.free
+
+    # ----------------------------------------------------------------------------------------------
+    # Geodesics
+    @functools.cached_property
+    def _graph(self) -> csr_matrix:
+        h, w = self.shape
+        flat = np.flatnonzero(self.navigable.ravel())
+        ii, jj = np.divmod(flat, w)
+        rows, cols, weights = [], [], []
+        for di, dj in _OFFSETS:
+            ti, tj = ii + di, jj + dj
+            ok = (ti >= 0) & (ti < h) & (tj >= 0) & (tj < w)
+            ok[ok] = self.navigable[ti[ok], tj[ok]]
+            if abs(di) + abs(dj) == 3:  # a knight move must not cut a blocked corner
+                mi, mj = ii + np.sign(di) * (abs(di) == 2), jj + np.sign(dj) * (abs(dj) == 2)
+                ok[ok] &= self.navigable[mi[ok], mj[ok]]
+                ok[ok] &= self.navigable[ii[ok] + np.sign(di), jj[ok] + np.sign(dj)]
+            elif abs(di) + abs(dj) == 2:  # a diagonal must not squeeze between two blocked cells
+                ok[ok] &= self.navigable[ii[ok] + di, jj[ok]] | self.navigable[ii[ok], jj[ok] + dj]
+            rows.append(flat[ok])
+            cols.append(ti[ok] * w + tj[ok])
+            weights.append(np.full(int(ok.sum()), np.hypot(di, dj) * self.resolution))
+        n = h * w
+        return csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+
+    def _cell_index(self, xy, what: str) -> int:
+        ij = self.world_to_cell(xy)
+        if not (self._inside(ij) and self.navigable[ij[0], ij[1]]):
+            raise ValueError(f"{what} {np.asarray(xy).tolist()} (m, world x, y) is not on the navigable map")
+        return int(ij[0] * self.shape[1] + ij[1])
+
+    def distance_field(self, goal_xy) -> np.ndarray:
+        """(H, W) geodesic distance in metres from every cell to ``goal_xy``; inf where unreachable."""
+        src = self._cell_index(goal_xy, "goal")
+        dist = csgraph.dijkstra(self._graph, directed=False, indices=src)
+        return dist.reshape(self.shape)
+
+    def distance_from_field(self, field: np.ndarray, xy) -> np.ndarray:
+        """Look up a `distance_field` at world x, y (metres); inf off the map."""
+        return self._lookup(field, xy, np.inf)
+
+    def line_of_sight(self, a, b) -> bool:
+        """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * self.resolution))) + 1)
+        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        return bool(np.all(self.is_navigable(pts)))
+
+    def shortest_path(self, start_xy, goal_xy) -> np.ndarray:
+        """(K, 2) waypoints in metres from start to goal (both included), string-pulled.
+
+        Raises ValueError if either point is off the navigable map or the goal is unreachable.
+        """
+        s = self._cell_index(start_xy, "start")
+        g = self._cell_index(goal_xy, "goal")
+        _, pred = csgraph.dijkstra(self._graph, directed=False, indices=g, return_predecessors=True)
+        if s != g and pred[s] < 0:
+            raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
+                             f"start {np.asarray(start_xy).tolist()}")
+        cells = [s]
+        while cells[-1] != g:
+            cells.append(int(pred[cells[-1]]))
+        ij = np.stack(np.divmod(np.array(cells), self.shape[1]), axis=-1)
+        grid_path = self.cell_to_world(ij)
+        grid_path[0] = np.asarray(start_xy, float)
+        grid_path[-1] = np.asarray(goal_xy, float)
+        return self._string_pull(grid_path)
+
+    def _string_pull(self, path: np.ndarray) -> np.ndarray:
+        out = [path[0]]
+        k = 0
+        while k < len(path) - 1:
+            # Farthest point still visible from path[k], by galloping then bisection.
+            step, best = 1, k + 1
+            while best + step < len(path) and self.line_of_sight(path[k], path[best + step]):
+                best += step
+                step *= 2
+            lo, hi = best, min(best + step, len(path) - 1)
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if self.line_of_sight(path[k], path[mid]):
+                    lo = mid
+                else:
+                    hi = mid
+            k = hi if hi != lo and self.line_of_sight(path[k], path[hi]) else lo
+            out.append(path[k])
+        return np.array(out)
+
+    def geodesic_distance(self, start_xy, goal_xy) -> float:
+        """Shortest-path length in metres between two navigable points; inf if not connected."""
+        if self.component(start_xy) != self.component(goal_xy) or self.component(start_xy) == 0:
+            return float("inf")
+        path = self.shortest_path(start_xy, goal_xy)
+        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+    def sample_navigable(self, rng: np.random.Generator, component: int | None = None) -> np.ndarray:
+        """A uniformly random navigable point (world x, y, metres), optionally in one component."""
+        mask = self.navigable if component is None else self.labels == component
+        cells = np.flatnonzero(mask.ravel())
+        if cells.size == 0:
+            raise ValueError(f"no navigable cell{'' if component is None else f' in component {component}'}")
+        i, j = np.divmod(cells[rng.integers(cells.size)], self.shape[1])
+        jitter = rng.uniform(-0.5, 0.5, size=2) * 0.5 * self.resolution  # stay inside the cell
+        return self.cell_to_world(np.array([i, j])) + jitter
+
+    # ----------------------------------------------------------------------------------------------
+    # Storage
+    def save(self, path: str | Path) -> None:
+        np.savez_compressed(path, free=np.packbits(self.free), shape=np.array(self.shape),
+                            origin=self.origin, resolution=self.resolution, robot_radius=self.robot_radius)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "NavMap":
+        with np.load(path) as f:
+            shape = tuple(int(s) for s in f["shape"])
+            free = np.unpackbits(f["free"])[: shape[0] * shape[1]].reshape(shape).astype(bool)
+            return cls(free=free, origin=f["origin"], resolution=float(f["resolution"]),
+                       robot_radius=float(f["robot_radius"]))
