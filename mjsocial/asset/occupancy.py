@@ -4,7 +4,7 @@ Two sources of occupancy, so that the decomposition can be measured against the 
 - `surface_cells`: cells under any point of a triangle soup inside a height band (walls project to their
   outline, horizontal surfaces such as table tops fill in, open scan surfaces work as they are);
 - `hull_cells`: cells under the cross-section of convex hulls with the band (filled, exact for convex parts).
-The floor itself is found the same way: cells under upward-facing surface near the floor height.
+The floor itself is found the same way: cells under horizontal surface near the floor height.
 
 Everything is in the MuJoCo world frame, metres, Z up.
 """
@@ -63,18 +63,19 @@ def sample_triangles(tris: np.ndarray, step: float, chunk: int = 200_000):
 
 
 def surface_cells(vertices: np.ndarray, faces: np.ndarray, grid: Grid, z_lo: float, z_hi: float,
-                  upward_only: bool = False) -> np.ndarray:
+                  horizontal_only: bool = False) -> np.ndarray:
     """(H, W) bool: cells under any surface point with ``z_lo <= z <= z_hi``.
 
-    upward_only: keep only faces whose normal points up (|angle to +z| < 45°), to find floor.
+    horizontal_only: keep only faces within 45° of horizontal, to find floor. Either winding counts:
+    scans and exported meshes often have their floor normals pointing down.
     """
     tris = vertices[faces]
     zmin, zmax = tris[..., 2].min(axis=1), tris[..., 2].max(axis=1)
     keep = (zmax >= z_lo) & (zmin <= z_hi)
-    if upward_only:
+    if horizontal_only:
         normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
         norm = np.linalg.norm(normal, axis=1)
-        keep &= normal[:, 2] > np.sqrt(0.5) * np.maximum(norm, 1e-12)
+        keep &= np.abs(normal[:, 2]) > np.sqrt(0.5) * np.maximum(norm, 1e-12)
     out = np.zeros(grid.shape, dtype=bool)
     for pts in sample_triangles(tris[keep], 0.5 * grid.resolution):
         pts = pts[(pts[:, 2] >= z_lo) & (pts[:, 2] <= z_hi)]
@@ -135,12 +136,12 @@ def hull_cells(hulls, grid: Grid, z_lo: float, z_hi: float) -> np.ndarray:
 
 def floor_cells(vertices: np.ndarray, faces: np.ndarray, grid: Grid, floor_height: float,
                 tolerance: float, close_gaps_m: float) -> np.ndarray:
-    """(H, W) bool: cells with walkable floor (upward surface within ``tolerance`` m of the floor height).
+    """(H, W) bool: cells with walkable floor (horizontal surface within ``tolerance`` m of the floor height).
 
     Gaps narrower than ``close_gaps_m`` (scan holes, lattice seams) are closed; the map's edge stays open.
     """
     floor = surface_cells(vertices, faces, grid, floor_height - tolerance, floor_height + tolerance,
-                          upward_only=True)
+                          horizontal_only=True)
     k = max(1, int(round(close_gaps_m / grid.resolution)))
     if k > 1:
         floor = ndimage.binary_closing(floor, structure=np.ones((k, k), bool), border_value=0) | floor

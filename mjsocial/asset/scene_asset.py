@@ -40,7 +40,7 @@ class AssetParams:
     robot_radius: float = constants.ROBOT_RADIUS
     step_height: float = constants.STEP_HEIGHT
     robot_height: float = constants.ROBOT_HEIGHT
-    floor_tolerance: float = 0.03            # m, upward surfaces this close to the floor height are floor
+    floor_tolerance: float = 0.03            # m, horizontal surfaces this close to the floor height are floor
     floor_gap_closing: float = 0.15          # m, scan holes narrower than this in the floor are closed
     max_stolen_floor: float = 0.03           # share of free floor the hulls may occupy
     max_retries: int = 2                     # finer decompositions tried after a failed quality check
