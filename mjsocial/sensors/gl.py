@@ -1,0 +1,199 @@
+"""Choice of the offscreen OpenGL backend for every mjsocial renderer.
+
+mjsocial renders headless, through one of two backends:
+
+- ``egl``: EGL on the default device. On a GPU machine that is the GPU; on a CPU-only machine Mesa's
+  llvmpipe software rasteriser serves it (Debian packages ``libegl1`` and ``libegl-mesa0``).
+- ``osmesa``: Mesa's off-screen software renderer (Debian package ``libosmesa6``).
+
+Rules (:func:`backend`):
+
+1. If ``MUJOCO_GL`` is set it is obeyed: ``egl`` or ``osmesa``; any other value is an error that lists
+   the valid ones. A named backend that cannot create a context is an error too (no silent fallback).
+2. If it is unset, ``egl`` is tried and ``osmesa`` is the fallback. The probe creates a 1×1 context in a
+   short-lived subprocess (~0.5 s, once per process), because PyOpenGL binds its platform at first import
+   and cannot switch from EGL to OSMesa inside one process afterwards.
+
+The result is written back to ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` so that child processes inherit it
+without probing again, and so that dm_control and ``mujoco.Renderer`` pick the same backend.
+
+Ordering. ``MUJOCO_GL`` is read when a GL library is first imported: ``import mujoco`` reads it (and
+*raises* on an unknown value; with it unset, ``mujoco.Renderer`` would use GLFW, which needs a display),
+dm_control reads it when ``dm_control.mujoco`` is first imported, and PyOpenGL binds its platform on its
+first import. mjsocial's own sensors create their contexts through :func:`create_context`, which imports
+the chosen backend directly, so they work whatever the import order. Code that also uses dm_control's or
+``mujoco``'s renderers should call :func:`setup` (or set ``MUJOCO_GL``) before importing ``mujoco`` or
+``dm_control``; this module imports neither at import time.
+
+Processes. Forking a process after any GL use in the parent hangs the child. Worker pools must use the
+``spawn`` or ``forkserver`` start method (``multiprocessing.get_context("spawn")``) and create their
+renderers inside the worker.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+VALID_BACKENDS = ("egl", "osmesa")
+DEFAULT_ORDER = ("egl", "osmesa")
+
+INSTALL_HINT = {
+    "egl": "EGL needs libEGL with Mesa (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0) "
+           "or an NVIDIA driver",
+    "osmesa": "OSMesa needs Mesa's off-screen library (Debian/Ubuntu: apt-get install libosmesa6)",
+}
+
+_PROBE = (
+    "import sys\n"
+    "name = sys.argv[1]\n"
+    "if name == 'egl':\n"
+    "    from mujoco.egl import GLContext\n"
+    "else:\n"
+    "    from mujoco.osmesa import GLContext\n"
+    "c = GLContext(1, 1)\n"
+    "c.make_current()\n"
+    "c.free()\n"
+)
+
+_resolved: str | None = None
+
+
+class GLBackendError(RuntimeError):
+    """No usable offscreen OpenGL backend, or an invalid ``MUJOCO_GL``."""
+
+
+def requested_backend() -> str | None:
+    """The backend named by ``MUJOCO_GL`` (lower-cased), or None if unset or empty.
+
+    Raises:
+        GLBackendError: if ``MUJOCO_GL`` names anything but ``egl`` or ``osmesa``.
+    """
+    value = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if not value:
+        return None
+    if value not in VALID_BACKENDS:
+        raise GLBackendError(
+            f"environment variable MUJOCO_GL={os.environ['MUJOCO_GL']!r} is not a valid offscreen backend "
+            f"for mjsocial; valid values: {', '.join(VALID_BACKENDS)} (or leave it unset to try "
+            f"{' then '.join(DEFAULT_ORDER)})")
+    return value
+
+
+def probe(name: str, timeout: float = 30.0) -> str | None:
+    """Try to create a 1×1 ``name`` context in a subprocess; None on success, else the error text."""
+    env = dict(os.environ, MUJOCO_GL=name, PYOPENGL_PLATFORM=name)
+    try:
+        proc = subprocess.run([sys.executable, "-c", _PROBE, name], env=env, capture_output=True,
+                              text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return f"timed out after {timeout:.0f} s"
+    if proc.returncode == 0:
+        return None
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit status {proc.returncode}"
+
+
+def backend() -> str:
+    """The offscreen backend of this process (``"egl"`` or ``"osmesa"``), resolved once; see the module doc.
+
+    Raises:
+        GLBackendError: on an invalid ``MUJOCO_GL``, or when no backend can create a context.
+    """
+    global _resolved
+    if _resolved is not None:
+        return _resolved
+    name = requested_backend()
+    if name is None:
+        failures = {}
+        for candidate in DEFAULT_ORDER:
+            err = probe(candidate)
+            if err is None:
+                name = candidate
+                break
+            failures[candidate] = err
+        if name is None:
+            tried = "; ".join(f"{k}: {v}" for k, v in failures.items())
+            hints = "; ".join(INSTALL_HINT[k] for k in DEFAULT_ORDER)
+            raise GLBackendError(f"no offscreen OpenGL backend works (MUJOCO_GL unset, tried {tried}). "
+                                 f"{hints}.")
+    platform = os.environ.get("PYOPENGL_PLATFORM", "").strip().lower()
+    if platform and platform != name:
+        raise GLBackendError(f"PYOPENGL_PLATFORM={platform!r} conflicts with the GL backend {name!r}; "
+                             f"unset PYOPENGL_PLATFORM or set MUJOCO_GL={platform}")
+    os.environ["MUJOCO_GL"] = name
+    os.environ["PYOPENGL_PLATFORM"] = name
+    _resolved = name
+    return name
+
+
+def setup() -> str:
+    """Resolve the backend now and export it to ``MUJOCO_GL``; call before importing mujoco/dm_control."""
+    return backend()
+
+
+def create_context(width: int, height: int):
+    """A new offscreen GL context of at least ``width`` × ``height`` pixels, made current.
+
+    Returns the backend's ``GLContext`` (methods ``make_current()``, ``free()``). The caller owns it and
+    must ``free()`` it (after freeing any ``MjrContext`` made in it).
+
+    Raises:
+        GLBackendError: when the backend cannot be loaded or cannot create a context, saying how to
+            install it.
+    """
+    name = backend()
+    try:
+        if name == "egl":
+            from mujoco.egl import GLContext
+        else:
+            from mujoco.osmesa import GLContext
+        ctx = GLContext(width, height)
+        ctx.make_current()
+    except Exception as exc:  # noqa: BLE001 -- backends raise ImportError, AttributeError, RuntimeError
+        raise GLBackendError(f"could not create an offscreen {name} GL context "
+                             f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {type(exc).__name__}: {exc}. "
+                             f"{INSTALL_HINT[name]}; or set MUJOCO_GL to one of {', '.join(VALID_BACKENDS)}"
+                             ) from exc
+    return ctx
+
+
+class OffscreenContext:
+    """A GL context (:func:`create_context`) plus a ``mujoco.MjrContext`` bound to its offscreen buffer.
+
+    The buffer is at least ``width × height`` pixels with ``offsamples`` MSAA samples (None: the model's
+    ``vis.quality.offsamples``). The model's ``vis`` fields are changed only while the ``MjrContext`` is
+    made and restored right after, so other users of the model see no change.
+    """
+
+    def __init__(self, model, width: int, height: int, offsamples: int | None = None):
+        import mujoco
+
+        self.gl = create_context(width, height)
+        q, g = model.vis.quality, model.vis.global_
+        saved = (q.offsamples, g.offwidth, g.offheight)
+        try:
+            if offsamples is not None:
+                q.offsamples = offsamples
+            g.offwidth, g.offheight = max(g.offwidth, width), max(g.offheight, height)
+            self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except Exception:
+            self.gl.free()
+            raise
+        finally:
+            q.offsamples, g.offwidth, g.offheight = saved
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.mjr)
+
+    def make_current(self) -> None:
+        self.gl.make_current()
+
+    def close(self) -> None:
+        """Free the MjrContext, then the GL context (idempotent)."""
+        if getattr(self, "mjr", None) is not None:
+            self.gl.make_current()
+            self.mjr.free()
+            self.mjr = None
+        if getattr(self, "gl", None) is not None:
+            self.gl.free()
+            self.gl = None
