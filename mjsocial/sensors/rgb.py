@@ -1,0 +1,112 @@
+"""RGB renderer for videos and debugging: uint8 images from a named camera or a free camera.
+
+Shadows and reflections are off (they roughly double the cost of a frame in software GL); MSAA follows
+the model's ``vis.quality.offsamples`` (anti-aliased edges look better in videos). By default the geom
+groups of a default ``MjvOption`` are drawn (0, 1, 2: scene, humans, robot), so the robot appears in
+third-person views; collision hulls (group 3) stay hidden.
+
+GL. The context comes from :mod:`mjsocial.sensors.gl`; create renderers inside worker processes started
+with ``spawn``/``forkserver``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjsocial.sensors import gl
+from mjsocial.sensors.depth import camera_id
+
+_OFF_FLAGS = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION)
+
+
+def free_camera(model: mujoco.MjModel, lookat=None, distance: float | None = None,
+                azimuth: float = 90.0, elevation: float = -45.0) -> mujoco.MjvCamera:
+    """A free ``MjvCamera`` orbiting ``lookat`` (world frame, metres; default: the model's centre).
+
+    ``distance`` in metres (default: 1.5 × the model's extent); ``azimuth`` and ``elevation`` in degrees,
+    as in MuJoCo's viewer (elevation < 0 looks down).
+    """
+    cam = mujoco.MjvCamera()
+    mujoco.mjv_defaultFreeCamera(model, cam)
+    if lookat is not None:
+        cam.lookat[:] = lookat
+    if distance is not None:
+        cam.distance = distance
+    cam.azimuth, cam.elevation = azimuth, elevation
+    return cam
+
+
+class RgbCamera:
+    """RGB frames of ``width × height`` pixels.
+
+    Args:
+        model: the MjModel (not copied, not modified).
+        camera: a camera name or id, an ``MjvCamera`` (e.g. :func:`free_camera`, may be changed between
+            frames), or None for MuJoCo's default free camera.
+        width, height: image size, pixels.
+        scene_option: the ``MjvOption`` (geom groups, visual flags); default ``MjvOption()``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera: str | int | mujoco.MjvCamera | None = None,
+                 width: int = 320, height: int = 240, scene_option: mujoco.MjvOption | None = None):
+        if width < 1 or height < 1:
+            raise ValueError(f"width and height must be positive pixels, got {width}×{height}")
+        self.model = model
+        self.width, self.height = int(width), int(height)
+        if isinstance(camera, mujoco.MjvCamera):
+            self.camera = camera
+        elif camera is None:
+            self.camera = free_camera(model)
+        else:
+            self.camera = mujoco.MjvCamera()
+            self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self.camera.fixedcamid = camera_id(model, camera)
+        self.option = scene_option if scene_option is not None else mujoco.MjvOption()
+        self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom + 100))
+        for f in _OFF_FLAGS:
+            self._scene.flags[f] = 0
+        self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
+        self._ctx = gl.OffscreenContext(model, self.width, self.height)
+        self._raw = np.empty((self.height, self.width, 3), np.uint8)
+
+    @property
+    def scene(self) -> mujoco.MjvScene:
+        """The ``MjvScene`` (its ``flags`` may be changed, e.g. to turn shadows back on)."""
+        return self._scene
+
+    def render(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
+        """Render the current ``data`` (kinematics up to date). Returns uint8 ``(height, width, 3)``, row 0
+        at the top; a new array unless ``out`` (C-contiguous uint8 of that shape) is given."""
+        if self._ctx is None:
+            raise RuntimeError("RgbCamera.render called after close()")
+        shape = (self.height, self.width, 3)
+        if out is None:
+            out = np.empty(shape, np.uint8)
+        elif out.shape != shape or out.dtype != np.uint8:
+            raise ValueError(f"out must be a uint8 array of shape {shape}, got {out.dtype} {out.shape}")
+        mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL,
+                               self._scene)
+        self._ctx.make_current()
+        mujoco.mjr_render(self._rect, self._scene, self._ctx.mjr)
+        mujoco.mjr_readPixels(self._raw, None, self._rect, self._ctx.mjr)
+        np.copyto(out, self._raw[::-1])
+        return out
+
+    def close(self) -> None:
+        """Free the GL resources; the camera cannot render afterwards."""
+        if getattr(self, "_ctx", None) is not None:
+            self._ctx.close()
+            self._ctx = None
+
+    def __enter__(self) -> "RgbCamera":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 -- interpreter shutdown may have torn GL down already
+            pass
