@@ -1,0 +1,44 @@
+"""GL backend selection (run in subprocesses: the backend is fixed per process)."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from mjsocial.sensors import gl
+
+
+def _run(code, **env_changes):
+    env = dict(os.environ)
+    for key, value in env_changes.items():
+        if value is None:
+            env.pop(key, None)
+        else:
+            env[key] = value
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+
+
+def test_bad_mujoco_gl_is_a_clear_error():
+    proc = _run("import mjsocial.sensors", MUJOCO_GL="glfw-or-whatever")
+    assert proc.returncode != 0
+    assert "GLBackendError" in proc.stderr
+    assert "egl, osmesa" in proc.stderr and "glfw-or-whatever" in proc.stderr
+
+
+def test_unset_mujoco_gl_resolves_to_egl_and_exports_it():
+    code = ("import os; from mjsocial.sensors import gl; c = gl.create_context(8, 8); c.free(); "
+            "print(gl.backend(), os.environ['MUJOCO_GL'])")
+    proc = _run(code, MUJOCO_GL=None, PYOPENGL_PLATFORM=None)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["egl", "egl"]
+
+
+def test_requested_backend_parsing(monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", " EGL ")
+    assert gl.requested_backend() == "egl"
+    monkeypatch.setenv("MUJOCO_GL", "")
+    assert gl.requested_backend() is None
+    monkeypatch.setenv("MUJOCO_GL", "wgl")
+    with pytest.raises(gl.GLBackendError, match="valid values: egl, osmesa"):
+        gl.requested_backend()
