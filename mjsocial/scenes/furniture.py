@@ -57,6 +57,12 @@ class Piece:
         hi = np.max([p[:, 1].max(axis=0) for p in self.parts], axis=0)
         return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
+    def blocking_rects(self, z0: float, z1: float) -> list[tuple[float, float, float, float]]:
+        """(x0, y0, x1, y1) floor rectangles of the boxes that reach into heights [z0, z1], metres."""
+        boxes = np.concatenate(self.parts)
+        hit = (boxes[:, 0, 2] < z1) & (boxes[:, 1, 2] > z0)
+        return [tuple(map(float, (lo[0], lo[1], hi[0], hi[1]))) for lo, hi in boxes[hit]]
+
     def solids(self) -> list[trimesh.Trimesh]:
         """One watertight trimesh per part: the boolean union of its boxes."""
         return [union_of_boxes(boxes) for boxes in self.parts]

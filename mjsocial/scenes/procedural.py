@@ -13,7 +13,7 @@ import numpy as np
 import trimesh
 from scipy import ndimage
 
-from mjsocial.constants import AREA_CLASSES
+from mjsocial.constants import AREA_CLASSES, ROBOT_HEIGHT, STEP_HEIGHT
 from mjsocial.scenes import furniture, scan
 from mjsocial.scenes.floorplan import INTERIOR_WALL, Plan, Rect, generate_plan
 from mjsocial.scenes.types import SceneMesh
@@ -24,7 +24,7 @@ DOOR_CLEARANCE = 1.0      # m kept free of furniture in front of each doorway, o
 CORRIDOR_HALF = 0.40      # m, free paths through a room are at least twice this wide
 WALL_GAP = 0.02           # m between a piece and the wall it backs onto
 PIECE_GAP = 0.10          # m, least gap between two pieces
-REACHABLE_SHARE = 0.90    # least share of a room's open floor reachable from its doorways
+REACHABLE_SHARE = 0.97    # least share of a room's open floor reachable from its doorways
 SCAN_MIN_FACES = {"small": 120_000, "medium": 240_000, "large": 520_000}
 _TRIES = 40               # placement candidates per piece
 _GRID = 0.05              # m, resolution of the navigability check
@@ -98,17 +98,21 @@ def furnish(plan: Plan, rng: np.random.Generator) -> list[furniture.Piece]:
         keep_out = [_door_zone(d.gap, d.doorway.normal) for d in plan.doors if index in d.rooms]
         approach = [_approach_point(d.doorway.center, d.doorway.normal, room.rect)
                     for d in plan.doors if index in d.rooms]
-        footprints: list[Rect] = []
+        footprints: list[Rect] = []     # bounding rectangles of the pieces placed so far
+        blocking: list[Rect] = []       # their boxes that block the robot
         for piece, mode in _program(room.kind, has_kitchen, rng):
             for _ in range(_TRIES):
                 candidate = _candidate(piece, mode, room.rect, rng)
                 if candidate is None:
                     continue
                 fp = Rect(*candidate.footprint())
-                if (room.rect.contains(fp) and not any(fp.overlaps(z) for z in keep_out)
-                        and not any(fp.overlaps(f, PIECE_GAP) for f in footprints)
-                        and _navigable(room.rect, footprints + [fp], approach)):
+                if not room.rect.contains(fp) or any(fp.overlaps(z) for z in keep_out) \
+                        or any(fp.overlaps(f, PIECE_GAP) for f in footprints):
+                    continue
+                boxes = [Rect(*r) for r in candidate.blocking_rects(STEP_HEIGHT, ROBOT_HEIGHT)]
+                if _navigable(room.rect, blocking + boxes, approach):
                     footprints.append(fp)
+                    blocking += boxes
                     placed.append(candidate)
                     break
     return placed
@@ -159,15 +163,15 @@ def _approach_point(center: np.ndarray, normal: np.ndarray, room: Rect) -> np.nd
     raise AssertionError(f"doorway at {center} does not open into room {room}")
 
 
-def _navigable(room: Rect, footprints: list[Rect], approach: list[np.ndarray]) -> bool:
+def _navigable(room: Rect, blocked: list[Rect], approach: list[np.ndarray]) -> bool:
     """Whether a ``2 * CORRIDOR_HALF`` wide disc can reach, from every doorway of ``room``, the
-    doorways and at least ``REACHABLE_SHARE`` of the open floor, with ``footprints`` blocked."""
+    doorways and at least ``REACHABLE_SHARE`` of the open floor, with ``blocked`` rectangles."""
     nx, ny = int(round(room.width / _GRID)), int(round(room.depth / _GRID))
     xs = room.x0 + (np.arange(nx) + 0.5) * _GRID
     ys = room.y0 + (np.arange(ny) + 0.5) * _GRID
     free = np.ones((nx + 2, ny + 2), dtype=bool)          # a blocked frame of one cell: the walls
     free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False
-    for f in footprints:
+    for f in blocked:
         ix = np.nonzero((xs > f.x0) & (xs < f.x1))[0] + 1
         iy = np.nonzero((ys > f.y0) & (ys < f.y1))[0] + 1
         if ix.size and iy.size:

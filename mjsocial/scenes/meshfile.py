@@ -1,0 +1,99 @@
+"""Any mesh file trimesh reads (.glb / .gltf / .obj / .ply ...) as a scene mesh in the MuJoCo frame.
+
+glTF is Y-up by its specification (so are Habitat's HM3D meshes); MuJoCo is Z-up. Both frames are
+right-handed, and Habitat (x, y, z) maps to MuJoCo (x, -z, y): a +90 deg rotation about x.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pathlib
+
+import numpy as np
+import trimesh
+
+from mjsocial.scenes.types import SceneMesh
+
+UP_AXES = ("auto", "y", "z")
+_Y_UP_SUFFIXES = (".glb", ".gltf")
+# Habitat / glTF (x, y, z) -> MuJoCo (x, -z, y).
+Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0],
+                         [0.0, 0.0, -1.0, 0.0],
+                         [0.0, 1.0, 0.0, 0.0],
+                         [0.0, 0.0, 0.0, 1.0]])
+
+FLOOR_MAX_TILT_COS = 0.985    # faces whose normal is within ~10 deg of +z count as horizontal
+FLOOR_BIN = 0.02              # m, height bins of the upward-facing area histogram
+FLOOR_SEARCH_SHARE = 0.5      # the floor is looked for in this lower share of the mesh's height
+FLOOR_MIN_COVER = 0.10        # least floor area, as a share of the xy bounding box, to count as a floor
+
+
+def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> SceneMesh:
+    """Load ``path`` as one Z-up triangle mesh, with the height of its floor.
+
+    path:    a file trimesh can read; a scene is flattened with its node transforms applied.
+    up_axis: "y" (rotate Y-up to Z-up), "z" (keep as is) or "auto": "y" for .glb/.gltf, else "z".
+             Some glTF files break the convention (habitat-sim's simple_room.glb is Z-up, as its
+             stage config says): pass "z" for those.
+    name:    scene name; default the file name without its suffix.
+
+    floor_height is the height of the largest upward-facing horizontal area in the lower half of the
+    mesh; a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
+    stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file.
+    """
+    path = pathlib.Path(path).expanduser().resolve()
+    if up_axis not in UP_AXES:
+        raise ValueError(f"up_axis must be one of {UP_AXES}, got {up_axis!r} (loading {path})")
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file not found: {path}")
+    try:
+        loaded = trimesh.load(str(path))
+    except Exception as err:   # trimesh raises many types for unknown or corrupt formats
+        raise ValueError(f"cannot read mesh file {path}: {type(err).__name__}: {err}") from err
+    mesh = _flatten(loaded, path)
+    if up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES):
+        mesh.apply_transform(Y_UP_TO_Z_UP)
+    return SceneMesh(
+        name=name or path.stem, mesh=mesh, floor_height=detect_floor_height(mesh),
+        solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
+        source={"generator": "file", "path": str(path), "sha256": _sha256(path)})
+
+
+def _flatten(loaded, path: pathlib.Path) -> trimesh.Trimesh:
+    """One triangle mesh from what trimesh loaded; ValueError naming ``path`` if there is none."""
+    if isinstance(loaded, trimesh.Scene):
+        meshes = {k: g for k, g in loaded.geometry.items() if isinstance(g, trimesh.Trimesh)}
+        if not meshes or not any(len(g.faces) for g in meshes.values()):
+            raise ValueError(f"mesh file {path} has no triangles")
+        loaded = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise ValueError(f"mesh file {path} holds no triangle mesh (got {type(loaded).__name__})")
+    if len(loaded.faces) == 0:
+        raise ValueError(f"mesh file {path} has no triangles")
+    return loaded
+
+
+def detect_floor_height(mesh: trimesh.Trimesh) -> float:
+    """z (metres) of the floor of a Z-up ``mesh``; see ``load_mesh_file``."""
+    normals, centers, areas = mesh.face_normals, mesh.triangles_center, mesh.area_faces
+    zmin, zmax = mesh.bounds[:, 2]
+    top = zmin + FLOOR_SEARCH_SHARE * (zmax - zmin)
+    up = (normals[:, 2] > FLOOR_MAX_TILT_COS) & (centers[:, 2] <= top)
+    extent = mesh.bounds[1, :2] - mesh.bounds[0, :2]
+    if not up.any():
+        return float(zmin)
+    z, a = centers[up, 2], areas[up]
+    bins = np.floor((z - zmin) / FLOOR_BIN).astype(np.int64)
+    best = int(np.argmax(np.bincount(bins, weights=a)))
+    sel = np.abs(bins - best) <= 1              # a floor on a bin edge falls into two bins
+    if a[sel].sum() < FLOOR_MIN_COVER * extent[0] * extent[1]:
+        return float(zmin)
+    return float(np.average(z[sel], weights=a[sel]))
+
+
+def _sha256(path: pathlib.Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

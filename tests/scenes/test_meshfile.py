@@ -1,0 +1,114 @@
+"""Mesh files: the real habitat-sim test meshes load Z-up with their floor; bad input fails clearly."""
+
+import hashlib
+import pathlib
+
+import numpy as np
+import pytest
+import trimesh
+
+from mjsocial.scenes import load_mesh_file
+from mjsocial.scenes.meshfile import Y_UP_TO_Z_UP
+
+REAL = pathlib.Path("/work/shared/real-meshes")
+needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"{REAL} not present")
+
+
+@needs_real
+def test_simple_room_is_z_up_with_floor_slab_top():
+    # This glTF breaks the Y-up convention: habitat-sim's simple_room.stage_config.json says up = +z.
+    scene = load_mesh_file(REAL / "simple_room.glb", up_axis="z")
+    (x0, y0, z0), (x1, y1, z1) = scene.mesh.bounds
+    assert x1 - x0 > 10 and y1 - y0 > 10 and 2.0 < z1 - z0 < 2.5
+    assert scene.floor_height == pytest.approx(0.145, abs=0.005)
+    assert scene.name == "simple_room" and scene.solid_parts is None and scene.doorways == []
+
+
+@needs_real
+def test_stage_floor_is_rotated_to_z_up():
+    scene = load_mesh_file(REAL / "stage_floor1.glb")
+    extent = scene.mesh.extents
+    assert extent[0] > 19 and extent[1] > 19 and extent[2] < 2.0
+    assert abs(scene.floor_height) < 0.02
+    # (x, y, z) glTF -> (x, -z, y) MuJoCo
+    raw = load_mesh_file(REAL / "stage_floor1.glb", up_axis="z").mesh.vertices
+    np.testing.assert_allclose(scene.mesh.vertices, np.c_[raw[:, 0], -raw[:, 2], raw[:, 1]], atol=1e-12)
+
+
+@needs_real
+def test_chair_stands_on_its_lowest_point():
+    scene = load_mesh_file(REAL / "chair.glb")
+    extent = scene.mesh.extents
+    assert extent[2] > max(extent[0], extent[1])          # a chair is taller than wide once Z-up
+    assert scene.floor_height == pytest.approx(scene.mesh.bounds[0, 2])
+    # what faces up (seat, arms) is at sitting height above that floor: the chair is not upside down
+    m = scene.mesh
+    up = m.face_normals[:, 2] > 0.9
+    seat = np.average(m.triangles_center[up, 2], weights=m.area_faces[up]) - scene.floor_height
+    assert 0.3 < seat < 0.8
+
+
+@needs_real
+def test_source_names_path_and_hash():
+    path = REAL / "chair.glb"
+    scene = load_mesh_file(path, name="my-chair")
+    assert scene.name == "my-chair"
+    assert scene.source == {"generator": "file", "path": str(path.resolve()),
+                            "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply", ".glb"])
+def test_round_trip_and_up_axis(tmp_path, suffix):
+    room = trimesh.creation.box(bounds=[[0, 0, -0.1], [4, 3, 0]])      # a floor slab, Z-up
+    box = trimesh.creation.box(bounds=[[1, 1, 0], [2, 2, 1.5]])
+    mesh = trimesh.util.concatenate([room, box])
+    if suffix == ".glb":                                              # store it Y-up, as glTF wants
+        mesh.apply_transform(np.linalg.inv(Y_UP_TO_Z_UP))
+    path = tmp_path / f"room{suffix}"
+    mesh.export(path)
+    scene = load_mesh_file(path)
+    np.testing.assert_allclose(scene.mesh.bounds, [[0, 0, -0.1], [4, 3, 1.5]], atol=1e-6)
+    assert scene.floor_height == pytest.approx(0.0, abs=1e-6)
+    assert scene.name == "room"
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / "nope.glb"
+    with pytest.raises(FileNotFoundError, match="nope.glb"):
+        load_mesh_file(path)
+
+
+def test_unreadable_file(tmp_path):
+    path = tmp_path / "garbage.glb"
+    path.write_bytes(b"this is not a glb")
+    with pytest.raises(ValueError, match="garbage.glb"):
+        load_mesh_file(path)
+
+
+def test_unknown_format(tmp_path):
+    path = tmp_path / "scene.notamesh"
+    path.write_text("hello")
+    with pytest.raises(ValueError, match="scene.notamesh"):
+        load_mesh_file(path)
+
+
+@pytest.mark.parametrize("name, text", [("empty.obj", ""), ("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n")])
+def test_empty_mesh(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(ValueError, match=name):
+        load_mesh_file(path)
+
+
+def test_point_cloud_is_not_a_mesh(tmp_path):
+    path = tmp_path / "cloud.ply"
+    trimesh.PointCloud(np.random.default_rng(0).random((10, 3))).export(path)
+    with pytest.raises(ValueError, match="cloud.ply"):
+        load_mesh_file(path)
+
+
+def test_bad_up_axis(tmp_path):
+    path = tmp_path / "room.obj"
+    trimesh.creation.box().export(path)
+    with pytest.raises(ValueError, match=r"'w'.*room\.obj"):
+        load_mesh_file(path, up_axis="w")
