@@ -24,6 +24,7 @@ DOOR_CLEARANCE = 1.0      # m kept free of furniture in front of each doorway, o
 CORRIDOR_HALF = 0.40      # m, free paths through a room are at least twice this wide
 WALL_GAP = 0.02           # m between a piece and the wall it backs onto
 PIECE_GAP = 0.10          # m, least gap between two pieces
+FREE_MARGIN = 0.90        # m, least distance from a free-standing piece to the room's walls
 REACHABLE_SHARE = 0.97    # least share of a room's open floor reachable from its doorways
 SCAN_MIN_FACES = {"small": 120_000, "medium": 240_000, "large": 520_000}
 _TRIES = 40               # placement candidates per piece
@@ -126,11 +127,11 @@ def _candidate(piece: furniture.Piece, mode: str, room: Rect,
     if mode == "free":
         turns = int(rng.integers(2))
         fw, fd = (w, d) if turns == 0 else (d, w)
-        margin = 0.9
-        if room.width - 2 * margin < fw or room.depth - 2 * margin < fd:
+        m = FREE_MARGIN
+        if room.width - 2 * m < fw or room.depth - 2 * m < fd:
             return None
-        x = rng.uniform(room.x0 + margin, room.x1 - margin - fw)
-        y = rng.uniform(room.y0 + margin, room.y1 - margin - fd)
+        x = rng.uniform(room.x0 + m, room.x1 - m - fw)
+        y = rng.uniform(room.y0 + m, room.y1 - m - fd)
         return piece.placed(turns, (x, y), mirror)
     side = int(rng.integers(4))                  # 0: south wall, 1: east, 2: north, 3: west
     along = room.width if side in (0, 2) else room.depth

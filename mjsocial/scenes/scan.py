@@ -54,8 +54,9 @@ def degrade(solids: list[trimesh.Trimesh], rng: np.random.Generator, min_faces: 
     drop = np.zeros(len(mesh.faces), dtype=bool)
     for seed, radius in zip(seeds, radii):
         drop[tree.query_ball_point(centers[seed], radius)] = True
-    keep = ~(drop & ~protected)
-    return trimesh.Trimesh(vertices=vertices, faces=mesh.faces[keep], process=False)
+    out = trimesh.Trimesh(vertices=vertices, faces=mesh.faces[~(drop & ~protected)], process=False)
+    out.remove_unreferenced_vertices()
+    return out
 
 
 def _refine(solid: trimesh.Trimesh, edge: float) -> trimesh.Trimesh:

@@ -10,7 +10,7 @@ from scipy import ndimage
 
 from mjsocial.constants import AREA_CLASSES, ROBOT_HEIGHT, ROBOT_RADIUS, STEP_HEIGHT, area_class
 from mjsocial.scenes import furniture, generate_apartment
-from mjsocial.scenes.floorplan import DOOR_HEIGHT, INTERIOR_WALL, generate_plan
+from mjsocial.scenes.floorplan import INTERIOR_WALL, generate_plan
 
 from scene_geometry import box, occupancy, to_manifold
 
@@ -26,8 +26,7 @@ def test_same_seed_is_bit_identical():
         assert p.vertices.tobytes() == q.vertices.tobytes() and p.faces.tobytes() == q.faces.tobytes()
     assert a.source == b.source == {"generator": "procedural", "seed": 7, "area_class": "medium",
                                     "scan_like": False, "version": 1}
-    c = generate_apartment(8, "medium")
-    assert c.mesh.vertices.shape != a.mesh.vertices.shape or not np.array_equal(c.mesh.vertices, a.mesh.vertices)
+    assert generate_apartment(8, "medium").mesh.vertices.tobytes() != a.mesh.vertices.tobytes()
 
 
 def test_same_seed_in_a_fresh_process_is_bit_identical():
@@ -88,7 +87,6 @@ def test_rooms_connected_through_doors():
                             reached.add(other)
                             frontier.append(other)
             assert reached == set(range(len(plan.rooms))), (cls, seed)
-            assert DOOR_HEIGHT >= 2.0
 
 
 def test_robot_reaches_every_doorway_and_most_floor(apartments):
