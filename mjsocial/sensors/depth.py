@@ -264,3 +264,13 @@ class DepthCamera:
             self.close()
         except Exception:  # noqa: BLE001 -- interpreter shutdown may have torn GL down already
             pass
+
+
+def falcon_depth_camera(model: mujoco.MjModel, camera: str | int, **kwargs) -> DepthCamera:
+    """Falcon's depth observation: rendered at 256², area-pooled ("mean") to 128², clipped at 10 m.
+
+    ``kwargs`` override any other :class:`DepthCamera` argument (e.g. ``pool_mode="min"``).
+    """
+    args = dict(width=128, height=128, pool=2, pool_mode="mean", far=DEPTH_MAX)
+    args.update(kwargs)
+    return DepthCamera(model, camera, **args)

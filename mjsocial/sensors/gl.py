@@ -32,6 +32,7 @@ renderers inside the worker.
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 import subprocess
 import sys
@@ -44,6 +45,8 @@ INSTALL_HINT = {
            "or an NVIDIA driver",
     "osmesa": "OSMesa needs Mesa's off-screen library (Debian/Ubuntu: apt-get install libosmesa6)",
 }
+
+_LIBRARY = {"egl": "EGL", "osmesa": "OSMesa"}   # ctypes.util.find_library names, as PyOpenGL loads them
 
 _PROBE = (
     "import sys\n"
@@ -79,6 +82,22 @@ def requested_backend() -> str | None:
             f"for mjsocial; valid values: {', '.join(VALID_BACKENDS)} (or leave it unset to try "
             f"{' then '.join(DEFAULT_ORDER)})")
     return value
+
+
+def check_environment() -> str | None:
+    """Validate ``MUJOCO_GL`` without importing any GL library; return the requested backend or None.
+
+    Cheap (no context is made). Run before ``import mujoco``: with ``MUJOCO_GL=osmesa`` and no
+    ``libosmesa6``, ``import mujoco`` itself dies with an AttributeError from deep inside PyOpenGL.
+
+    Raises:
+        GLBackendError: on an invalid value, or when the named backend's library is not installed.
+    """
+    name = requested_backend()
+    if name is not None and ctypes.util.find_library(_LIBRARY[name]) is None:
+        raise GLBackendError(f"MUJOCO_GL={name} but lib{_LIBRARY[name]} is not installed. {INSTALL_HINT[name]}; "
+                             f"or set MUJOCO_GL to another of {', '.join(VALID_BACKENDS)}")
+    return name
 
 
 def probe(name: str, timeout: float = 30.0) -> str | None:

@@ -42,3 +42,35 @@ def test_requested_backend_parsing(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "wgl")
     with pytest.raises(gl.GLBackendError, match="valid values: egl, osmesa"):
         gl.requested_backend()
+
+
+def test_named_backend_that_fails_says_how_to_install():
+    code = ("import mjsocial.sensors; from mjsocial.sensors import gl; c = gl.create_context(8, 8); c.free(); "
+            "print('ok')")
+    proc = _run(code, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM=None)
+    if proc.returncode == 0:   # libosmesa6 is installed here
+        assert proc.stdout.strip() == "ok"
+    else:
+        assert "GLBackendError" in proc.stderr and "libosmesa6" in proc.stderr
+
+
+def test_depth_camera_in_spawned_worker():
+    """Workers start with `spawn` and make their renderer inside; the parent has already used GL."""
+    script = os.path.join(os.path.dirname(__file__), "spawn_worker.py")
+    proc = subprocess.run([sys.executable, script], capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, MUJOCO_GL="egl"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "True"
+
+
+def test_fallback_order_and_error_when_none_works(monkeypatch):
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr(gl, "_resolved", None)
+    monkeypatch.setattr(gl, "probe", lambda name: None if name == "osmesa" else "no EGL device")
+    assert gl.backend() == "osmesa" and os.environ["MUJOCO_GL"] == "osmesa"
+    monkeypatch.setattr(gl, "_resolved", None)
+    monkeypatch.setenv("MUJOCO_GL", "")
+    monkeypatch.setattr(gl, "probe", lambda name: f"{name} is broken")
+    with pytest.raises(gl.GLBackendError, match="tried egl: egl is broken; osmesa: osmesa is broken.*libosmesa6"):
+        gl.backend()
