@@ -15,9 +15,12 @@ Other renderers of the same model are unaffected.
 
 Multisampling. ``mjr_makeContext`` allocates the offscreen framebuffer with
 ``model.vis.quality.offsamples`` MSAA samples (default 4). Resolving a multisampled depth buffer mixes
-samples at edges, which corrupts depth; mujoco.Renderer and dm_control both inherit that. This camera
-creates its ``MjrContext`` with ``offsamples = 0`` (the model's value is restored right after), and with an
-offscreen buffer at least as large as its render size.
+samples at edges: with MSAA on and ordinary shading only ~85 % of the pixels of the test scene are within
+1 % of ray-cast depth (this is dm_control's ``Physics.render(depth=True)`` case). ``mjRND_SEGMENT``
+rendering disables multisampling, which is why ``mujoco.Renderer``'s depth mode (it turns segmentation
+on) is accurate even with ``offsamples = 4`` (99.9 %). This camera does both: it creates its
+``MjrContext`` with ``offsamples = 0`` (the model's value is restored right after; the offscreen buffer
+is also enlarged to the render size if needed) and renders with ``mjRND_SEGMENT``.
 
 Field of view. A MuJoCo camera's ``fovy`` is *vertical*. With an image aspect ``a = width / height`` the
 horizontal field of view is ``hfov = 2 atan(a tan(fovy / 2))``; :func:`fovy_for_hfov` gives the ``fovy``
@@ -32,7 +35,8 @@ obstacles never fade, and no "flying pixels" of intermediate depth appear at dep
 
 Visibility. Geoms whose group is in ``hidden_groups`` are not drawn (default: the robot's own visuals,
 group 2, collision hulls, group 3, and groups 4-5); sites, tendons, decorations, the skybox and lighting
-are never drawn. Flat ID-colour rendering (``mjRND_SEGMENT``) is used because it is the cheapest shading.
+are never drawn. Flat ID-colour (segmentation) shading is also the cheapest: ~25 % faster than lit
+shading on the 80k-face benchmark scene in software GL, and textures are never sampled.
 
 GL. The context comes from :mod:`mjsocial.sensors.gl` (``MUJOCO_GL``: egl or osmesa). Create cameras
 inside worker processes started with ``spawn``/``forkserver``; forking after GL use hangs.
@@ -203,8 +207,11 @@ class DepthCamera:
         return camera_intrinsics(self.model, self.camera_id, self.width, self.height)
 
     def render(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
-        """Render normalised depth for the current ``data`` (kinematics must be up to date: mj_forward /
-        mj_step have run since the last change of qpos or mocap poses).
+        """Render normalised depth for the poses in ``data`` (``geom_xpos/xmat``, ``cam_xpos/xmat``).
+
+        Those are computed by ``mj_forward`` (or ``mj_kinematics`` + ``mj_camlight``). A bare ``mj_step``
+        leaves them at the state *before* its integration, one timestep old; dm_control's
+        ``Physics.step`` keeps them current.
 
         Args:
             data: MjData of ``self.model``.

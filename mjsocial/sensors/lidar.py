@@ -10,8 +10,8 @@ A beam that hits nothing within ``max_range`` reads ``max_range``. Geoms of the 
 collision hulls, groups 4-5). Geoms with ``rgba`` alpha 0 are not seen either (MuJoCo's rule). Mesh geoms
 are hit on their triangles, not their convex hulls (MuJoCo 4.0.1, checked in tests/sensors).
 
-Cost: mj_multiRay costs roughly 1-3 µs per beam per ~10 geoms on these machines; a 360-beam scan of a small
-scene is well under a millisecond.
+Cost (2-core CPU machine, tests/sensors/bench_sensors.py): 360 beams take ~0.07 ms in an 11-geom scene and
+~0.5 ms among 200 boxes plus an 80k-face mesh.
 """
 
 from __future__ import annotations
@@ -89,7 +89,10 @@ class PlanarLidar:
         return self._origin, rot
 
     def scan(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
-        """Ranges (metres) for the current ``data`` (kinematics up to date), one per beam of ``angles``.
+        """Ranges (metres) for the poses in ``data``, one per beam of ``angles``.
+
+        Poses come from ``mj_forward``/``mj_kinematics``; after a bare ``mj_step`` they are one timestep old
+        (see :meth:`DepthCamera.render <mjsocial.sensors.depth.DepthCamera.render>`).
 
         Returns a new float64 ``(n_beams,)`` array unless ``out`` is given.
         """

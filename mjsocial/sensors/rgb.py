@@ -76,7 +76,7 @@ class RgbCamera:
         return self._scene
 
     def render(self, data: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
-        """Render the current ``data`` (kinematics up to date). Returns uint8 ``(height, width, 3)``, row 0
+        """Render the poses in ``data`` (as for the depth camera: current after ``mj_forward``). Returns uint8 ``(height, width, 3)``, row 0
         at the top; a new array unless ``out`` (C-contiguous uint8 of that shape) is given."""
         if self._ctx is None:
             raise RuntimeError("RgbCamera.render called after close()")
