@@ -1,0 +1,87 @@
+"""The ``mjsocial`` command.
+
+    mjsocial scenes build --split val --num-scenes N --episodes-per-scene K --out DIR
+    mjsocial scenes info DIR
+
+Each subcommand module registers its own parser (``add_parser(subparsers)``) and is imported only when
+needed, so ``mjsocial --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+from mjsocial import __version__
+
+
+def _scenes_build(args) -> int:
+    from mjsocial import dataset
+    from mjsocial.asset.scene_asset import AssetParams
+
+    spec = dataset.SplitSpec(split=args.split, num_scenes=args.num_scenes,
+                             episodes_per_scene=args.episodes_per_scene,
+                             area_classes=tuple(args.area_classes), scan_like=args.scan_like,
+                             episode_seed=args.seed)
+    rows = dataset.build_split(args.out, spec, AssetParams(), cache_dir=args.cache_dir, workers=args.workers,
+                               mesh_files=args.mesh or ())
+    print(dataset.format_table(rows))
+    print(f"\nwrote {len(rows)} scene(s) and {args.episodes_per_scene * len(rows)} episode(s) to {args.out}")
+    return 0
+
+
+def _scenes_info(args) -> int:
+    from mjsocial import dataset
+
+    rows = dataset.read_summaries(args.dir)
+    print(json.dumps(rows, indent=1) if args.json else dataset.format_table(rows))
+    return 0
+
+
+def _add_scenes(sub) -> None:
+    p = sub.add_parser("scenes", help="build and describe scene splits")
+    s = p.add_subparsers(dest="scenes_command", required=True)
+    b = s.add_parser("build", help="generate scenes, decompose them with CoACD, sample episodes")
+    b.add_argument("--split", required=True, choices=("train", "val", "test"))
+    b.add_argument("--num-scenes", type=int, default=3, help="procedural scenes to build (default 3)")
+    b.add_argument("--episodes-per-scene", type=int, default=10)
+    b.add_argument("--out", required=True, help="output directory (DIR/scenes, DIR/<split>)")
+    b.add_argument("--area-classes", nargs="+", default=["small", "medium", "large"],
+                   choices=("small", "medium", "large"), help="cycled through scene by scene")
+    b.add_argument("--scan-like", action="store_true", help="subdivide, add noise and holes, like a scan")
+    b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
+    b.add_argument("--seed", type=int, default=0, help="episode sampling seed")
+    b.add_argument("--workers", type=int, default=2, help="parallel CoACD processes")
+    b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "
+                                                      "or ~/.cache/mjsocial)")
+    b.set_defaults(func=_scenes_build)
+    i = s.add_parser("info", help="print a table of the scenes in a split directory")
+    i.add_argument("dir")
+    i.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    i.set_defaults(func=_scenes_info)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mjsocial", description=__doc__.split("\n")[0])
+    parser.add_argument("--version", action="version", version=f"mjsocial {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_scenes(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"mjsocial: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""Splits on disk: scenes built into assets, with their episodes, deterministically from seeds.
+
+A split directory (what `mjsocial scenes build` writes and what the suite loads)::
+
+    DIR/
+      scenes/<scene>/scene.json, visual.npz, hulls.npz, navmap.npz, scene.xml   (one SceneAsset each)
+      <split>/<split>.json.gz                 {"episodes": []}      (Social-HM3D / habitat layout)
+      <split>/content/<scene>.json.gz         {"episodes": [...]}
+
+Scene seeds never overlap between splits (``SPLIT_SEED_BASE``), so train, val and test hold disjoint scenes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from pathlib import Path
+
+from mjsocial import constants
+from mjsocial.asset import cache
+from mjsocial.asset.scene_asset import AssetParams, SceneAsset, build_scene_asset
+
+log = logging.getLogger(__name__)
+
+SPLITS = ("train", "val", "test")
+SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+
+
+def scene_seed(split: str, index: int) -> int:
+    """The generator seed of scene ``index`` of ``split``; disjoint between splits."""
+    if split not in SPLIT_SEED_BASE:
+        raise ValueError(f"unknown split {split!r}; expected one of {', '.join(SPLITS)}")
+    if not 0 <= index < 1_000_000:
+        raise ValueError(f"scene index must be in [0, 1e6), got {index}")
+    return SPLIT_SEED_BASE[split] + index
+
+
+@dataclasses.dataclass(frozen=True)
+class SplitSpec:
+    """What `build_split` makes: ``num_scenes`` procedural apartments cycling through ``area_classes``."""
+
+    split: str
+    num_scenes: int
+    episodes_per_scene: int
+    area_classes: tuple[str, ...] = constants.AREA_CLASSES
+    scan_like: bool = False
+    episode_seed: int = 0
+
+
+def scene_name(split: str, index: int, area_class: str) -> str:
+    return f"{split}-{index:03d}-{area_class}"
+
+
+def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams = AssetParams(),
+                cache_dir: str | Path | None = None, workers: int = 2, mesh_files=()) -> list[dict]:
+    """Build ``spec``'s scenes (or the given mesh files), save the assets and write the episodes.
+
+    Returns one summary row per scene (see `scene_summary`).
+    """
+    from mjsocial.episodes import sample_episodes, write_split
+    from mjsocial.scenes import generate_apartment, load_mesh_file
+
+    for c in spec.area_classes:
+        if c not in constants.AREA_CLASSES:
+            raise ValueError(f"unknown area class {c!r}; expected one of {', '.join(constants.AREA_CLASSES)}")
+    out = Path(out_dir)
+    sources = []
+    if mesh_files:
+        for path in mesh_files:
+            sources.append(lambda p=path: load_mesh_file(p))
+    else:
+        for i in range(spec.num_scenes):
+            area = spec.area_classes[i % len(spec.area_classes)]
+            sources.append(lambda i=i, area=area: generate_apartment(
+                scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
+
+    episodes_by_scene, rows = {}, []
+    for make in sources:
+        scene = make()
+        t0 = time.perf_counter()
+        asset = build_scene_asset(scene, asset_params, cache_dir=cache_dir, workers=workers)
+        seconds = time.perf_counter() - t0
+        save_asset(asset, out / "scenes" / asset.name)
+        episodes_by_scene[asset.name] = sample_episodes(
+            asset.navmap, scene_id=asset.name, area_class=asset.area_class,
+            num_episodes=spec.episodes_per_scene, seed=spec.episode_seed, floor_height=asset.floor_height)
+        rows.append(scene_summary(asset) | {"seconds_this_run": round(seconds, 2)})
+        log.info("scene %s: %s", asset.name, rows[-1])
+    write_split(out, spec.split, episodes_by_scene)
+    return rows
+
+
+def save_asset(asset: SceneAsset, directory: Path) -> None:
+    """`SceneAsset.save` plus the scene's MJCF as ``scene.xml``, for users to open in MuJoCo."""
+    asset.save(directory)
+    spec = asset.spec()
+    spec.compile()
+    cache.atomic_write_bytes(directory / "scene.xml", spec.to_xml().encode())
+
+
+def scene_summary(asset: SceneAsset) -> dict:
+    info = asset.info
+    q = info["quality"]
+    return {
+        "scene": asset.name,
+        "area_m2": round(asset.floor_area, 1),
+        "class": asset.area_class,
+        "hulls": info["num_hulls"],
+        "stolen_floor_pct": round(100 * q["stolen_floor"], 2),
+        "doorways": f"{q['doorways_passable']}/{q['doorways_total']}",
+        "quality_ok": q["ok"],
+        "navigable_m2": round(info["navigable_area"], 1),
+        "triangles": info["visual_faces"],
+        "build_s": round(info["build_seconds"], 1),
+    }
+
+
+def read_summaries(directory: str | Path) -> list[dict]:
+    """Summary rows of every scene asset under ``directory/scenes`` (for `mjsocial scenes info`)."""
+    root = Path(directory) / "scenes"
+    if not root.is_dir():
+        raise FileNotFoundError(f"{directory}: no scenes/ directory (build one with `mjsocial scenes build`)")
+    rows = [scene_summary(SceneAsset.load(d)) for d in sorted(root.iterdir()) if (d / "scene.json").exists()]
+    if not rows:
+        raise FileNotFoundError(f"{root}: no scene assets (directories with a scene.json)")
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """A plain-text table of dict rows with the keys of the first row as columns."""
+    cols = list(rows[0])
+    cells = [[str(r[c]) for c in cols] for r in rows]
+    widths = [max(len(c), *(len(row[k]) for row in cells)) for k, c in enumerate(cols)]
+    line = lambda vals: "  ".join(v.rjust(w) if k else v.ljust(w) for k, (v, w) in enumerate(zip(vals, widths)))
+    return "\n".join([line(cols), line(["-" * w for w in widths]), *map(line, cells)])

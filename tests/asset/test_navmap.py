@@ -1,0 +1,92 @@
+import numpy as np
+import pytest
+
+from mjsocial.asset.navmap import NavMap
+
+
+def corridor_map():
+    """Two 4 m x 4 m rooms side by side joined by a 1 m gap at y in [1.5, 2.5]; 5 cm cells."""
+    free = np.zeros((80, 170), bool)
+    free[:, :80] = True
+    free[:, 90:] = True
+    free[30:50, 80:90] = True
+    return NavMap(free=free, origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+
+
+def test_inflation_by_robot_radius():
+    nm = corridor_map()
+    assert not nm.is_navigable([0.1, 2.0])          # within 0.25 m of the map's edge
+    assert nm.is_navigable([0.4, 2.0])
+    assert nm.num_components == 1                   # the 1 m gap keeps a 0.5 m passage
+    narrow = nm.free.copy()
+    narrow[:38, 80:90] = False
+    narrow[42:, 80:90] = False                      # a 0.2 m gap is closed for a 0.25 m robot
+    assert NavMap(narrow, nm.origin, nm.resolution, nm.robot_radius).num_components == 2
+
+
+def test_geodesic_straight_and_around_a_corner():
+    nm = corridor_map()
+    assert nm.geodesic_distance([1.0, 2.0], [3.0, 2.0]) == pytest.approx(2.0, abs=0.03)
+    a, b = np.array([2.0, 0.5]), np.array([6.5, 0.5])
+    d = nm.geodesic_distance(a, b)
+    # Around the gap's corners at about (4, 1.75) and (4.5, 1.75), within the grid's precision.
+    corner_a, corner_b = np.array([3.75, 1.75]), np.array([4.75, 1.75])
+    expected = np.linalg.norm(corner_a - a) + 1.0 + np.linalg.norm(b - corner_b)
+    assert d == pytest.approx(expected, rel=0.03)
+    assert d > np.linalg.norm(b - a) + 0.5
+    path = nm.shortest_path(a, b)
+    assert np.allclose(path[0], a) and np.allclose(path[-1], b)
+    assert all(nm.line_of_sight(p, q) for p, q in zip(path[:-1], path[1:]))
+
+
+def test_distance_field_agrees_with_geodesic_within_grid_error():
+    nm = corridor_map()
+    goal = np.array([6.5, 3.5])
+    field = nm.distance_field(goal)
+    for start in ([1.0, 1.0], [2.0, 3.5], [7.5, 0.5]):
+        g = nm.geodesic_distance(start, goal)
+        assert nm.distance_from_field(field, start) == pytest.approx(g, rel=0.03, abs=0.08)
+    assert np.isinf(nm.distance_from_field(field, [-5.0, -5.0]))
+
+
+def test_off_map_points_are_errors():
+    nm = corridor_map()
+    with pytest.raises(ValueError, match="not on the navigable map"):
+        nm.shortest_path([0.05, 0.05], [3.0, 2.0])
+    with pytest.raises(ValueError, match="goal"):
+        nm.distance_field([100.0, 0.0])
+    assert nm.geodesic_distance([0.05, 0.05], [3.0, 2.0]) == float("inf")
+
+
+def test_unreachable_goal():
+    free = np.zeros((40, 100), bool)
+    free[:, :40] = True
+    free[:, 60:] = True
+    nm = NavMap(free, (0, 0), 0.05, 0.25)
+    assert nm.geodesic_distance([1.0, 1.0], [4.0, 1.0]) == float("inf")
+    with pytest.raises(ValueError, match="not reachable"):
+        nm.shortest_path([1.0, 1.0], [4.0, 1.0])
+
+
+def test_sampling_is_deterministic_and_navigable():
+    nm = corridor_map()
+    a = [nm.sample_navigable(np.random.default_rng(7)) for _ in range(3)]
+    b = [nm.sample_navigable(np.random.default_rng(7)) for _ in range(3)]
+    assert np.array_equal(a, b)
+    pts = np.array([nm.sample_navigable(np.random.default_rng(s)) for s in range(50)])
+    assert nm.is_navigable(pts).all()
+
+
+def test_save_load_round_trip(tmp_path):
+    nm = corridor_map()
+    nm.save(tmp_path / "nav.npz")
+    back = NavMap.load(tmp_path / "nav.npz")
+    assert np.array_equal(back.free, nm.free) and np.array_equal(back.navigable, nm.navigable)
+    assert np.array_equal(back.origin, nm.origin) and back.resolution == nm.resolution
+
+
+def test_bad_arrays():
+    with pytest.raises(ValueError, match="2-D"):
+        NavMap(np.zeros(5, bool), (0, 0), 0.05, 0.25)
+    with pytest.raises(ValueError, match="resolution"):
+        NavMap(np.zeros((5, 5), bool), (0, 0), 0.0, 0.25)
