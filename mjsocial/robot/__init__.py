@@ -1,0 +1,42 @@
+"""The physical robot: MJCF model, actions, odometry.
+
+- `add_robot(spec, base, name)` attaches the differential-drive (or idealised planar) robot to a scene
+  `mujoco.MjSpec`; `Robot.from_model(model, name)` reads and writes its pose, twist and wheel angles.
+- `discrete_twist` / `continuous_twist` turn actions into a robot-frame twist (v [m/s], omega [rad/s])
+  held for one control step; `Robot.set_twist` sends it to the actuators.
+- `Odometry` is the pose estimate behind the GPS+compass sensor (ground truth, or wheel dead reckoning
+  with optional `OdometryNoise`).
+"""
+
+from mjsocial.robot.actions import (
+    FORWARD_SPEED,
+    NUM_DISCRETE_ACTIONS,
+    OMEGA_MAX,
+    TURN_RATE,
+    V_MAX,
+    DiscreteAction,
+    check_twist,
+    continuous_twist,
+    discrete_twist,
+)
+from mjsocial.robot.model import (
+    ASSET_DIR,
+    BASES,
+    COLLISION_BIT_HUMAN,
+    COLLISION_BIT_SCENE,
+    Robot,
+    add_robot,
+    camera_fovy_deg,
+    configure_physics,
+    robot_xml_path,
+    wheel_speeds,
+)
+from mjsocial.robot.odometry import MODES as ODOMETRY_MODES
+from mjsocial.robot.odometry import Odometry, OdometryNoise, integrate_unicycle
+
+__all__ = [
+    "ASSET_DIR", "BASES", "COLLISION_BIT_HUMAN", "COLLISION_BIT_SCENE", "DiscreteAction", "FORWARD_SPEED",
+    "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot", "TURN_RATE",
+    "V_MAX", "add_robot", "camera_fovy_deg", "check_twist", "configure_physics", "continuous_twist",
+    "discrete_twist", "integrate_unicycle", "robot_xml_path", "wheel_speeds",
+]

@@ -1,0 +1,71 @@
+<!--
+  mjsocial differential-drive robot (base="diffdrive").
+
+  Frames: the body "base" has its origin on the floor below the chassis centre when the robot rests on
+  its wheels; robot x forward, y left, z up. Units: metres, kilograms, seconds, radians (fovy: degrees).
+
+  Moves only through its two wheels and contact physics (free joint). Loaded by
+  mjsocial.robot.add_robot(), which attaches it under a name prefix ("robot/" by default) and documents
+  the collision bits (contype/conaffinity):
+    chassis, mast, head  contype=1 conaffinity=3  (collide with the scene, bit 1, and with humans, bit 2)
+    wheels, casters      contype=1 conaffinity=1  (collide with the floor and the scene only)
+  All geoms are in group 2 (GROUP_ROBOT), hidden from the robot's own depth camera.
+
+  Calibration (tests/robot): 29 kg, centre of mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m,
+  track 0.3 m, friction 1; velocity servos kv = 20 N m s with a 7 N m torque limit (about 4 m/s^2: more
+  makes the wheels spin out as the load shifts onto a caster). The frictionless casters sit 2 mm above
+  the floor (the robot rests on its wheels and tips onto a caster when it brakes or accelerates).
+
+  Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
+  fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set
+  fovy = 2 * atan(tan(hfov / 2) * H / W) (see mjsocial.robot.model.camera_fovy_deg).
+-->
+<mujoco model="mjsocial_diffdrive">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.01" integrator="implicitfast" cone="elliptic" impratio="10"/>
+
+  <default>
+    <default class="robot">
+      <geom group="2" contype="1" conaffinity="3" friction="0.6 0.005 0.0001"/>
+      <default class="wheel">
+        <geom type="sphere" size="0.1" mass="1.5" contype="1" conaffinity="1"
+              friction="1.0 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
+        <joint type="hinge" axis="0 1 0" damping="0" armature="0.02"/>
+      </default>
+      <default class="caster">
+        <!-- frictionless point support: priority makes its condim=1 / zero friction win in every pair -->
+        <geom type="sphere" size="0.03" contype="1" conaffinity="1" condim="1" priority="1"
+              friction="0 0 0" mass="0" rgba="0.6 0.6 0.6 1"/>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>
+    <body name="base" childclass="robot">
+      <freejoint name="free"/>
+      <!-- 26 kg chassis + 2 x 1.5 kg wheels = 29 kg; centre of mass low, on the wheel axis -->
+      <inertial pos="0 0 0.1" mass="26" diaginertia="0.5 0.5 0.81"/>
+      <geom name="chassis" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
+      <geom name="mast" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
+      <geom name="head" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
+      <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
+      <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
+      <site name="centre" pos="0 0 0.3" size="0.02" group="2"/>
+      <camera name="depth" pos="0 0 1.25" xyaxes="0 -1 0 0 0 1" fovy="90"/>
+      <body name="left_wheel" pos="0 0.15 0.1">
+        <joint name="left_wheel" class="wheel"/>
+        <geom name="left_wheel" class="wheel"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.15 0.1">
+        <joint name="right_wheel" class="wheel"/>
+        <geom name="right_wheel" class="wheel"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <!-- ctrl: wheel angular velocity [rad/s]; positive rolls the robot forward -->
+    <velocity name="left_wheel" joint="left_wheel" kv="20" ctrlrange="-15 15" forcerange="-7 7"/>
+    <velocity name="right_wheel" joint="right_wheel" kv="20" ctrlrange="-15 15" forcerange="-7 7"/>
+  </actuator>
+</mujoco>

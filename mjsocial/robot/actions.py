@@ -1,0 +1,99 @@
+"""Robot actions: discrete habitat-style moves and continuous (v, omega) twists.
+
+Both kinds become a robot-frame twist ``(v [m/s] forward, omega [rad/s] counter-clockwise)`` that is held
+for one control step (``CONTROL_DT`` = 0.25 s) and turned into wheel angular velocities by unicycle
+inverse kinematics (`mjsocial.robot.model.wheel_speeds`, applied by `Robot.set_twist`).
+
+Discrete (habitat PointNav order):
+
+====  ==============  ==============================================  ==========================
+ id   name            twist held for CONTROL_DT                       nominal motion
+====  ==============  ==============================================  ==========================
+ 0    STOP            (0, 0)                                          brakes to rest
+ 1    MOVE_FORWARD    (FORWARD_STEP / CONTROL_DT, 0) = (1 m/s, 0)     0.25 m forward
+ 2    TURN_LEFT       (0, +TURN_ANGLE / CONTROL_DT) = (0, 0.698)      10 deg CCW
+ 3    TURN_RIGHT      (0, -TURN_ANGLE / CONTROL_DT)                   10 deg CW
+====  ==============  ==============================================  ==========================
+
+The robot has inertia: from rest, it reaches the commanded twist within a fraction of the step and brakes
+as quickly when the next command asks, so a FORWARD step followed by STOP moves 0.25 m and a run of
+FORWARD steps moves 0.25 m per step (calibration in ``tests/robot``); at the end of a single FORWARD step
+from rest the robot has covered only part of it (it is still moving).
+
+Continuous: an array of shape (2,), ``(v, omega)`` with ``|v| <= V_MAX`` and ``|omega| <= OMEGA_MAX``
+(both signs allowed: reversing and turning either way).
+
+Bad input (NaN or inf, out of range, wrong shape or type, unknown discrete id) raises ValueError naming
+the value; nothing is clamped.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import numbers
+
+import numpy as np
+
+from mjsocial.constants import CONTROL_DT, FORWARD_STEP, TURN_ANGLE_DEG
+
+V_MAX = 1.0                  # m/s, bound on |v| of a continuous action (= the FORWARD speed)
+OMEGA_MAX = 1.5              # rad/s, bound on |omega| of a continuous action (~86 deg/s)
+
+FORWARD_SPEED = FORWARD_STEP / CONTROL_DT                    # m/s, twist of MOVE_FORWARD
+TURN_RATE = math.radians(TURN_ANGLE_DEG) / CONTROL_DT        # rad/s, twist of TURN_LEFT / TURN_RIGHT
+
+
+class DiscreteAction(enum.IntEnum):
+    """Discrete action ids, in habitat PointNav order."""
+
+    STOP = 0
+    MOVE_FORWARD = 1
+    TURN_LEFT = 2
+    TURN_RIGHT = 3
+
+
+NUM_DISCRETE_ACTIONS = len(DiscreteAction)
+
+_DISCRETE_TWISTS = {
+    DiscreteAction.STOP: (0.0, 0.0),
+    DiscreteAction.MOVE_FORWARD: (FORWARD_SPEED, 0.0),
+    DiscreteAction.TURN_LEFT: (0.0, TURN_RATE),
+    DiscreteAction.TURN_RIGHT: (0.0, -TURN_RATE),
+}
+
+
+def discrete_twist(action) -> tuple[float, float]:
+    """The twist ``(v [m/s], omega [rad/s])`` of discrete action id ``action`` (int 0..3)."""
+    a = action
+    if isinstance(a, np.ndarray):
+        if a.shape not in ((), (1,)):
+            raise ValueError(f"discrete action must be a single integer id, got an array of shape {a.shape}: {a!r}")
+        a = a.reshape(()).item()
+    if isinstance(a, (bool, np.bool_)) or not isinstance(a, numbers.Integral):
+        raise ValueError(f"discrete action must be an integer id in 0..{NUM_DISCRETE_ACTIONS - 1}, got {action!r}")
+    if not 0 <= int(a) < NUM_DISCRETE_ACTIONS:
+        names = ", ".join(f"{m.value} {m.name}" for m in DiscreteAction)
+        raise ValueError(f"unknown discrete action {action!r}; valid ids: {names}")
+    return _DISCRETE_TWISTS[DiscreteAction(int(a))]
+
+
+def continuous_twist(action) -> tuple[float, float]:
+    """Validate a continuous action ``(v [m/s], omega [rad/s])`` of shape (2,) and return it as floats."""
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"continuous action must be numbers (v, omega), got {action!r}") from exc
+    if arr.shape != (2,):
+        raise ValueError(f"continuous action must have shape (2,) = (v, omega), got shape {arr.shape}: {action!r}")
+    v, omega = float(arr[0]), float(arr[1])
+    check_twist(v, omega)
+    return v, omega
+
+
+def check_twist(v: float, omega: float) -> None:
+    """Raise ValueError unless ``v`` [m/s] and ``omega`` [rad/s] are finite and within the bounds."""
+    if not math.isfinite(v) or abs(v) > V_MAX:
+        raise ValueError(f"linear velocity v must be finite with |v| <= {V_MAX} m/s, got {v!r}")
+    if not math.isfinite(omega) or abs(omega) > OMEGA_MAX:
+        raise ValueError(f"angular velocity omega must be finite with |omega| <= {OMEGA_MAX} rad/s, got {omega!r}")
