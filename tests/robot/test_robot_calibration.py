@@ -1,0 +1,110 @@
+"""Physical calibration: discrete steps land on target, arcs follow the unicycle, walls and people stop it.
+
+Tolerances from the issue: FORWARD 0.25 m +- 10 %, TURN 10 deg +- 10 %, a 10 s arc within 10 cm of the ideal
+unicycle. A step's displacement is measured from rest to rest (the step, then STOP until the robot is still):
+at the end of one FORWARD step from rest the robot is still moving and has covered ~0.16 m.
+"""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjsocial.constants import CONTROL_DT, FORWARD_STEP, ROBOT_RADIUS, TURN_ANGLE_DEG
+from mjsocial.robot import BASES, OMEGA_MAX, V_MAX, DiscreteAction
+from robot_world import act, flat_world, reset, step, yaw_diff
+
+A = DiscreteAction
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_forward_step(base):
+    model, data, robot = flat_world(base)
+    p0 = robot.pose(data)
+    act(model, data, robot, A.MOVE_FORWARD)
+    act(model, data, robot, A.STOP, 3)
+    dx, dy, dyaw = robot.pose(data) - p0
+    assert dx == pytest.approx(FORWARD_STEP, rel=0.10)
+    assert abs(dy) < 1e-3 and abs(dyaw) < 1e-3
+    assert robot.velocity(data) == pytest.approx([0, 0, 0], abs=1e-3)
+    # a run of FORWARD steps: 0.25 m per step once moving, 4 steps + STOP = 1 m
+    reset(model, data, robot)
+    xs = []
+    for _ in range(4):
+        act(model, data, robot, A.MOVE_FORWARD)
+        xs.append(robot.pose(data)[0])
+    act(model, data, robot, A.STOP, 3)
+    assert np.diff(xs) == pytest.approx(FORWARD_STEP, rel=0.02)
+    assert robot.pose(data)[0] - p0[0] == pytest.approx(4 * FORWARD_STEP, rel=0.05)
+
+
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("action, sign", [(A.TURN_LEFT, 1), (A.TURN_RIGHT, -1)])
+def test_turn_step(base, action, sign):
+    model, data, robot = flat_world(base)
+    p0 = robot.pose(data)
+    act(model, data, robot, action)
+    act(model, data, robot, A.STOP, 3)
+    p1 = robot.pose(data)
+    assert math.degrees(yaw_diff(p1[2], p0[2])) == pytest.approx(sign * TURN_ANGLE_DEG, rel=0.10)
+    assert np.linalg.norm(p1[:2] - p0[:2]) < 5e-3                 # turns in place
+    for _ in range(9):                                            # 9 more turns: 100 deg in all
+        act(model, data, robot, action)
+    act(model, data, robot, A.STOP, 3)
+    assert math.degrees(yaw_diff(robot.pose(data)[2], p0[2])) == pytest.approx(sign * 10 * TURN_ANGLE_DEG, rel=0.03)
+
+
+def _ideal(pose0, v, omega, t):
+    x, y, yaw = pose0
+    if abs(omega) < 1e-12:
+        return np.array([x + v * t * math.cos(yaw), y + v * t * math.sin(yaw), yaw])
+    yaw_t = yaw + omega * t
+    return np.array([x + v / omega * (math.sin(yaw_t) - math.sin(yaw)),
+                     y - v / omega * (math.cos(yaw_t) - math.cos(yaw)), yaw_t])
+
+
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("v, omega", [(V_MAX, 0.0), (0.5, 0.3), (V_MAX, -OMEGA_MAX), (-0.5, 0.8)])
+def test_arc_tracks_unicycle(base, v, omega):
+    """After one control step to reach the commanded twist, 10 s of a constant (v, omega) stays within
+    10 cm (and 3 deg) of the ideal unicycle started from the same pose."""
+    model, data, robot = flat_world(base)
+    robot.set_twist(data, v, omega)
+    step(model, data, CONTROL_DT)
+    pose0 = robot.pose(data)
+    worst = 0.0
+    for k in range(1, 41):
+        step(model, data, CONTROL_DT)
+        ideal = _ideal(pose0, v, omega, k * CONTROL_DT)
+        worst = max(worst, float(np.linalg.norm(robot.pose(data)[:2] - ideal[:2])))
+    assert worst < 0.10
+    assert abs(math.degrees(yaw_diff(robot.pose(data)[2], ideal[2]))) < 3.0
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_full_speed_into_wall_stops(base):
+    wall_x = 2.0
+    model, data, robot = flat_world(base, wall_x=wall_x)
+    robot.set_twist(data, V_MAX, 0.0)
+    front = []
+    for _ in range(600):                                          # 6 s, pushing on the wall for ~4 s
+        mujoco.mj_step(model, data)
+        front.append(robot.pose(data)[0] + ROBOT_RADIUS)
+    assert max(front) < wall_x + 0.02                             # never through: < 2 cm penetration
+    assert front[-1] > wall_x - 0.05                              # it did reach the wall
+    assert abs(robot.velocity(data)[0]) < 0.05
+    assert abs(robot.pose(data)[1]) < 0.05 and abs(robot.pose(data)[2]) < 0.05
+
+
+def test_person_stops_robot_with_contact():
+    """A (mocap) person in the way stops the robot; MuJoCo reports the chassis-human contact."""
+    model, data, robot = flat_world("diffdrive", human_xy=(1.5, 0.0))
+    human = model.geom("human").id
+    robot.set_twist(data, V_MAX, 0.0)
+    touched = False
+    for _ in range(400):
+        mujoco.mj_step(model, data)
+        touched |= any(human in (c.geom1, c.geom2) for c in data.contact[:data.ncon])
+    assert touched
+    assert robot.pose(data)[0] < 1.5 - 0.3 - ROBOT_RADIUS + 0.05   # not through the person

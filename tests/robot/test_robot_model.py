@@ -1,0 +1,141 @@
+"""The robot MJCF, add_robot and the Robot accessor: names, masses, camera, collision bits, pose I/O."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjsocial.constants import CAMERA_HEIGHT, GROUP_ROBOT, PHYSICS_DT, ROBOT_RADIUS
+from mjsocial.robot import BASES, Robot, add_robot, camera_fovy_deg
+from robot_world import flat_world, step
+
+GEOM = mujoco.mjtObj.mjOBJ_GEOM
+
+
+def _robot_geoms(model):
+    return [i for i in range(model.ngeom) if model.geom(i).name.startswith("robot/")]
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_names_masses_and_options(base):
+    model, data, robot = flat_world(base)
+    assert robot.base == base
+    assert robot.camera_name == "robot/depth" and robot.site_name == "robot/centre"
+    for name in robot.joint_names:
+        assert model.joint(name).id >= 0
+    for name in robot.actuator_names:
+        assert model.actuator(name).id >= 0
+    assert 20.0 <= model.body_subtreemass[robot.body_id] <= 40.0
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert model.opt.timestep == PHYSICS_DT
+    chassis = model.geom("robot/chassis")
+    assert chassis.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and chassis.size[0] == ROBOT_RADIUS
+    assert all(model.geom_group[i] == GROUP_ROBOT for i in _robot_geoms(model))
+    assert robot.wheel_radius == pytest.approx(0.1) and robot.wheel_track == pytest.approx(0.3)
+
+
+def test_diffdrive_wheels_are_spheres_on_hinges_with_velocity_actuators():
+    model, _, robot = flat_world("diffdrive")
+    for side in ("left", "right"):
+        assert model.geom(f"robot/{side}_wheel").type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
+        assert model.joint(f"robot/{side}_wheel").type[0] == mujoco.mjtJoint.mjJNT_HINGE
+        act = model.actuator(f"robot/{side}_wheel")
+        assert act.biastype[0] == mujoco.mjtBias.mjBIAS_AFFINE and act.biasprm[2] < 0   # velocity servo
+    assert model.joint("robot/free").type[0] == mujoco.mjtJoint.mjJNT_FREE
+
+
+def test_bases_share_chassis_and_camera():
+    a, _, _ = flat_world("diffdrive")
+    b, _, _ = flat_world("planar")
+    for geom in ("robot/chassis", "robot/mast", "robot/head"):
+        for field in ("type", "size", "pos", "contype", "conaffinity", "group"):
+            assert np.array_equal(getattr(a.geom(geom), field), getattr(b.geom(geom), field)), (geom, field)
+    for field in ("pos", "quat", "fovy"):
+        assert np.allclose(getattr(a.camera("robot/depth"), field), getattr(b.camera("robot/depth"), field))
+    assert np.allclose(a.site("robot/centre").pos, b.site("robot/centre").pos)
+
+
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("yaw", [0.0, math.pi / 2, -2.5])
+def test_camera_height_and_direction(base, yaw):
+    model, data, robot = flat_world(base)
+    robot.set_pose(data, 1.0, -2.0, yaw)
+    mujoco.mj_forward(model, data)
+    step(model, data, 0.5)
+    cam = robot.camera_id
+    assert data.cam_xpos[cam][2] == pytest.approx(CAMERA_HEIGHT, abs=2e-3)
+    assert data.cam_xpos[cam][:2] == pytest.approx(robot.pose(data)[:2], abs=1e-3)
+    look = -data.cam_xmat[cam].reshape(3, 3)[:, 2]          # MuJoCo cameras look along their -z
+    up = data.cam_xmat[cam].reshape(3, 3)[:, 1]
+    assert look == pytest.approx([math.cos(yaw), math.sin(yaw), 0.0], abs=2e-3)
+    assert up == pytest.approx([0.0, 0.0, 1.0], abs=2e-3)
+    assert model.cam_fovy[cam] == pytest.approx(90.0)
+
+
+def test_camera_fovy_for_non_square_images():
+    assert camera_fovy_deg(256, 256) == pytest.approx(90.0)
+    fovy = camera_fovy_deg(320, 240)
+    assert math.degrees(2 * math.atan(math.tan(math.radians(fovy) / 2) * 320 / 240)) == pytest.approx(90.0)
+    with pytest.raises(ValueError, match="width=0"):
+        camera_fovy_deg(0, 10)
+
+
+def test_unknown_base_and_bad_names():
+    spec = mujoco.MjSpec()
+    with pytest.raises(ValueError, match="'tracked'.*diffdrive, planar"):
+        add_robot(spec, "tracked")
+    with pytest.raises(ValueError, match="'a/b'"):
+        add_robot(spec, name="a/b")
+    add_robot(spec)
+    with pytest.raises(ValueError, match="already has a robot named 'robot'"):
+        add_robot(spec)
+    add_robot(spec, "planar", name="twin")             # two robots side by side compile
+    model = spec.compile()
+    assert Robot.from_model(model, "twin").base == "planar"
+    with pytest.raises(ValueError, match="'ghost/base'"):
+        Robot.from_model(model, "ghost")
+
+
+def test_collision_bits_human_touches_robot_not_scene():
+    """A human capsule (contype 2, conaffinity 0) overlapping the robot makes a contact with the chassis;
+    the same capsule standing on the floor and in the wall makes none."""
+    model, data, robot = flat_world("diffdrive", wall_x=0.45, human_xy=(0.5, 0.0))
+    mujoco.mj_resetData(model, data)                   # the settling steps pushed the robot away
+    robot.set_pose(data, 0.0, 0.0, 0.0)
+    mujoco.mj_forward(model, data)
+    human = model.geom("human").id
+    pairs = {frozenset((int(c.geom1), int(c.geom2))) for c in data.contact[:data.ncon]}
+    touching = {model.geom(g).name for p in pairs if human in p for g in p if g != human}
+    assert touching == {"robot/chassis"}
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_pose_roundtrip_and_rest(base):
+    model, data, robot = flat_world(base)
+    robot.set_pose(data, 2.0, -1.0, 3.0)
+    mujoco.mj_forward(model, data)
+    assert robot.pose(data) == pytest.approx([2.0, -1.0, 3.0])
+    step(model, data, 2.0)                              # at rest: stays put
+    assert robot.pose(data) == pytest.approx([2.0, -1.0, 3.0], abs=1e-3)
+    assert robot.velocity(data) == pytest.approx([0, 0, 0], abs=1e-3)
+    if base == "diffdrive":                             # resting on both wheels
+        touching = {model.geom(int(g)).name for c in data.contact[:data.ncon] for g in (c.geom1, c.geom2)}
+        assert {"robot/left_wheel", "robot/right_wheel", "floor"} <= touching
+    robot.set_pose(data, 0.0, 0.0, 4.0)                 # yaw read back wrapped to (-pi, pi]
+    assert robot.pose(data)[2] == pytest.approx(4.0 - 2 * math.pi)
+    with pytest.raises(ValueError, match="yaw must be finite, got nan"):
+        robot.set_pose(data, 0.0, 0.0, float("nan"))
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_velocity_is_in_robot_frame(base):
+    model, data, robot = flat_world(base)
+    robot.set_pose(data, 0.0, 0.0, math.pi / 2)         # facing world +y
+    mujoco.mj_forward(model, data)
+    robot.set_twist(data, 0.5, 0.0)
+    step(model, data, 1.0)
+    v, lateral, yaw_rate = robot.velocity(data)
+    assert v == pytest.approx(0.5, abs=0.01) and lateral == pytest.approx(0.0, abs=0.01)
+    assert yaw_rate == pytest.approx(0.0, abs=0.01)
+    assert robot.pose(data)[1] > 0.3
