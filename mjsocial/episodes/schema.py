@@ -1,0 +1,439 @@
+"""Episode files in the Social-HM3D schema: habitat-lab's PointNav-v1 dataset with people, as Falcon reads it.
+
+A split lives in a directory (Falcon: ``data/datasets/pointnav/social-hm3d``)::
+
+    {directory}/{split}/{split}.json.gz            {"episodes": [...]}, empty when per-scene files exist
+    {directory}/{split}/content/{scene}.json.gz    {"episodes": [...]} of one scene
+
+One episode, in Habitat's frame (Y up, metres, radians)::
+
+    {"episode_id": "...", "scene_id": "...",
+     "start_position": [x, y, z],
+     "start_rotation": [qx, qy, qz, qw],               # a yaw about +Y; habitat-sim agents face -Z at identity
+     "goals": [{"position": [x, y, z], "radius": r}],  # exactly one goal; radius may be null
+     "info": {"geodesic_distance": d,                  # m
+              "human_num": n,                          # absent = 0 people
+              "human_{i}_waypoint_0_position": [x, y, z],    # person i's start, i = 0..n-1
+              "human_{i}_waypoint_0_rotation": theta,        # person i's start heading (see below)
+              "human_{i}_waypoint_{k}_position": [x, y, z],  # k = 1..K (K >= 2), walked to in order
+              ...},                                    # other info fields are carried through
+     ...}                                              # as are other top-level fields (shortest_paths, ...)
+
+Where the names come from: habitat-lab's ``PointNavDatasetV1`` (``{split}.json.gz`` + ``content/{scene}
+.json.gz``, ``NavigationEpisode`` / ``NavigationGoal`` fields, ``info["geodesic_distance"]`` from its
+PointNav generator) and Falcon's ``MultiAgentPointNavTask.reset`` (``human_num``,
+``human_{i}_waypoint_0_position`` / ``_rotation`` as the start of agent i+1) and
+``OracleNavRandCoordAction_Obstacle.reset`` (``human_{i}_waypoint_{k}_position``, k = 1, 2, as the goals).
+
+Frames. Habitat (x, y, z) is MuJoCo (x, -z, y). ``start_rotation`` is a unit quaternion [x, y, z, w]
+about Habitat's +Y by theta; a habitat-sim agent faces -Z at identity, so it then faces
+(-sin theta, 0, -cos theta) in Habitat, which is (-sin theta, cos theta) in MuJoCo: MuJoCo yaw
+psi = theta + pi/2 (yaw 0, facing +x, is the quaternion [0, -sin(pi/4), 0, cos(pi/4)]).
+``human_{i}_waypoint_0_rotation`` is an articulated agent's ``base_rot``: theta about +Y with the agent's
++X forward, so it faces (cos theta, 0, -sin theta) in Habitat, (cos theta, sin theta) in MuJoCo: psi = theta.
+
+Files are written deterministically (sorted keys, gzip mtime 0, no file name in the gzip header): the same
+episodes give byte-identical files. Any problem in a file raises `EpisodeFormatError` naming the file, the
+episode and the field.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+import re
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mjsocial.asset.cache import atomic_write_bytes
+from mjsocial.asset.navmap import NavMap
+from mjsocial.episodes.episode import Episode, HumanSpec
+
+CONTENT_SCENES_PATH = "{data_path}/content/{scene}.json.gz"  # habitat-lab's default, the only one read
+DEFAULT_SCENE_PATH_PREFIX = "data/scene_datasets/"            # habitat-lab strips it from scene ids
+MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply")
+FLOOR_TOLERANCE = 0.5         # m, a position this far above or below the floor is on another storey
+MAX_TILT = 1e-3               # rad, a start_rotation may tilt the up axis this much (round-off)
+
+_TOP_LEVEL_FIELDS = ("episode_id", "scene_id", "start_position", "start_rotation", "goals", "info")
+
+
+class EpisodeFormatError(ValueError):
+    """An episode file or episode that cannot be used; the message names the file, the episode and the field."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Frames
+def to_habitat(position) -> np.ndarray:
+    """(..., 3) MuJoCo world x, y, z (Z up, m) -> Habitat x, y, z (Y up, m)."""
+    p = np.asarray(position, dtype=np.float64)
+    return np.stack([p[..., 0], p[..., 2], -p[..., 1]], axis=-1)
+
+
+def from_habitat(position) -> np.ndarray:
+    """(..., 3) Habitat x, y, z (Y up, m) -> MuJoCo world x, y, z (Z up, m)."""
+    p = np.asarray(position, dtype=np.float64)
+    return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
+
+
+def _quaternion(yaw: float) -> list[float]:
+    theta = yaw - math.pi / 2
+    return [0.0, math.sin(theta / 2), 0.0, math.cos(theta / 2)]
+
+
+def _yaw(rotation: Sequence[float]) -> float:
+    return math.remainder(2.0 * math.atan2(rotation[1], rotation[3]) + math.pi / 2, 2.0 * math.pi)
+
+
+def yaw_to_rotation(yaw: float) -> list[float]:
+    """MuJoCo yaw (rad about +z, 0 = facing +x) -> Habitat ``start_rotation`` [x, y, z, w].
+
+    The quaternion returned reads back (`rotation_to_yaw`) to a yaw that gives this same quaternion, so that
+    rewriting a file this module wrote is byte-identical despite round-off (it settles in at most a few
+    steps; the loop bound only guards against a cycle, where the result is still within an ulp).
+    """
+    q = _quaternion(yaw)
+    for _ in range(8):
+        again = _quaternion(_yaw(q))
+        if again == q:
+            break
+        q = again
+    return q
+
+
+def rotation_to_yaw(rotation: Sequence[float]) -> float:
+    """Habitat ``start_rotation`` [x, y, z, w] (a yaw about +Y) -> MuJoCo yaw in [-pi, pi] (rad about +z).
+
+    Raises ValueError if it is not a unit quaternion or it tilts the up axis by more than `MAX_TILT`.
+    """
+    x, y, z, w = (float(v) for v in rotation)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not abs(norm - 1.0) <= 1e-3:
+        raise ValueError(f"not a unit quaternion [x, y, z, w] (norm {norm:.6g})")
+    if not 2.0 * math.hypot(x, z) / norm <= MAX_TILT:
+        raise ValueError(f"not a rotation about +Y only: it tilts the up axis by "
+                         f"{math.degrees(2.0 * math.hypot(x, z) / norm):.3g} deg")
+    return _yaw([x, y, z, w])
+
+
+def scene_name(scene_id: str) -> str:
+    """The scene's short name, as habitat-lab names content files.
+
+    ``"hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb"`` -> ``"TEEsavR23oF"``; ``"apartment_3"`` -> itself.
+    """
+    return Path(scene_id).name.split(".")[0]
+
+
+def resolve_scene(scene_id: str, scenes_dir: str | Path) -> Path:
+    """Where the scene of ``scene_id`` is: a scene asset directory or a mesh file.
+
+    Tried in order: ``scenes_dir/<scene_name>/scene.json`` (a built `SceneAsset`; its directory is returned),
+    then, for a mesh scene id (``.glb/.gltf/.obj/.ply``, e.g. Social-HM3D's
+    ``hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb``), ``scenes_dir/<scene_id>`` with habitat-lab's
+    ``data/scene_datasets/`` prefix removed. Raises FileNotFoundError naming the scene id and what was tried.
+    """
+    scenes_dir = Path(scenes_dir)
+    candidates = [scenes_dir / scene_name(scene_id) / "scene.json"]
+    relative = scene_id.removeprefix(DEFAULT_SCENE_PATH_PREFIX)
+    if Path(relative).suffix.lower() in MESH_SUFFIXES:
+        candidates.append(scenes_dir / relative)
+    for path in candidates:
+        if path.is_file():
+            return path.parent if path.name == "scene.json" else path
+    raise FileNotFoundError(f"scene {scene_id!r} not found in scenes directory {scenes_dir}; tried "
+                            + ", ".join(str(p) for p in candidates))
+
+
+# --------------------------------------------------------------------------------------------------
+# Reading
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+class _Fields:
+    """Reads the fields of one episode, raising errors that name the file, the episode and the field."""
+
+    def __init__(self, source, index: int, raw: dict):
+        self.source, self.raw = source, raw
+        eid = raw.get("episode_id")
+        self.where = f"{source}: episode {eid!r} (#{index})" if isinstance(eid, str) else f"{source}: episode #{index}"
+
+    def error(self, field: str, problem: str) -> EpisodeFormatError:
+        return EpisodeFormatError(f"{self.where}: field '{field}': {problem}")
+
+    def get(self, mapping: dict, key: str, field: str):
+        if key not in mapping:
+            raise self.error(field, "missing")
+        return mapping[key]
+
+    def string(self, field: str) -> str:
+        value = self.get(self.raw, field, field)
+        if not isinstance(value, str) or not value:
+            raise self.error(field, f"expected a non-empty string, got {_short(value)}")
+        return value
+
+    def number(self, value, field: str) -> float:
+        if not _is_number(value):
+            raise self.error(field, f"expected a number, got {_short(value)}")
+        if not math.isfinite(value):
+            raise self.error(field, f"not finite: {value!r}")
+        return float(value)
+
+    def position(self, value, field: str) -> np.ndarray:
+        """A Habitat-frame [x, y, z] list -> MuJoCo (3,) metres."""
+        if not isinstance(value, list) or len(value) != 3 or not all(_is_number(v) for v in value):
+            raise self.error(field, f"expected [x, y, z], 3 numbers in metres (Habitat frame), got {_short(value)}")
+        if not all(math.isfinite(v) for v in value):
+            raise self.error(field, f"not finite: {value!r}")
+        return from_habitat(value)
+
+    def yaw(self, field: str) -> float:
+        value = self.get(self.raw, field, field)
+        if not isinstance(value, list) or len(value) != 4 or not all(_is_number(v) for v in value):
+            raise self.error(field, f"expected a quaternion [x, y, z, w], got {_short(value)}")
+        if not all(math.isfinite(v) for v in value):
+            raise self.error(field, f"not finite: {value!r}")
+        try:
+            return rotation_to_yaw(value)
+        except ValueError as e:
+            raise self.error(field, f"{e}: {value!r}") from None
+
+
+def _parse_goal(fields: _Fields) -> tuple[np.ndarray, float | None]:
+    goals = fields.get(fields.raw, "goals", "goals")
+    if not isinstance(goals, list) or len(goals) != 1:
+        raise fields.error("goals", f"expected a list of exactly one goal, got {_short(goals)}")
+    goal = goals[0]
+    if not isinstance(goal, dict):
+        raise fields.error("goals[0]", f"expected an object with position and radius, got {_short(goal)}")
+    unknown = sorted(set(goal) - {"position", "radius"})
+    if unknown:
+        raise fields.error(f"goals[0].{unknown[0]}", "unknown goal field (a PointNav goal has position and radius)")
+    position = fields.position(fields.get(goal, "position", "goals[0].position"), "goals[0].position")
+    radius = goal.get("radius")
+    if radius is not None:
+        radius = fields.number(radius, "goals[0].radius")
+        if radius < 0:
+            raise fields.error("goals[0].radius", f"negative: {radius!r}")
+    return position, radius
+
+
+def _parse_humans(fields: _Fields, info: dict) -> list[HumanSpec]:
+    """Pops the people's fields from ``info`` (a copy of the file's info) and returns them."""
+    num = info.pop("human_num", 0)
+    if not isinstance(num, int) or isinstance(num, bool) or num < 0:
+        raise fields.error("info.human_num", f"expected an integer >= 0, got {_short(num)}")
+    humans = []
+    for i in range(num):
+        key = f"human_{i}_waypoint_0_position"
+        start = fields.position(fields.get(info, key, f"info.{key}"), f"info.{key}")
+        info.pop(key)
+        key = f"human_{i}_waypoint_0_rotation"
+        yaw = fields.number(fields.get(info, key, f"info.{key}"), f"info.{key}")  # base_rot: psi = theta
+        info.pop(key)
+        waypoints, k = [], 1
+        while f"human_{i}_waypoint_{k}_position" in info:
+            key = f"human_{i}_waypoint_{k}_position"
+            waypoints.append(fields.position(info.pop(key), f"info.{key}"))
+            k += 1
+        if len(waypoints) < 2:
+            raise fields.error(f"info.human_{i}_waypoint_{k}_position",
+                               "missing (each person needs waypoints 1 and 2 at least)")
+        stray = sorted(key for key in info if re.fullmatch(rf"human_{i}_waypoint_\d+_position", key))
+        if stray:
+            raise fields.error(f"info.{stray[0]}", f"waypoints must be numbered 1..K without gaps, "
+                                                   f"but human_{i}_waypoint_{k}_position is missing")
+        humans.append(HumanSpec(start_position=start, start_yaw=yaw, waypoints=np.stack(waypoints)))
+    return humans
+
+
+def _parse_episode(raw, index: int, source) -> Episode:
+    if not isinstance(raw, dict):
+        raise EpisodeFormatError(f"{source}: episode #{index}: expected an object, got {_short(raw)}")
+    fields = _Fields(source, index, raw)
+    episode_id = fields.string("episode_id")
+    scene_id = fields.string("scene_id")
+    start = fields.position(fields.get(raw, "start_position", "start_position"), "start_position")
+    yaw = fields.yaw("start_rotation")
+    goal, radius = _parse_goal(fields)
+    info = fields.get(raw, "info", "info")
+    if not isinstance(info, dict):
+        raise fields.error("info", f"expected an object, got {_short(info)}")
+    info = dict(info)
+    geodesic = fields.number(fields.get(info, "geodesic_distance", "info.geodesic_distance"),
+                             "info.geodesic_distance")
+    info.pop("geodesic_distance")
+    if geodesic < 0:
+        raise fields.error("info.geodesic_distance", f"negative: {geodesic!r}")
+    humans = _parse_humans(fields, info)
+    extra = {k: v for k, v in raw.items() if k not in _TOP_LEVEL_FIELDS}
+    return Episode(episode_id=episode_id, scene_id=scene_id, start_position=start, start_yaw=yaw,
+                   goal_position=goal, goal_radius=radius, geodesic_distance=geodesic, humans=humans,
+                   info=info, extra=extra)
+
+
+def _load_document(path: Path) -> dict:
+    try:
+        text = gzip.decompress(path.read_bytes()).decode("utf-8")
+    except (OSError, EOFError, zlib.error) as e:  # gzip.BadGzipFile is an OSError
+        raise EpisodeFormatError(f"{path}: not a readable gzip file ({e})") from None
+    except UnicodeDecodeError as e:
+        raise EpisodeFormatError(f"{path}: not UTF-8 text ({e})") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise EpisodeFormatError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("episodes"), list):
+        raise EpisodeFormatError(f"{path}: field 'episodes': expected an object with a list 'episodes', "
+                                 f"got {_short(doc)}")
+    return doc
+
+
+def read_episode_file(path: str | Path) -> list[Episode]:
+    """The episodes of one ``.json.gz`` file, converted to the MuJoCo frame."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such episode file")
+    doc = _load_document(path)
+    return [_parse_episode(raw, i, path) for i, raw in enumerate(doc["episodes"])]
+
+
+def read_split(directory: str | Path, split: str) -> list[Episode]:
+    """All episodes of a split: those of ``{split}/{split}.json.gz``, then each ``content/*.json.gz`` in
+    file-name order."""
+    split_dir = Path(directory) / split
+    top = split_dir / f"{split}.json.gz"
+    if not top.is_file():
+        raise FileNotFoundError(f"{top}: no such episode file (split {split!r} of {directory})")
+    doc = _load_document(top)
+    content_path = doc.get("content_scenes_path", CONTENT_SCENES_PATH)
+    if content_path != CONTENT_SCENES_PATH:
+        raise EpisodeFormatError(f"{top}: field 'content_scenes_path': only {CONTENT_SCENES_PATH!r} is "
+                                 f"supported, got {_short(content_path)}")
+    episodes = [_parse_episode(raw, i, top) for i, raw in enumerate(doc["episodes"])]
+    for path in sorted((split_dir / "content").glob("*.json.gz")):
+        episodes.extend(read_episode_file(path))
+    return episodes
+
+
+# --------------------------------------------------------------------------------------------------
+# Writing
+def _generated_info_keys(episode: Episode) -> list[str]:
+    """``info`` keys of ``episode.info`` that the writer would overwrite or the reader would consume."""
+    taken = []
+    for key in episode.info:
+        m = re.fullmatch(r"human_(\d+)_waypoint_(\d+)_(position|rotation)", key)
+        if key in ("geodesic_distance", "human_num") or (
+                m and int(m[1]) < episode.num_humans and (m[3] == "position" or m[2] == "0")):
+            taken.append(key)
+    return taken
+
+
+def episode_to_json(episode: Episode) -> dict:
+    """One episode as the JSON object of the Social-HM3D schema (Habitat frame)."""
+    taken = _generated_info_keys(episode) + sorted(set(episode.extra) & set(_TOP_LEVEL_FIELDS))
+    if taken:
+        raise ValueError(f"episode {episode.episode_id!r}: info/extra field {taken[0]!r} is written from the "
+                         f"episode's own fields; remove it")
+    info = dict(episode.info)
+    info["geodesic_distance"] = episode.geodesic_distance
+    info["human_num"] = episode.num_humans
+    for i, human in enumerate(episode.humans):
+        info[f"human_{i}_waypoint_0_position"] = to_habitat(human.start_position).tolist()
+        info[f"human_{i}_waypoint_0_rotation"] = human.start_yaw  # base_rot: theta = psi
+        for k, waypoint in enumerate(human.waypoints, start=1):
+            info[f"human_{i}_waypoint_{k}_position"] = to_habitat(waypoint).tolist()
+    return {
+        **episode.extra,
+        "episode_id": episode.episode_id,
+        "scene_id": episode.scene_id,
+        "start_position": to_habitat(episode.start_position).tolist(),
+        "start_rotation": yaw_to_rotation(episode.start_yaw),
+        "goals": [{"position": to_habitat(episode.goal_position).tolist(), "radius": episode.goal_radius}],
+        "info": info,
+    }
+
+
+def write_episode_file(path: str | Path, episodes: Iterable[Episode]) -> Path:
+    """Write ``{"episodes": [...]}`` to ``path`` (gzip JSON, deterministic bytes, atomic)."""
+    path = Path(path)
+    text = json.dumps({"episodes": [episode_to_json(e) for e in episodes]}, sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
+    atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
+    return path
+
+
+def write_split(directory: str | Path, split: str, episodes_by_scene: Mapping[str, Sequence[Episode]]) -> Path:
+    """Write a split: an empty ``{split}/{split}.json.gz`` and one ``content/{scene}.json.gz`` per scene.
+
+    ``episodes_by_scene`` maps a content file name (habitat-lab uses `scene_name`) to its episodes.
+    Raises FileExistsError if ``content/`` already holds files of other scenes (`read_split` would mix
+    them in). Returns the split directory.
+    """
+    split_dir = Path(directory) / split
+    content = split_dir / "content"
+    for scene in episodes_by_scene:
+        if not scene or "/" in scene or "\\" in scene or scene.startswith("."):
+            raise ValueError(f"scene name {scene!r} cannot be a content file name")
+    stale = sorted(p.name for p in content.glob("*.json.gz") if p.name[:-len(".json.gz")] not in episodes_by_scene)
+    if stale:
+        raise FileExistsError(f"{content}: holds episode files of other scenes ({', '.join(stale)}); "
+                              f"write the split to an empty directory or remove them")
+    write_episode_file(split_dir / f"{split}.json.gz", [])
+    for scene in sorted(episodes_by_scene):
+        write_episode_file(content / f"{scene}.json.gz", episodes_by_scene[scene])
+    return split_dir
+
+
+# --------------------------------------------------------------------------------------------------
+# Validation against a scene
+def _describe(position: np.ndarray) -> str:
+    habitat = np.round(to_habitat(position), 3).tolist()
+    return f"{np.round(position, 3).tolist()} m (MuJoCo x, y, z) = {habitat} (Habitat x, y, z)"
+
+
+def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height: float, source,
+                      floor_tolerance: float = FLOOR_TOLERANCE) -> None:
+    """Check that episodes fit their scene; raise `EpisodeFormatError` at the first that does not.
+
+    Every start, goal, human start and human waypoint must lie within ``floor_tolerance`` m of
+    ``floor_height`` (m, MuJoCo z) and on ``navmap``'s navigable cells; the goal must be reachable from the
+    start, and each person's waypoints from that person's start. ``source`` (a file or a name) starts the
+    message, followed by the episode and the field as the file spells it.
+    """
+    for index, episode in enumerate(episodes):
+        where = f"{source}: episode {episode.episode_id!r} (#{index})"
+        points = [("start_position", episode.start_position), ("goals[0].position", episode.goal_position)]
+        for i, human in enumerate(episode.humans):
+            points.append((f"info.human_{i}_waypoint_0_position", human.start_position))
+            points += [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)]
+        for field, p in points:
+            if not abs(p[2] - floor_height) <= floor_tolerance:
+                raise EpisodeFormatError(
+                    f"{where}: field '{field}': {_describe(p)} is {p[2] - floor_height:+.3f} m off the floor "
+                    f"height {floor_height:.3f} m (tolerance {floor_tolerance} m): another storey?")
+            if not navmap.is_navigable(p[:2]):
+                i, j = navmap.world_to_cell(p[:2])
+                why = "blocked" if 0 <= i < navmap.shape[0] and 0 <= j < navmap.shape[1] else "outside the map"
+                raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not on the navigable "
+                                         f"map ({why})")
+        groups = [(episode.start_position, [("goals[0].position", episode.goal_position)], "the start")]
+        for i, human in enumerate(episode.humans):
+            groups.append((human.start_position,
+                           [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)],
+                           f"human {i}'s start"))
+        for origin, targets, origin_name in groups:
+            component = navmap.component(origin[:2])
+            for field, p in targets:
+                if navmap.component(p[:2]) != component:
+                    raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not reachable from "
+                                             f"{origin_name} {_describe(origin)}")

@@ -1,0 +1,260 @@
+"""Social-HM3D episode files: round trips, the Y-up frame, and an error for each kind of bad input."""
+
+import copy
+import gzip
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mjsocial.episodes import (
+    Episode,
+    EpisodeFormatError,
+    HumanSpec,
+    from_habitat,
+    read_episode_file,
+    read_split,
+    resolve_scene,
+    rotation_to_yaw,
+    sample_episodes,
+    to_habitat,
+    validate_episodes,
+    write_episode_file,
+    write_split,
+    yaw_to_rotation,
+)
+
+
+def _angle_diff(a, b):
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+def _raw_episode():
+    """One episode as a Social-HM3D file holds it (Habitat frame), on the `two_rooms` map at floor 0."""
+    return {
+        "episode_id": "7",
+        "scene_id": "hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb",
+        "start_position": [1.0, 0.0, -1.0],
+        "start_rotation": [0.0, 0.0, 0.0, 1.0],
+        "goals": [{"position": [6.0, 0.0, -2.0], "radius": 0.2}],
+        "shortest_paths": None,
+        "info": {
+            "geodesic_distance": 5.2,
+            "human_num": 1,
+            "human_0_waypoint_0_position": [2.0, 0.0, -3.0],
+            "human_0_waypoint_0_rotation": 0.5,
+            "human_0_waypoint_1_position": [6.0, 0.0, -3.0],
+            "human_0_waypoint_2_position": [3.0, 0.0, -1.0],
+            "difficulty": "easy",
+        },
+    }
+
+
+def _write_raw(path, episodes):
+    path.write_bytes(gzip.compress(json.dumps({"episodes": episodes}).encode()))
+    return path
+
+
+# ------------------------------------------------------------------------------------------------
+# Frames
+def test_positions_map_y_up_to_z_up():
+    np.testing.assert_array_equal(to_habitat([1.0, 2.0, 3.0]), [1.0, 3.0, -2.0])
+    np.testing.assert_array_equal(from_habitat([1.0, 3.0, -2.0]), [1.0, 2.0, 3.0])
+    p = np.random.default_rng(0).normal(size=(10, 3))
+    np.testing.assert_array_equal(from_habitat(to_habitat(p)), p)
+
+
+def _habitat_agent_forward(q):
+    """Habitat's -Z (a habitat-sim agent's forward) rotated by the quaternion [x, y, z, w], as MuJoCo x, y."""
+    x, y, z, w = q
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return from_habitat(rot @ [0.0, 0.0, -1.0])
+
+
+def test_yaw_maps_to_habitat_start_rotation():
+    # Yaw 0 faces MuJoCo +x = Habitat +x: a habitat-sim agent (facing -Z) turned by -90 deg about +Y.
+    np.testing.assert_allclose(yaw_to_rotation(0.0), [0.0, -math.sin(math.pi / 4), 0.0, math.cos(math.pi / 4)])
+    # Identity faces Habitat -Z = MuJoCo +y: yaw pi/2.
+    assert _angle_diff(rotation_to_yaw([0.0, 0.0, 0.0, 1.0]), math.pi / 2) < 1e-12
+    for yaw in np.random.default_rng(1).uniform(-math.pi, math.pi, 20):
+        forward = _habitat_agent_forward(yaw_to_rotation(yaw))
+        np.testing.assert_allclose(forward, [math.cos(yaw), math.sin(yaw), 0.0], atol=1e-12)
+
+
+def test_yaw_round_trip_at_random_yaws():
+    for yaw in np.random.default_rng(2).uniform(-3 * math.pi, 3 * math.pi, 2000):
+        q = yaw_to_rotation(yaw)
+        back = rotation_to_yaw(q)
+        assert -math.pi <= back <= math.pi and _angle_diff(back, yaw) < 1e-12
+        assert yaw_to_rotation(back) == q  # a read yaw writes the same quaternion
+
+
+# ------------------------------------------------------------------------------------------------
+# Round trips
+def test_read_social_hm3d_episode(tmp_path):
+    [ep] = read_episode_file(_write_raw(tmp_path / "s.json.gz", [_raw_episode()]))
+    np.testing.assert_array_equal(ep.start_position, [1.0, 1.0, 0.0])
+    np.testing.assert_array_equal(ep.goal_position, [6.0, 2.0, 0.0])
+    assert _angle_diff(ep.start_yaw, math.pi / 2) < 1e-12 and ep.goal_radius == 0.2
+    assert ep.geodesic_distance == 5.2 and ep.num_humans == 1
+    human = ep.humans[0]
+    np.testing.assert_array_equal(human.start_position, [2.0, 3.0, 0.0])
+    np.testing.assert_array_equal(human.waypoints, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])
+    assert human.start_yaw == 0.5
+    assert ep.info == {"difficulty": "easy"} and ep.extra == {"shortest_paths": None}
+
+
+def test_split_round_trip_is_equal_and_byte_identical(tmp_path, two_rooms):
+    episodes = sample_episodes(two_rooms, "two_rooms", "medium", 5, seed=3, floor_height=0.0)
+    episodes[0].info["note"] = {"kept": [1, 2]}
+    episodes[1].extra["shortest_paths"] = None
+    write_split(tmp_path / "a", "val", {"two_rooms": episodes})
+    read = read_split(tmp_path / "a", "val")
+    assert len(read) == len(episodes)
+    for a, b in zip(episodes, read):
+        assert _angle_diff(a.start_yaw, b.start_yaw) < 1e-12
+        b_same_yaw = copy.copy(b)
+        b_same_yaw.start_yaw = a.start_yaw
+        assert a == b_same_yaw
+    write_split(tmp_path / "b", "val", {"two_rooms": read})
+    for name in ("val/val.json.gz", "val/content/two_rooms.json.gz"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    assert read_split(tmp_path / "b", "val") == read
+    with gzip.open(tmp_path / "a/val/val.json.gz") as f:
+        assert json.load(f) == {"episodes": []}
+
+
+def test_plain_pointnav_episode_has_no_people(tmp_path):
+    raw = _raw_episode()
+    raw["info"] = {"geodesic_distance": 5.2}
+    [ep] = read_episode_file(_write_raw(tmp_path / "p.json.gz", [raw]))
+    assert ep.humans == [] and ep.info == {}
+
+
+def test_writer_refuses_info_it_would_overwrite(tmp_path):
+    ep = read_episode_file(_write_raw(tmp_path / "s.json.gz", [_raw_episode()]))[0]
+    ep.info["human_0_waypoint_3_position"] = [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="human_0_waypoint_3_position"):
+        write_episode_file(tmp_path / "out.json.gz", [ep])
+
+
+def test_write_split_refuses_other_scenes_files(tmp_path, two_rooms):
+    episodes = sample_episodes(two_rooms, "two_rooms", "small", 1, seed=0, floor_height=0.0)
+    write_split(tmp_path, "train", {"old_scene": episodes})
+    with pytest.raises(FileExistsError, match="old_scene.json.gz"):
+        write_split(tmp_path, "train", {"two_rooms": episodes})
+
+
+# ------------------------------------------------------------------------------------------------
+# Bad files: each error names the file, the episode and the field
+def _edit(fn):
+    raw = _raw_episode()
+    fn(raw)
+    return raw
+
+
+BAD_EPISODES = {
+    "missing goals": (_edit(lambda r: r.pop("goals")), "goals", "missing"),
+    "2-element start": (_edit(lambda r: r.update(start_position=[1.0, 0.0])), "start_position", "[x, y, z]"),
+    "NaN goal": (_edit(lambda r: r["goals"][0].update(position=[float("nan"), 0.0, 0.0])),
+                 "goals[0].position", "not finite"),
+    "tilted rotation": (_edit(lambda r: r.update(start_rotation=[0.3, 0.0, 0.0, 0.954])), "start_rotation", "tilts"),
+    "not unit rotation": (_edit(lambda r: r.update(start_rotation=[0.0, 0.0, 0.0, 2.0])), "start_rotation", "unit"),
+    "missing geodesic": (_edit(lambda r: r["info"].pop("geodesic_distance")), "info.geodesic_distance", "missing"),
+    "human_num text": (_edit(lambda r: r["info"].update(human_num="1")), "info.human_num", "integer"),
+    "missing human rotation": (_edit(lambda r: r["info"].pop("human_0_waypoint_0_rotation")),
+                               "info.human_0_waypoint_0_rotation", "missing"),
+    "one waypoint": (_edit(lambda r: r["info"].pop("human_0_waypoint_2_position")),
+                     "info.human_0_waypoint_2_position", "missing"),
+    "waypoint gap": (_edit(lambda r: r["info"].update(human_0_waypoint_4_position=[0.0, 0.0, 0.0])),
+                     "info.human_0_waypoint_4_position", "without gaps"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_EPISODES))
+def test_bad_episode_names_file_episode_and_field(tmp_path, case):
+    raw, field, problem = BAD_EPISODES[case]
+    path = _write_raw(tmp_path / "bad.json.gz", [_raw_episode(), raw])
+    with pytest.raises(EpisodeFormatError) as e:
+        read_episode_file(path)
+    message = str(e.value)
+    assert str(path) in message and "episode '7' (#1)" in message
+    assert f"field '{field}'" in message and problem in message
+
+
+def test_episode_without_id_is_named_by_index(tmp_path):
+    path = _write_raw(tmp_path / "bad.json.gz", [_edit(lambda r: r.pop("episode_id"))])
+    with pytest.raises(EpisodeFormatError, match=r"bad.json.gz: episode #0: field 'episode_id': missing"):
+        read_episode_file(path)
+
+
+def test_truncated_gzip_and_bad_json(tmp_path):
+    good = gzip.compress(json.dumps({"episodes": [_raw_episode()]}).encode())
+    (tmp_path / "cut.json.gz").write_bytes(good[: len(good) // 2])
+    with pytest.raises(EpisodeFormatError, match=r"cut.json.gz: not a readable gzip file"):
+        read_episode_file(tmp_path / "cut.json.gz")
+    (tmp_path / "text.json.gz").write_bytes(gzip.compress(b'{"episodes": [}'))
+    with pytest.raises(EpisodeFormatError, match=r"text.json.gz: not valid JSON"):
+        read_episode_file(tmp_path / "text.json.gz")
+    (tmp_path / "list.json.gz").write_bytes(gzip.compress(b"[]"))
+    with pytest.raises(EpisodeFormatError, match=r"list.json.gz: field 'episodes'"):
+        read_episode_file(tmp_path / "list.json.gz")
+    with pytest.raises(FileNotFoundError, match=r"val.json.gz"):
+        read_split(tmp_path, "val")
+
+
+# ------------------------------------------------------------------------------------------------
+# Validation against the scene
+def _episode(**changes):
+    base = dict(episode_id="e0", scene_id="two_rooms", start_position=[1.0, 1.0, 0.0], start_yaw=0.0,
+                goal_position=[6.0, 2.0, 0.0], goal_radius=0.2, geodesic_distance=5.2,
+                humans=[HumanSpec([2.0, 3.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])])
+    base.update(changes)
+    return Episode(**base)
+
+
+def test_valid_episode_passes(two_rooms):
+    validate_episodes([_episode()], two_rooms, 0.0, "val.json.gz")
+
+
+def test_off_map_waypoint_names_source_episode_field_and_both_frames(two_rooms):
+    bad = _episode(humans=[HumanSpec([2.0, 3.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [4.1, 1.0, 0.0]])])  # in the wall
+    with pytest.raises(EpisodeFormatError) as e:
+        validate_episodes([_episode(), bad], two_rooms, 0.0, "content/two_rooms.json.gz")
+    message = str(e.value)
+    assert message.startswith("content/two_rooms.json.gz: episode 'e0' (#1): field 'info.human_0_waypoint_2_position'")
+    assert "[4.1, 1.0, 0.0] m (MuJoCo x, y, z) = [4.1, 0.0, -1.0] (Habitat x, y, z)" in message
+    assert "not on the navigable map (blocked)" in message
+    with pytest.raises(EpisodeFormatError, match=r"field 'goals\[0\].position'.*outside the map"):
+        validate_episodes([_episode(goal_position=[20.0, 2.0, 0.0])], two_rooms, 0.0, "x")
+
+
+def test_position_on_another_storey_is_refused(two_rooms):
+    with pytest.raises(EpisodeFormatError, match=r"field 'start_position'.*\+2.000 m off the floor"):
+        validate_episodes([_episode(start_position=[1.0, 1.0, 2.0])], two_rooms, 0.0, "x")
+
+
+def test_goal_on_another_component_is_refused(islands):
+    with pytest.raises(EpisodeFormatError, match=r"field 'goals\[0\].position'.*not reachable from the start"):
+        validate_episodes([_episode(goal_position=[8.0, 1.0, 0.0], humans=[])], islands, 0.0, "x")
+    stray = HumanSpec([2.0, 3.0, 0.0], 0.0, [[5.0, 3.0, 0.0], [8.0, 1.0, 0.0]])
+    with pytest.raises(EpisodeFormatError, match=r"'info.human_0_waypoint_2_position'.*not reachable from human 0"):
+        validate_episodes([_episode(goal_position=[5.0, 2.0, 0.0], humans=[stray])], islands, 0.0, "x")
+
+
+# ------------------------------------------------------------------------------------------------
+# Scenes
+def test_resolve_scene(tmp_path):
+    (tmp_path / "apartment_3").mkdir()
+    (tmp_path / "apartment_3" / "scene.json").write_text("{}")
+    mesh = tmp_path / "hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb"
+    mesh.parent.mkdir(parents=True)
+    mesh.write_bytes(b"")
+    assert resolve_scene("apartment_3", tmp_path) == tmp_path / "apartment_3"
+    assert resolve_scene("data/scene_datasets/hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb", tmp_path) == mesh
+    with pytest.raises(FileNotFoundError) as e:
+        resolve_scene("hm3d/val/00801-HaxA7YrQdEC/HaxA7YrQdEC.basis.glb", tmp_path)
+    assert "'hm3d/val/00801-HaxA7YrQdEC/HaxA7YrQdEC.basis.glb'" in str(e.value) and str(tmp_path) in str(e.value)
