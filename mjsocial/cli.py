@@ -26,7 +26,7 @@ def _scenes_build(args) -> int:
                              area_classes=tuple(args.area_classes), scan_like=args.scan_like,
                              episode_seed=args.seed)
     rows = dataset.build_split(args.out, spec, AssetParams(), cache_dir=args.cache_dir, workers=args.workers,
-                               mesh_files=args.mesh or ())
+                               mesh_files=args.mesh or (), up_axis=args.up_axis)
     print(dataset.format_table(rows))
     print(f"\nwrote {len(rows)} scene(s) and {args.episodes_per_scene * len(rows)} episode(s) to {args.out}")
     return 0
@@ -52,6 +52,8 @@ def _add_scenes(sub) -> None:
                    choices=("small", "medium", "large"), help="cycled through scene by scene")
     b.add_argument("--scan-like", action="store_true", help="subdivide, add noise and holes, like a scan")
     b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
+    b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),
+                   help="up axis of --mesh files (auto: y for glTF, z otherwise)")
     b.add_argument("--seed", type=int, default=0, help="episode sampling seed")
     b.add_argument("--workers", type=int, default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "

@@ -53,8 +53,10 @@ def scene_name(split: str, index: int, area_class: str) -> str:
 
 
 def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams = AssetParams(),
-                cache_dir: str | Path | None = None, workers: int = 2, mesh_files=()) -> list[dict]:
-    """Build ``spec``'s scenes (or the given mesh files), save the assets and write the episodes.
+                cache_dir: str | Path | None = None, workers: int = 2, mesh_files=(),
+                up_axis: str = "auto") -> list[dict]:
+    """Build ``spec``'s scenes (or the given mesh files, read with ``up_axis``), save the assets and
+    write the episodes.
 
     Returns one summary row per scene (see `scene_summary`).
     """
@@ -68,7 +70,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     sources = []
     if mesh_files:
         for path in mesh_files:
-            sources.append(lambda p=path: load_mesh_file(p))
+            sources.append(lambda p=path: load_mesh_file(p, up_axis=up_axis))
     else:
         for i in range(spec.num_scenes):
             area = spec.area_classes[i % len(spec.area_classes)]
