@@ -1,0 +1,100 @@
+"""Aggregate per-episode metrics: means, percentile-bootstrap confidence intervals, Total from the means.
+
+The bootstrap resamples whole episodes with a seeded ``numpy.random.Generator``, so the same episodes and
+seed give the same intervals. A metric that is undefined for some episodes (None, e.g. time to collision
+in an episode without contact) is averaged over the episodes where it is defined, in the data and in each
+resample; its ``n`` says how many those are.
+
+Total follows the seed paper: 0.4 SR + 0.3 SPL + 0.3 PSC computed from the averaged metrics, and its
+interval from the same formula applied to each resample's averages.
+"""
+
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from mjsocial.metrics.episode import TOTAL_WEIGHTS, total_score
+
+NUM_RESAMPLES = 2000
+CONFIDENCE = 0.95
+
+
+def _metric_table(episodes: Sequence[Mapping[str, float | int | None]]) -> dict[str, np.ndarray]:
+    """{metric: (num_episodes,) float array, NaN where the episode's value is None}, validated."""
+    if not episodes:
+        raise ValueError("aggregate needs at least one episode, got none")
+    names = [name for name in episodes[0] if name != "total"]
+    table = {}
+    for name in names:
+        column = np.empty(len(episodes))
+        for i, episode in enumerate(episodes):
+            if set(episode) != set(episodes[0]):
+                raise ValueError(f"episode {i} has metrics {sorted(episode)}, episode 0 has {sorted(episodes[0])}")
+            value = episode[name]
+            if value is not None and not np.isfinite(value):
+                raise ValueError(f"metric {name!r} of episode {i} must be finite or None, got {value!r}")
+            column[i] = np.nan if value is None else value
+        table[name] = column
+    for name in TOTAL_WEIGHTS:
+        if name not in table or np.isnan(table[name]).any():
+            raise ValueError(f"Total needs metric {name!r} defined for every episode")
+    return table
+
+
+def _resample_means(values: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """(num_resamples,) means of ``values`` over each row of ``indices``, skipping undefined (NaN)
+    entries; resamples holding no defined entry are dropped."""
+    defined = ~np.isnan(values)
+    counts = defined[indices].sum(axis=1)
+    sums = np.where(defined, values, 0.0)[indices].sum(axis=1)
+    keep = counts > 0
+    return sums[keep] / counts[keep]
+
+
+def _summary(mean: float | None, resampled: np.ndarray, n: int, confidence: float) -> dict:
+    if mean is None:
+        return {"mean": None, "ci_low": None, "ci_high": None, "n": n}
+    tail = 50.0 * (1.0 - confidence)
+    low, high = np.percentile(resampled, [tail, 100.0 - tail])
+    return {"mean": float(mean), "ci_low": float(low), "ci_high": float(high), "n": n}
+
+
+def aggregate(
+    episodes: Sequence[Mapping[str, float | int | None]],
+    *,
+    num_resamples: int = NUM_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    seed: int = 0,
+) -> dict:
+    """Summarise the per-episode metric dicts of `episode_metrics`.
+
+    Args:
+      episodes: one metric dict per episode, all with the same keys (including success, spl and psc).
+      num_resamples: bootstrap resamples.
+      confidence: coverage of the percentile interval, e.g. 0.95.
+      seed: seed of the bootstrap's ``numpy.random.Generator``.
+
+    Returns:
+      ``{"num_episodes", "num_resamples", "confidence", "seed", "metrics": {name: {"mean", "ci_low",
+      "ci_high", "n"}}}``, JSON-serialisable; ``metrics["total"]`` is computed from the means.
+    """
+    if num_resamples < 1:
+        raise ValueError(f"num_resamples must be >= 1, got {num_resamples!r}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence!r}")
+    table = _metric_table(episodes)
+    rng = np.random.default_rng(seed)
+    indices = rng.integers(0, len(episodes), size=(num_resamples, len(episodes)))
+
+    metrics, resampled = {}, {}
+    for name, values in table.items():
+        defined = ~np.isnan(values)
+        resampled[name] = _resample_means(values, indices)
+        mean = float(values[defined].mean()) if defined.any() else None
+        metrics[name] = _summary(mean, resampled[name], int(defined.sum()), confidence)
+
+    total = total_score(**{name: metrics[name]["mean"] for name in TOTAL_WEIGHTS})
+    total_resampled = total_score(**{name: resampled[name] for name in TOTAL_WEIGHTS})
+    metrics["total"] = _summary(total, total_resampled, len(episodes), confidence)
+    return {"num_episodes": len(episodes), "num_resamples": num_resamples, "confidence": confidence,
+            "seed": seed, "metrics": metrics}

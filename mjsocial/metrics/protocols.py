@@ -1,0 +1,73 @@
+"""Evaluation protocols: what counts as success and as personal-space compliance.
+
+Every results table names its protocol. Both protocols share the metric definitions in `episode.py`
+(SR, SPL, PSC, H-Coll, Total); they differ only in the numbers below.
+
+``robosense`` follows the seed paper's words (``reference/seed-paper.tex.txt``, "Evaluation Metrics"):
+"the agent reaches within 1.0 meter of the goal position" and "at least 0.5 meters separation from all
+humans". The paper does not mention STOP, so none is required: success is judged on the robot's Euclidean
+distance to the goal when the episode ends (by STOP, by the step limit, or by a collision).
+Note that the challenge's own README (github.com/robosense2025/track2, "Evaluation Metrics") gives the
+PSC threshold as 1.0 m "considering a 0.3m human radius and 0.25m robot radius", i.e. a centre distance
+whose surface gap is 0.45 m; the paper's 0.5 m is taken here as written, as a centre-to-centre distance.
+
+``falcon`` follows Falcon's code as evaluated (``falcon_hm3d.yaml`` -> ``socialnav_task_detail.yaml``):
+habitat-lab's ``Success`` (``habitat/tasks/nav/nav.py``) is 1 only if STOP was called and the geodesic
+``DistanceToGoal`` is below ``success_distance`` (default 0.2 m in ``default_structured_configs.py``, not
+overridden); Falcon's ``PersonalSpaceCompliance`` (``falcon/additional_metric.py``) marks a step
+non-compliant when any human's distance from the robot's base position is ``< 1.0`` m. Falcon measures that
+distance between centres along the navmesh (``use_geo_distance: true``, straight when no path exists);
+here it is whatever centre-to-centre distance the episode record holds.
+
+In both protocols a robot-human contact fails the episode (seed paper: "Collisions result in episode
+failure"; in Falcon the contact ends the episode).
+"""
+
+import dataclasses
+from typing import Literal, Mapping
+
+DistanceKind = Literal["euclidean", "geodesic"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Protocol:
+    """Success and compliance rules of one evaluation protocol.
+
+    Attributes:
+      name: the protocol's name, printed in every results table.
+      requires_stop: success needs the episode's last action to be STOP.
+      success_distance: m; success needs the robot's final distance to the goal to be below this.
+      success_distance_kind: which distance to the goal: straight line ("euclidean") or along the
+        navigability map ("geodesic"), both from the robot's centre to the goal point.
+      psc_threshold: m, centre-to-centre; a step is compliant if every human is at least this far away.
+    """
+
+    name: str
+    requires_stop: bool
+    success_distance: float
+    success_distance_kind: DistanceKind
+    psc_threshold: float
+
+    def __post_init__(self):
+        if self.success_distance_kind not in ("euclidean", "geodesic"):
+            raise ValueError(f"Protocol {self.name!r}: success_distance_kind must be 'euclidean' or 'geodesic', "
+                             f"got {self.success_distance_kind!r}")
+        for field in ("success_distance", "psc_threshold"):
+            if not getattr(self, field) > 0:
+                raise ValueError(f"Protocol {self.name!r}: {field} must be > 0 m, got {getattr(self, field)!r}")
+
+
+PROTOCOLS: Mapping[str, Protocol] = {
+    "robosense": Protocol(name="robosense", requires_stop=False, success_distance=1.0,
+                          success_distance_kind="euclidean", psc_threshold=0.5),
+    "falcon": Protocol(name="falcon", requires_stop=True, success_distance=0.2,
+                       success_distance_kind="geodesic", psc_threshold=1.0),
+}
+
+
+def get_protocol(name: str) -> Protocol:
+    """The protocol called ``name``; raises ValueError listing the valid names."""
+    try:
+        return PROTOCOLS[name]
+    except KeyError:
+        raise ValueError(f"unknown protocol {name!r}; valid protocols: {sorted(PROTOCOLS)}") from None

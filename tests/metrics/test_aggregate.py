@@ -1,0 +1,84 @@
+"""Aggregation: means, bootstrap intervals, Total from the means."""
+
+import numpy as np
+import pytest
+from metric_records import record_from_path, straight_line
+
+from mjsocial.metrics import aggregate, episode_metrics, get_protocol, total_score
+
+
+def _episodes(count=40, seed=1):
+    """``count`` random metric dicts shaped like episode_metrics' output."""
+    rng = np.random.default_rng(seed)
+    episodes = []
+    for _ in range(count):
+        success = float(rng.random() < 0.6)
+        collided = rng.random() < 0.3
+        episodes.append({
+            "success": success, "spl": success * rng.uniform(0.5, 1.0), "psc": rng.uniform(0.6, 1.0),
+            "human_collision": float(collided), "path_length": rng.uniform(3, 12),
+            "time_to_collision": rng.uniform(1, 100) if collided else None,
+        })
+        episodes[-1]["total"] = total_score(episodes[-1]["success"], episodes[-1]["spl"], episodes[-1]["psc"])
+    return episodes
+
+
+def test_means_and_intervals():
+    episodes = _episodes()
+    result = aggregate(episodes)
+    assert result["num_episodes"] == 40 and result["num_resamples"] == 2000 and result["confidence"] == 0.95
+    for name in ("success", "spl", "psc", "human_collision", "path_length"):
+        summary = result["metrics"][name]
+        assert summary["mean"] == pytest.approx(np.mean([e[name] for e in episodes]))
+        assert summary["ci_low"] < summary["mean"] < summary["ci_high"]
+        assert summary["n"] == 40
+
+
+def test_total_is_computed_from_the_means():
+    episodes = _episodes()
+    metrics = aggregate(episodes)["metrics"]
+    expected = 0.4 * metrics["success"]["mean"] + 0.3 * metrics["spl"]["mean"] + 0.3 * metrics["psc"]["mean"]
+    assert metrics["total"]["mean"] == pytest.approx(expected)
+    assert metrics["total"]["mean"] == pytest.approx(np.mean([e["total"] for e in episodes]))  # linear
+    assert metrics["total"]["ci_low"] < metrics["total"]["mean"] < metrics["total"]["ci_high"]
+
+
+def test_partially_defined_metric_averages_where_defined():
+    episodes = _episodes()
+    defined = [e["time_to_collision"] for e in episodes if e["time_to_collision"] is not None]
+    summary = aggregate(episodes)["metrics"]["time_to_collision"]
+    assert summary["n"] == len(defined)
+    assert summary["mean"] == pytest.approx(np.mean(defined))
+    assert summary["ci_low"] <= summary["mean"] <= summary["ci_high"]
+    never = [dict(e, time_to_collision=None) for e in episodes]
+    assert aggregate(never)["metrics"]["time_to_collision"] == {"mean": None, "ci_low": None, "ci_high": None,
+                                                                "n": 0}
+
+
+def test_deterministic_for_a_seed():
+    episodes = _episodes()
+    assert aggregate(episodes, seed=3) == aggregate(episodes, seed=3)
+    assert aggregate(episodes, seed=3)["metrics"]["spl"] != aggregate(episodes, seed=4)["metrics"]["spl"]
+
+
+def test_single_episode_interval_is_degenerate():
+    metrics = episode_metrics(record_from_path(straight_line()), get_protocol("robosense"))
+    result = aggregate([metrics])
+    for name, summary in result["metrics"].items():
+        if summary["mean"] is not None:
+            assert summary["ci_low"] == summary["mean"] == summary["ci_high"], name
+    assert result["metrics"]["total"]["mean"] == pytest.approx(1.0)
+
+
+def test_bad_input():
+    episodes = _episodes(count=3)
+    with pytest.raises(ValueError, match="at least one episode"):
+        aggregate([])
+    with pytest.raises(ValueError, match="'spl' of episode 1"):
+        aggregate([episodes[0], dict(episodes[1], spl=float("nan")), episodes[2]])
+    with pytest.raises(ValueError, match="episode 2 has metrics"):
+        aggregate([episodes[0], episodes[1], {"success": 1.0}])
+    with pytest.raises(ValueError, match="'psc'"):
+        aggregate([{k: v for k, v in e.items() if k != "psc"} for e in episodes])
+    with pytest.raises(ValueError, match="confidence"):
+        aggregate(episodes, confidence=95)
