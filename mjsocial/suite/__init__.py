@@ -1,0 +1,38 @@
+"""The mjsocial task suite, in the style of `dm_control.suite`.
+
+    from mjsocial import suite
+    env = suite.load("socialnav", "medium", task_kwargs={"split": "val", "seed": 0})
+    timestep = env.reset()
+
+Tasks (``ALL_TASKS``) come from `mjsocial.suite.socialnav.VARIANTS`: one per area class (``small``,
+``medium``, ``large``, ``all``), ``falcon`` (Falcon's settings: 256² depth pooled to 128², falcon protocol),
+continuous-action variants (``*_continuous``) and state-observation variants (``*_state``).
+``task_kwargs``: ``data_dir`` (a split directory; default the shipped ``assets/splits``), ``split``,
+``seed``, ``episode_ids``, ``shuffle``, and any `TaskConfig` field (e.g. ``humans=False``).
+``environment_kwargs`` go to `dm_control.rl.control.Environment`.
+"""
+
+from __future__ import annotations
+
+
+from mjsocial.suite import socialnav
+
+_DOMAINS = {"socialnav": socialnav}
+
+ALL_TASKS = tuple((domain, task) for domain, module in _DOMAINS.items() for task in module.SUITE)
+BENCHMARKING = tuple((d, t) for d, m in _DOMAINS.items() for t in m.SUITE.tagged("benchmarking"))
+
+
+def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=None, visualize_reward=False):
+    """Build a task's `dm_control.rl.control.Environment`; unknown names are a ValueError listing the valid ones."""
+    del visualize_reward  # accepted for dm_control.suite compatibility; the scene has its own colours
+    if domain_name not in _DOMAINS:
+        raise ValueError(f"unknown domain {domain_name!r}; mjsocial has {', '.join(_DOMAINS)}")
+    module = _DOMAINS[domain_name]
+    if task_name not in module.SUITE:
+        raise ValueError(f"unknown task {task_name!r} in domain {domain_name!r}; valid tasks: "
+                         f"{', '.join(module.SUITE)}")
+    kwargs = dict(task_kwargs or {})
+    if environment_kwargs is not None:
+        kwargs["environment_kwargs"] = environment_kwargs
+    return module.SUITE[task_name](**kwargs)

@@ -1,0 +1,361 @@
+"""Social navigation domain: a wheeled robot reaches a point goal among walking people.
+
+The robot sees only its egocentric depth camera and a GPS+compass goal vector (or, in state mode, the
+people around it); it acts with habitat's discrete actions or a continuous (v, omega) twist, one control
+step every `CONTROL_DT` = 0.25 s, for at most 500 steps. People walk their episode waypoints along
+geodesic paths and avoid each other, the walls and (if visible) the robot with ORCA; touching one ends the
+episode. Reward: Falcon's terms (`mjsocial.rewards`); metrics: the seed paper's, per protocol.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from dm_control.mujoco import Physics as _MjPhysics
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_control.utils import containers
+from dm_env import specs
+
+from mjsocial import constants, rewards
+from mjsocial.episodes import stable_hash
+from mjsocial.humans.crowd import Crowd, CrowdParams
+from mjsocial.metrics import get_protocol
+from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteAction, Odometry, OdometryNoise,
+                            continuous_twist, discrete_twist)
+from mjsocial.suite import observations
+from mjsocial.suite.recorder import EpisodeRecorder
+from mjsocial.suite.scenes import EpisodeSource, SceneModel
+
+SUITE = containers.TaggedTasks()
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Everything that defines a socialnav task variant. Printed into every results file."""
+
+    area_classes: tuple[str, ...] = constants.AREA_CLASSES
+    action: str = "discrete"              # "discrete" (STOP/FORWARD/LEFT/RIGHT) or "continuous" (v, omega)
+    observation: str = "depth"            # "depth" (egocentric camera) or "state" (people in the robot frame)
+    depth_size: int = 128                 # pixels, square depth image given to the policy
+    depth_pool: int = 1                   # render depth_size * depth_pool and average-pool (Falcon: 2)
+    lidar_beams: int = 0                  # > 0 adds a planar 360° lidar scan in state mode
+    human_sensor_range: float = 10.0      # m, people farther away are not in the state observation
+    protocol: str = "robosense"           # success and PSC definitions (mjsocial.metrics.PROTOCOLS)
+    reward: str = "falcon"                # reward preset (mjsocial.rewards.PRESETS)
+    humans: bool = True                   # False removes every person (for oracle / ablations)
+    robot_visible: bool = True            # whether people see the robot as an ORCA agent
+    base: str = "diffdrive"               # "diffdrive" (physical) or "planar" (idealised)
+    odometry: str = "ground_truth"        # GPS+compass source: "ground_truth" or "wheels"
+    odometry_noise: tuple[float, float] = (0.0, 0.0)  # (multiplicative, additive m) on wheel travel
+    max_steps: int = constants.MAX_EPISODE_STEPS
+    future_horizon: int = 4               # control steps of planned human motion in the privileged targets
+    max_humans: int = 6
+
+    def __post_init__(self):
+        for name, value, valid in (("action", self.action, ("discrete", "continuous")),
+                                   ("observation", self.observation, ("depth", "state")),
+                                   ("base", self.base, ("diffdrive", "planar")),
+                                   ("odometry", self.odometry, ("ground_truth", "wheels"))):
+            if value not in valid:
+                raise ValueError(f"TaskConfig.{name}: unknown value {value!r}; expected one of {valid}")
+        for c in self.area_classes:
+            if c not in constants.AREA_CLASSES:
+                raise ValueError(f"TaskConfig.area_classes: unknown class {c!r}; expected {constants.AREA_CLASSES}")
+        protocol = get_protocol(self.protocol)
+        if protocol.requires_stop and self.action == "continuous":
+            raise ValueError(f"protocol {self.protocol!r} needs a STOP action; continuous tasks have none "
+                             f"(use protocol='robosense')")
+        if self.reward not in rewards.PRESETS:
+            raise ValueError(f"TaskConfig.reward: unknown preset {self.reward!r}; expected one of "
+                             f"{sorted(rewards.PRESETS)}")
+
+
+# Task variants, one row each (name, tags, config); `load` builds any of them.
+VARIANTS = {
+    "small": (("benchmarking",), TaskConfig(area_classes=("small",))),
+    "medium": (("benchmarking",), TaskConfig(area_classes=("medium",))),
+    "large": (("benchmarking",), TaskConfig(area_classes=("large",))),
+    "all": (("benchmarking",), TaskConfig()),
+    "falcon": (("benchmarking", "falcon"), TaskConfig(depth_pool=2, protocol="falcon")),
+    "small_continuous": (("continuous",), TaskConfig(area_classes=("small",), action="continuous")),
+    "medium_continuous": (("continuous",), TaskConfig(area_classes=("medium",), action="continuous")),
+    "large_continuous": (("continuous",), TaskConfig(area_classes=("large",), action="continuous")),
+    "medium_state": (("state",), TaskConfig(area_classes=("medium",), observation="state", lidar_beams=180)),
+    "all_state": (("state",), TaskConfig(observation="state")),
+}
+
+
+def _make_factory(task_name: str):
+    def factory(data_dir=None, split="val", seed=None, episode_ids=None, shuffle=False,
+                environment_kwargs=None, **config_overrides):
+        config = dataclasses.replace(VARIANTS[task_name][1], **config_overrides)
+        source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
+        task = SocialNav(config, source, seed=seed, shuffle=shuffle)
+        physics = Physics.for_scene(task.first_scene_model())
+        env_kwargs = dict(time_limit=config.max_steps * constants.CONTROL_DT, control_timestep=constants.CONTROL_DT)
+        env_kwargs.update(environment_kwargs or {})
+        return control.Environment(physics, task, **env_kwargs)
+
+    factory.__name__ = task_name
+    factory.__doc__ = f"socialnav/{task_name}: {VARIANTS[task_name][1]}"
+    return factory
+
+
+for _name, (_tags, _config) in VARIANTS.items():
+    SUITE.add(*_tags)(_make_factory(_name))
+
+
+class Physics(_MjPhysics):
+    """dm_control Physics of one scene with the robot and people, stepped with mocap interpolation.
+
+    `step(n)` runs ``n`` MuJoCo steps; before each it moves every person to the next of the positions
+    queued with `queue_human_motion` (so people move smoothly at the physics rate), and after each it
+    records whether the robot touched a person or a static obstacle during the control step.
+    """
+
+    @classmethod
+    def for_scene(cls, scene: SceneModel) -> "Physics":
+        physics = cls.from_model(wrapper.MjModel(scene.model))
+        physics.bind(scene)
+        return physics
+
+    def bind(self, scene: SceneModel) -> None:
+        """Point the named accessors at ``scene``; reload the model if it is another scene's."""
+        if self.model.ptr is not scene.model:
+            self._reload_from_model(wrapper.MjModel(scene.model))  # dm_control's own reload path
+        self.scene = scene
+        self._human_path = None
+        self.human_contact = False
+        self.static_contact = False
+
+    # -- named accessors -------------------------------------------------------------------------------
+    def robot_pose(self) -> np.ndarray:
+        """(x, y, yaw): robot position in the world (m) and heading (rad)."""
+        return self.scene.robot.pose(self.data.ptr)
+
+    def robot_velocity(self) -> np.ndarray:
+        """(forward m/s, leftward m/s, yaw rate rad/s) in the robot frame."""
+        return self.scene.robot.velocity(self.data.ptr)
+
+    def robot_world_velocity(self) -> np.ndarray:
+        """(vx, vy) of the robot in the world frame, m/s."""
+        v, vl, _ = self.robot_velocity()
+        yaw = self.robot_pose()[2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([c * v - s * vl, s * v + c * vl])
+
+    def set_twist(self, v: float, omega: float) -> None:
+        self.scene.robot.set_twist(self.data.ptr, v, omega)
+
+    # -- stepping --------------------------------------------------------------------------------------
+    def queue_human_motion(self, positions: np.ndarray, yaws: np.ndarray) -> None:
+        """(n, N, 2) positions (m) and (n, N) yaws (rad) for the next ``n`` physics steps."""
+        self._human_path = (positions, yaws)
+
+    def step(self, nstep: int = 1) -> None:
+        data, model = self.data.ptr, self.model.ptr
+        self.human_contact = False
+        self.static_contact = False
+        scene = self.scene
+        with self.check_invalid_state():
+            for k in range(nstep):
+                if self._human_path is not None:
+                    positions, yaws = self._human_path
+                    k_path = min(k, len(positions) - 1)
+                    scene.humans.set_poses(data, positions[k_path], yaws[k_path], scene.asset.floor_height)
+                mujoco.mj_step(model, data)
+                if data.ncon:
+                    g1, g2 = data.contact.geom1, data.contact.geom2
+                    robot1, robot2 = scene.robot_geom[g1], scene.robot_geom[g2]
+                    self.human_contact |= bool(np.any((robot1 & scene.human_geom[g2]) | (robot2 & scene.human_geom[g1])))
+                    self.static_contact |= bool(np.any((robot1 & scene.static_geom[g2]) | (robot2 & scene.static_geom[g1])))
+        self._human_path = None
+
+
+class SocialNav(base.Task):
+    """Point-goal navigation among people; see the module docstring.
+
+    Args:
+      config: the task variant (`TaskConfig`).
+      source: the episodes and their scenes (`EpisodeSource`).
+      seed: seeds the per-episode generators (people's speeds and pauses, odometry noise) and the episode
+        order when ``shuffle``; the same seed gives the same observations bit for bit.
+      shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
+    """
+
+    def __init__(self, config: TaskConfig, source: EpisodeSource, seed=None, shuffle: bool = False):
+        super().__init__(random=np.random.RandomState(seed))
+        self.config = config
+        self.source = source
+        self.seed = 0 if seed is None else int(seed)
+        self.shuffle = shuffle
+        self.protocol = get_protocol(config.protocol)
+        self.reward_config = rewards.PRESETS[config.reward]
+        self._scene_models: dict[str, SceneModel] = {}
+        self._cameras = {}
+        self._next_index = 0
+        self.episode = None
+        self.reward_terms: dict[str, float] = {}
+        self.episode_metrics: dict | None = None
+
+    # -- scenes ---------------------------------------------------------------------------------------
+    def scene_model(self, scene_id: str) -> SceneModel:
+        if scene_id not in self._scene_models:
+            self._scene_models[scene_id] = SceneModel.build(
+                self.source.asset(scene_id), self.config.base, self.config.max_humans,
+                visual=self.config.observation == "depth")
+        return self._scene_models[scene_id]
+
+    def first_scene_model(self) -> SceneModel:
+        return self.scene_model(self.source.episodes[0].scene_id)
+
+    def _sensors(self, scene: SceneModel):
+        key = id(scene)
+        if key not in self._cameras:
+            from mjsocial.sensors import DepthCamera, PlanarLidar  # GL only where an image is needed
+
+            cfg = self.config
+            camera = (DepthCamera(scene.model, scene.robot.camera_name, cfg.depth_size, cfg.depth_size,
+                                  pool=cfg.depth_pool) if cfg.observation == "depth" else None)
+            lidar = (PlanarLidar(scene.model, body=scene.robot.body_name, n_beams=cfg.lidar_beams)
+                     if cfg.lidar_beams > 0 else None)
+            self._cameras[key] = (camera, lidar)
+        return self._cameras[key]
+
+    # -- dm_control Task API ---------------------------------------------------------------------------
+    def action_spec(self, physics):
+        if self.config.action == "discrete":
+            return specs.DiscreteArray(NUM_DISCRETE_ACTIONS, name="action")
+        return specs.BoundedArray((2,), np.float64, [-V_MAX, -OMEGA_MAX], [V_MAX, OMEGA_MAX], name="twist")
+
+    def observation_spec(self, physics):
+        cfg = self.config
+        spec = {"pointgoal_with_gps_compass": specs.Array((2,), np.float32, name="pointgoal_with_gps_compass")}
+        if cfg.observation == "depth":
+            spec["depth"] = specs.BoundedArray((cfg.depth_size, cfg.depth_size, 1), np.float32, 0.0, 1.0, name="depth")
+        else:
+            spec["robot_velocity"] = specs.Array((2,), np.float32, name="robot_velocity")
+            spec["humans"] = specs.Array((cfg.max_humans, 5), np.float32, name="humans")
+            spec["humans_mask"] = specs.BoundedArray((cfg.max_humans,), np.float32, 0.0, 1.0, name="humans_mask")
+            if cfg.lidar_beams > 0:
+                spec["lidar"] = specs.Array((cfg.lidar_beams,), np.float32, name="lidar")
+        return spec
+
+    def _pick_episode(self):
+        episodes = self.source.episodes
+        if self.shuffle:
+            return episodes[self.random.randint(len(episodes))]
+        episode = episodes[self._next_index % len(episodes)]
+        self._next_index += 1
+        return episode
+
+    def initialize_episode(self, physics):
+        ep = self.episode = self._pick_episode()
+        scene = self.scene_model(ep.scene_id)
+        physics.bind(scene)
+        rng = np.random.default_rng([self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)])
+        scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw)
+        navmap = scene.asset.navmap
+        humans = ep.humans[: self.config.max_humans] if self.config.humans else []
+        self.crowd = Crowd(navmap, humans, rng, robot_speed=constants.FORWARD_STEP / constants.CONTROL_DT,
+                           params=CrowdParams(robot_visible=self.config.robot_visible),
+                           obstacles=scene.obstacles)
+        scene.humans.set_poses(physics.data.ptr, self.crowd.positions, self.crowd.yaws, scene.asset.floor_height)
+        mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+        noise = OdometryNoise(*self.config.odometry_noise)
+        self.odometry = Odometry(scene.robot, mode=self.config.odometry, noise=None if noise.is_zero else noise,
+                                 rng=rng if not noise.is_zero else None)
+        self.odometry.reset(physics.data.ptr)
+        self.goal = np.asarray(ep.goal_position[:2], float)
+        self.distance_field = navmap.distance_field(self.goal)
+        self.geodesic = self._geodesic(physics)
+        self.stop_called = False
+        self.success = False
+        self.reward_terms = {}
+        self.episode_metrics = None
+        pose = physics.robot_pose()
+        self.recorder = EpisodeRecorder(pose, self.geodesic, float(np.linalg.norm(self.goal - pose[:2])),
+                                        ep.geodesic_distance, self.config.max_steps)
+
+    def _geodesic(self, physics) -> float:
+        xy = physics.robot_pose()[:2]
+        d = float(self.source.asset(self.episode.scene_id).navmap.distance_from_field(self.distance_field, xy))
+        # Off the navigable map (pushed into the inflation margin): fall back to the straight line.
+        return d if np.isfinite(d) else float(np.linalg.norm(self.goal - xy))
+
+    def before_step(self, action, physics):
+        if self.config.action == "discrete":
+            v, omega = discrete_twist(action)  # validates: an integer in [0, 4)
+            self.stop_called = int(action) == DiscreteAction.STOP
+        else:
+            v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
+        self._action = action
+        physics.set_twist(v, omega)
+        self.crowd.step(physics.robot_pose()[:2], physics.robot_world_velocity())
+        physics.queue_human_motion(*self.crowd.poses_at_substeps(self.substeps(physics)))
+
+    @staticmethod
+    def substeps(physics) -> int:
+        return int(round(constants.CONTROL_DT / physics.timestep()))
+
+    def _success(self, geodesic: float, euclidean: float, human_contact: bool) -> bool:
+        p = self.protocol
+        d = geodesic if p.success_distance_kind == "geodesic" else euclidean
+        return not human_contact and d < p.success_distance and (self.stop_called or not p.requires_stop)
+
+    def after_step(self, physics):
+        self.odometry.update(physics.data.ptr)
+        previous, self.geodesic = self.geodesic, self._geodesic(physics)
+        pose = physics.robot_pose()
+        euclid = float(np.linalg.norm(self.goal - pose[:2]))
+        distances = np.linalg.norm(self.crowd.positions - pose[:2], axis=1)
+        self.success = self._success(self.geodesic, euclid, physics.human_contact)
+        self.reward_terms = rewards.step_reward(
+            self.reward_config, prev_geodesic=previous, geodesic=self.geodesic, success=self.success,
+            static_collision=physics.static_contact, human_collision=physics.human_contact,
+            human_distances=distances, human_future_positions=self.crowd.planned_positions(5),
+            robot_position=pose[:2], goal_distance=self.geodesic)
+        self.recorder.add_step(pose=pose, action=self._action, human_distances=distances,
+                               human_collision=physics.human_contact, static_collision=physics.static_contact,
+                               geodesic=self.geodesic, euclidean=euclid, stop_called=self.stop_called)
+
+    def get_reward(self, physics):
+        return self.reward_terms["total"]
+
+    def get_termination(self, physics):
+        over = (self.success or physics.human_contact or (self.protocol.requires_stop and self.stop_called)
+                or self.recorder.num_steps >= self.config.max_steps)
+        if over and self.episode_metrics is None:
+            self.episode_metrics = self.metrics()
+        if self.success or physics.human_contact or (self.protocol.requires_stop and self.stop_called):
+            return 0.0
+        return None
+
+    def metrics(self) -> dict:
+        """This episode's metrics so far under the task's protocol (`mjsocial.metrics.episode_metrics`)."""
+        return self.recorder.metrics(self.protocol)
+
+    def get_observation(self, physics):
+        pose_estimate = self.odometry.pose
+        obs = {"pointgoal_with_gps_compass": observations.pointgoal(pose_estimate, self.goal)}
+        camera, lidar = self._sensors(physics.scene)
+        if camera is not None:
+            obs["depth"] = camera.render(physics.data.ptr)
+        else:
+            obs["robot_velocity"] = physics.robot_velocity()[[0, 2]].astype(np.float32)
+            obs["humans"], obs["humans_mask"] = observations.humans_in_robot_frame(
+                physics.robot_pose(), self.crowd.positions, self.crowd.velocities, self.crowd.radii,
+                self.config.max_humans, self.config.human_sensor_range)
+            if lidar is not None:
+                obs["lidar"] = lidar.scan(physics.data.ptr).astype(np.float32)
+        return obs
+
+    def privileged_observation(self, physics) -> dict:
+        """Training targets a policy must never see: people count, positions, planned motion, pose."""
+        return observations.privileged(physics.robot_pose(), self.crowd, self.config.max_humans,
+                                       self.config.future_horizon)
+
