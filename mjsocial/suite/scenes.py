@@ -28,6 +28,11 @@ from mjsocial.robot import Robot, add_robot
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "assets" / "splits"
 
 
+# Geom kinds, as bits: a contact's two kinds OR-ed together tell what touched what.
+ROBOT, HUMAN, STATIC = 1, 2, 4
+ROBOT_HUMAN, ROBOT_STATIC = ROBOT | HUMAN, ROBOT | STATIC
+
+
 @dataclasses.dataclass
 class SceneModel:
     """One scene compiled with the robot and the people; ids for contacts and accessors."""
@@ -36,9 +41,7 @@ class SceneModel:
     model: mujoco.MjModel
     robot: Robot
     humans: Humans
-    human_geom: np.ndarray      # (ngeom,) bool: human capsules
-    robot_geom: np.ndarray      # (ngeom,) bool: any geom of the robot
-    static_geom: np.ndarray     # (ngeom,) bool: scene collision hulls (not the floor)
+    geom_kind: np.ndarray       # (ngeom,) int: ROBOT, HUMAN, STATIC (collision hulls, not the floor) or 0
     obstacles: ObstacleSet      # ORCA's static obstacles from the scene's walls
 
     @classmethod
@@ -49,12 +52,13 @@ class SceneModel:
         model = spec.compile()
         robot = Robot.from_model(model)
         names = [model.geom(i).name for i in range(model.ngeom)]
-        body_root = model.body_rootid[model.geom_bodyid]
+        kind = np.zeros(model.ngeom, np.int64)
+        kind[model.body_rootid[model.geom_bodyid] == model.body_rootid[robot.body_id]] = ROBOT
+        kind[[n.startswith("human_") for n in names]] = HUMAN
+        kind[[n.startswith("hull_") for n in names]] = STATIC
         return cls(
             asset=asset, model=model, robot=robot, humans=Humans(model),
-            human_geom=np.array([n.startswith("human_") for n in names]),
-            robot_geom=body_root == model.body_rootid[robot.body_id],
-            static_geom=np.array([n.startswith("hull_") for n in names]),
+            geom_kind=kind,
             obstacles=ObstacleSet.from_polygons(wall_polygons(asset.navmap)),
         )
 

@@ -28,7 +28,7 @@ from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteActi
                             continuous_twist, discrete_twist)
 from mjsocial.suite import observations
 from mjsocial.suite.recorder import EpisodeRecorder
-from mjsocial.suite.scenes import EpisodeSource, SceneModel
+from mjsocial.suite.scenes import ROBOT_HUMAN, ROBOT_STATIC, EpisodeSource, SceneModel
 
 SUITE = containers.TaggedTasks()
 
@@ -153,26 +153,33 @@ class Physics(_MjPhysics):
 
     # -- stepping --------------------------------------------------------------------------------------
     def queue_human_motion(self, positions: np.ndarray, yaws: np.ndarray) -> None:
-        """(n, N, 2) positions (m) and (n, N) yaws (rad) for the next ``n`` physics steps."""
-        self._human_path = (positions, yaws)
+        """(n, N, 2) positions (m) and (n, N) yaws (rad) of the people for the next ``n`` physics steps."""
+        n, count = yaws.shape
+        pos = np.empty((n, count, 3))
+        pos[..., :2] = positions
+        pos[..., 2] = self.scene.asset.floor_height
+        quat = np.zeros((n, count, 4))
+        quat[..., 0] = np.cos(0.5 * yaws)
+        quat[..., 3] = np.sin(0.5 * yaws)
+        self._human_path = (self.scene.humans.mocap_ids[:count], pos, quat)
 
     def step(self, nstep: int = 1) -> None:
         data, model = self.data.ptr, self.model.ptr
-        self.human_contact = False
-        self.static_contact = False
-        scene = self.scene
+        kind = self.scene.geom_kind
+        human_contact = static_contact = False
+        path = self._human_path
         with self.check_invalid_state():
             for k in range(nstep):
-                if self._human_path is not None:
-                    positions, yaws = self._human_path
-                    k_path = min(k, len(positions) - 1)
-                    scene.humans.set_poses(data, positions[k_path], yaws[k_path], scene.asset.floor_height)
+                if path is not None:
+                    ids, pos, quat = path
+                    k_path = min(k, len(pos) - 1)
+                    data.mocap_pos[ids] = pos[k_path]
+                    data.mocap_quat[ids] = quat[k_path]
                 mujoco.mj_step(model, data)
-                if data.ncon:
-                    g1, g2 = data.contact.geom1, data.contact.geom2
-                    robot1, robot2 = scene.robot_geom[g1], scene.robot_geom[g2]
-                    self.human_contact |= bool(np.any((robot1 & scene.human_geom[g2]) | (robot2 & scene.human_geom[g1])))
-                    self.static_contact |= bool(np.any((robot1 & scene.static_geom[g2]) | (robot2 & scene.static_geom[g1])))
+                pair = kind[data.contact.geom[:, 0]] | kind[data.contact.geom[:, 1]]
+                human_contact = human_contact or bool((pair == ROBOT_HUMAN).any())
+                static_contact = static_contact or bool((pair == ROBOT_STATIC).any())
+        self.human_contact, self.static_contact = human_contact, static_contact
         self._human_path = None
 
 

@@ -1,0 +1,165 @@
+"""Simulation benchmark: control steps per second of the socialnav env, and where a step's time goes.
+
+    mjsocial bench [--steps 600] [--out DIR]        (or: python -m eval.benchmarks.sim)
+
+Cases (targets on a 2-core machine, from the simulation issue):
+- ``depth``: one env, a medium scene with 4 people, 128² depth, a fixed random policy: steps/s (>= 300),
+  the split of each step into physics, ORCA (the crowd step), render and the rest, and the step's cost
+  relative to the depth render alone (<= 1.5);
+- ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
+- ``state``: state observations (no rendering) with 5 people: steps/s (>= 3,000).
+Medians over repeated blocks of steps; prints JSON and a short table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import statistics
+import time
+from pathlib import Path
+
+
+class _Timer:
+    """Accumulates the wall time of calls to one bound method (benchmark instrumentation only)."""
+
+    def __init__(self, obj, name: str):
+        self.total = 0.0
+        original = getattr(obj, name)
+
+        def timed(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.total += time.perf_counter() - t
+
+        setattr(obj, name, timed)
+
+
+def _make_env(task: str, **task_kwargs):
+    from mjsocial import suite
+
+    return suite.load("socialnav", task, task_kwargs={"seed": 0, **task_kwargs})
+
+
+def _run_steps(env, steps: int, seed: int = 0):
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    spec = env.action_spec()
+    timestep = env.reset()
+    t = time.perf_counter()
+    for _ in range(steps):
+        if hasattr(spec, "num_values"):
+            action = int(rng.integers(1, spec.num_values))  # no STOP: keep episodes going
+        else:
+            action = rng.uniform(spec.minimum, spec.maximum)
+        timestep = env.step(action)
+        if timestep.last():
+            env.reset()
+    return time.perf_counter() - t
+
+
+def bench_depth(steps: int, blocks: int) -> dict:
+    env = _make_env("medium")
+    env.reset()
+    task, physics = env.task, env.physics
+    camera, _ = task._sensors(physics.scene)
+    timers = {"physics": _Timer(physics, "step"), "orca": _Timer(task.crowd.__class__, "step"),
+              "render": _Timer(camera, "render")}
+    rates, splits = [], []
+    for b in range(blocks):
+        for tm in timers.values():
+            tm.total = 0.0
+        seconds = _run_steps(env, steps, seed=b)
+        rates.append(steps / seconds)
+        split = {k: tm.total / steps * 1e3 for k, tm in timers.items()}
+        split["rest"] = seconds / steps * 1e3 - sum(split.values())
+        splits.append(split)
+    # The depth render alone, same scene, same state, repeated.
+    render_ms = []
+    for _ in range(200):
+        t = time.perf_counter()
+        camera.render(physics.data.ptr)
+        render_ms.append((time.perf_counter() - t) * 1e3)
+    step_ms = 1e3 / statistics.median(rates)
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates,
+            "split_ms": {k: statistics.median(s[k] for s in splits) for k in splits[0]},
+            "step_ms": step_ms, "render_alone_ms": statistics.median(render_ms),
+            "step_over_render": step_ms / statistics.median(render_ms),
+            "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
+            "scene": task.episode.scene_id, "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
+
+
+def _worker(args):
+    task, steps = args
+    env = _make_env(task)
+    _run_steps(env, 20)  # warm up: scene model, GL context
+    return steps / _run_steps(env, steps)
+
+
+def bench_workers(task: str, steps: int, workers: int) -> dict:
+    ctx = multiprocessing.get_context("spawn")  # never fork after GL use
+    with ctx.Pool(workers) as pool:
+        t = time.perf_counter()
+        per_worker = pool.map(_worker, [(task, steps)] * workers)
+        wall = time.perf_counter() - t
+    return {"workers": workers, "per_worker_steps_per_s": per_worker,
+            "total_steps_per_s": sum(per_worker), "wall_s_incl_startup": wall}
+
+
+def bench_state(steps: int, blocks: int) -> dict:
+    env = _make_env("all_state", episode_ids=None, max_humans=5, area_classes=("large",))
+    rates = [steps / _run_steps(env, steps, seed=b) for b in range(blocks)]
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates,
+            "humans": len(env.task.crowd.positions), "targets": {"steps_per_s": 3000}}
+
+
+def run(steps: int, blocks: int, workers: int) -> dict:
+    return {"depth": bench_depth(steps, blocks),
+            f"depth_{workers}_workers": bench_workers("medium", steps, workers),
+            "state": bench_state(steps, blocks)}
+
+
+def table(results: dict) -> str:
+    d, s = results["depth"], results["state"]
+    w = next(v for k, v in results.items() if k.endswith("_workers"))
+    lines = [f"depth 128², {d['humans']} people: {d['steps_per_s']:.0f} steps/s (target 300); "
+             f"step {d['step_ms']:.2f} ms = {d['step_over_render']:.2f} x render alone {d['render_alone_ms']:.2f} ms "
+             f"(target 1.5)",
+             "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in d["split_ms"].items()),
+             f"{w['workers']} workers: {w['total_steps_per_s']:.0f} steps/s in total",
+             f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000)"]
+    return "\n".join(lines)
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("bench", help="simulation benchmark (JSON)")
+    _arguments(p)
+    p.set_defaults(func=_cli)
+
+
+def _arguments(p) -> None:
+    p.add_argument("--steps", type=int, default=600, help="control steps per block")
+    p.add_argument("--blocks", type=int, default=5, help="blocks per case (medians are reported)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json")
+
+
+def _cli(args) -> int:
+    results = run(args.steps, args.blocks, args.workers)
+    text = json.dumps(results, indent=1)
+    print(text)
+    print(table(results))
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "sim.json").write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    _arguments(parser)
+    raise SystemExit(_cli(parser.parse_args()))
