@@ -61,6 +61,7 @@ class NavMap:
         self.navigable = ndimage.binary_erosion(
             self.free, structure=disk(self.robot_radius / self.resolution), border_value=0)
         self.labels, self.num_components = ndimage.label(self.navigable, structure=np.ones((3, 3)))
+        self._clearance_graphs: dict[float, csr_matrix] = {}
 
     # ----------------------------------------------------------------------------------------------
     # Frames
@@ -126,6 +127,16 @@ class NavMap:
     # Geodesics
     @functools.cached_property
     def _graph(self) -> csr_matrix:
+        return self._build_graph(None)
+
+    def _clearance_graph(self, clearance: float) -> csr_matrix:
+        """Edges near obstacles cost up to 5x their length: within ``clearance`` m of non-navigable cells."""
+        if clearance not in self._clearance_graphs:
+            room = ndimage.distance_transform_edt(self.navigable) * self.resolution
+            self._clearance_graphs[clearance] = self._build_graph(1.0 + 4.0 * np.clip(1.0 - room / clearance, 0.0, 1.0))
+        return self._clearance_graphs[clearance]
+
+    def _build_graph(self, cell_cost: np.ndarray | None) -> csr_matrix:
         h, w = self.shape
         flat = np.flatnonzero(self.navigable.ravel())
         ii, jj = np.divmod(flat, w)
@@ -142,7 +153,10 @@ class NavMap:
                 ok[ok] &= self.navigable[ii[ok] + di, jj[ok]] | self.navigable[ii[ok], jj[ok] + dj]
             rows.append(flat[ok])
             cols.append(ti[ok] * w + tj[ok])
-            weights.append(np.full(int(ok.sum()), np.hypot(di, dj) * self.resolution))
+            length = np.full(int(ok.sum()), np.hypot(di, dj) * self.resolution)
+            if cell_cost is not None:
+                length *= 0.5 * (cell_cost[ii[ok], jj[ok]] + cell_cost[ti[ok], tj[ok]])
+            weights.append(length)
         n = h * w
         return csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
 
@@ -158,9 +172,26 @@ class NavMap:
         dist = csgraph.dijkstra(self._graph, directed=False, indices=src)
         return dist.reshape(self.shape)
 
-    def distance_from_field(self, field: np.ndarray, xy) -> np.ndarray:
-        """Look up a `distance_field` at world x, y (metres); inf off the map."""
-        return self._lookup(field, xy, np.inf)
+    @functools.cached_property
+    def _nearest_navigable(self) -> np.ndarray:
+        """(2, H, W) row and column of the nearest navigable cell to every cell."""
+        if self.num_components == 0:
+            raise ValueError("the navigability map has no navigable cell")
+        return ndimage.distance_transform_edt(~self.navigable, return_distances=False, return_indices=True)
+
+    def distance_from_field(self, field: np.ndarray, xy) -> float:
+        """A `distance_field` at world x, y (metres).
+
+        Off the navigable map (the robot pushed into the inflation margin, or outside the grid) it is the
+        field at the nearest navigable cell plus the straight distance to that cell's centre, so the
+        distance stays continuous where the robot's centre leaves the map.
+        """
+        xy = np.asarray(xy, dtype=np.float64)
+        i, j = np.clip(self.world_to_cell(xy), 0, np.array(self.shape) - 1)
+        if self.navigable[i, j]:
+            return float(field[i, j])
+        ni, nj = self._nearest_navigable[:, i, j]
+        return float(field[ni, nj] + np.linalg.norm(xy - self.cell_to_world(np.array([ni, nj]))))
 
     def line_of_sight(self, a, b) -> bool:
         """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells."""
@@ -169,14 +200,19 @@ class NavMap:
         pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
         return bool(np.all(self.is_navigable(pts)))
 
-    def shortest_path(self, start_xy, goal_xy) -> np.ndarray:
-        """(K, 2) waypoints in metres from start to goal (both included), string-pulled.
+    def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0) -> np.ndarray:
+        """(K, 2) waypoints in metres from start to goal (both included).
 
+        With ``clearance`` = 0 the geodesic shortest path, string-pulled (it grazes corners). With
+        ``clearance`` > 0 m, a path that keeps away from obstacles where it can (edges within
+        ``clearance`` of the map's edge cost more), as the unsmoothed chain of cell centres: what a
+        physical robot can follow without grinding on table legs.
         Raises ValueError if either point is off the navigable map or the goal is unreachable.
         """
         s = self._cell_index(start_xy, "start")
         g = self._cell_index(goal_xy, "goal")
-        _, pred = csgraph.dijkstra(self._graph, directed=False, indices=g, return_predecessors=True)
+        graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
+        _, pred = csgraph.dijkstra(graph, directed=False, indices=g, return_predecessors=True)
         if s != g and pred[s] < 0:
             raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
                              f"start {np.asarray(start_xy).tolist()}")
@@ -187,7 +223,7 @@ class NavMap:
         grid_path = self.cell_to_world(ij)
         grid_path[0] = np.asarray(start_xy, float)
         grid_path[-1] = np.asarray(goal_xy, float)
-        return self._string_pull(grid_path)
+        return self._string_pull(grid_path) if clearance <= 0 else grid_path
 
     def _string_pull(self, path: np.ndarray) -> np.ndarray:
         out = [path[0]]

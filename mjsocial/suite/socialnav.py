@@ -282,6 +282,7 @@ class SocialNav(base.Task):
         self.geodesic = self._geodesic(physics)
         self.stop_called = False
         self.success = False
+        self.terminal = False
         self.reward_terms = {}
         self.episode_metrics = None
         pose = physics.robot_pose()
@@ -289,10 +290,9 @@ class SocialNav(base.Task):
                                         ep.geodesic_distance, self.config.max_steps)
 
     def _geodesic(self, physics) -> float:
-        xy = physics.robot_pose()[:2]
-        d = float(self.source.asset(self.episode.scene_id).navmap.distance_from_field(self.distance_field, xy))
-        # Off the navigable map (pushed into the inflation margin): fall back to the straight line.
-        return d if np.isfinite(d) else float(np.linalg.norm(self.goal - xy))
+        """Geodesic distance (m) from the robot's centre to the goal."""
+        navmap = physics.scene.asset.navmap
+        return navmap.distance_from_field(self.distance_field, physics.robot_pose()[:2])
 
     def before_step(self, action, physics):
         if self.config.action == "discrete":
@@ -329,18 +329,18 @@ class SocialNav(base.Task):
         self.recorder.add_step(pose=pose, action=self._action, human_distances=distances,
                                human_collision=physics.human_contact, static_collision=physics.static_contact,
                                geodesic=self.geodesic, euclidean=euclid, stop_called=self.stop_called)
+        # Success, a person touched, or STOP where the protocol ends episodes on it; the step limit is
+        # dm_control's (it truncates with discount 1), but the metrics are taken here either way.
+        self.terminal = (self.success or physics.human_contact
+                         or (self.protocol.requires_stop and self.stop_called))
+        if self.terminal or self.recorder.num_steps >= self.config.max_steps:
+            self.episode_metrics = self.metrics()
 
     def get_reward(self, physics):
         return self.reward_terms["total"]
 
     def get_termination(self, physics):
-        over = (self.success or physics.human_contact or (self.protocol.requires_stop and self.stop_called)
-                or self.recorder.num_steps >= self.config.max_steps)
-        if over and self.episode_metrics is None:
-            self.episode_metrics = self.metrics()
-        if self.success or physics.human_contact or (self.protocol.requires_stop and self.stop_called):
-            return 0.0
-        return None
+        return 0.0 if self.terminal else None
 
     def metrics(self) -> dict:
         """This episode's metrics so far under the task's protocol (`mjsocial.metrics.episode_metrics`)."""

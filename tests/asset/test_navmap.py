@@ -46,7 +46,11 @@ def test_distance_field_agrees_with_geodesic_within_grid_error():
     for start in ([1.0, 1.0], [2.0, 3.5], [7.5, 0.5]):
         g = nm.geodesic_distance(start, goal)
         assert nm.distance_from_field(field, start) == pytest.approx(g, rel=0.03, abs=0.08)
-    assert np.isinf(nm.distance_from_field(field, [-5.0, -5.0]))
+    # Off the map: the nearest navigable cell's distance plus the offset to it (continuous at the edge).
+    edge = nm.distance_from_field(field, [0.3, 2.0])
+    off = nm.distance_from_field(field, [0.1, 2.0])
+    assert off == pytest.approx(edge + 0.2, abs=0.06)
+    assert np.isfinite(nm.distance_from_field(field, [-5.0, -5.0]))
 
 
 def test_off_map_points_are_errors():

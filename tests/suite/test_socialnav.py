@@ -1,0 +1,173 @@
+"""The socialnav dm_control domain: loading, specs, actions, termination, rewards, errors."""
+
+import gzip
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from mjsocial import constants, suite
+from mjsocial.robot import DiscreteAction
+from mjsocial.suite.socialnav import VARIANTS, TaskConfig
+
+
+def follow_shortest_path(env, max_steps=400, stop_at=None):
+    """Drive the robot along a shortest path to the goal with discrete actions (privileged).
+
+    The path keeps 0.3 m of clearance where it can (a string-pulled path grazes corners, and a physical
+    robot grazing a table leg stops there); the robot heads for the path point 0.5 m ahead.
+    """
+    task = env.task
+    navmap = task.source.asset(task.episode.scene_id).navmap
+    path = navmap.shortest_path(env.physics.robot_pose()[:2], task.goal, clearance=0.3)
+    corner = 1
+    timestep = None
+    for _ in range(max_steps):
+        x, y, yaw = env.physics.robot_pose()
+        while corner < len(path) - 1 and np.hypot(*(path[corner] - (x, y))) < 0.5:
+            corner += 1
+        dx, dy = path[corner] - (x, y)
+        if stop_at is not None and np.hypot(*(task.goal - (x, y))) < stop_at:
+            action = DiscreteAction.STOP
+        else:
+            err = (np.arctan2(dy, dx) - yaw + np.pi) % (2 * np.pi) - np.pi
+            action = (DiscreteAction.TURN_LEFT if err > np.radians(12) else
+                      DiscreteAction.TURN_RIGHT if err < -np.radians(12) else DiscreteAction.MOVE_FORWARD)
+        timestep = env.step(int(action))
+        if timestep.last():
+            break
+    return timestep
+
+
+def test_all_tasks_load_and_unknown_names_are_errors():
+    assert {t for _, t in suite.ALL_TASKS} == set(VARIANTS)
+    with pytest.raises(ValueError, match="unknown task 'nope'.*small"):
+        suite.load("socialnav", "nope")
+    with pytest.raises(ValueError, match="unknown domain"):
+        suite.load("cartpole", "small")
+    with pytest.raises(ValueError, match="TaskConfig.action"):
+        TaskConfig(action="teleport")
+    with pytest.raises(ValueError, match="needs a STOP action"):
+        TaskConfig(action="continuous", protocol="falcon")
+
+
+def test_observations_match_their_specs_and_hide_privileged_targets():
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
+    timestep = env.reset()
+    spec = env.observation_spec()
+    assert set(timestep.observation) == set(spec) == {"depth", "pointgoal_with_gps_compass"}
+    for name, value in timestep.observation.items():
+        assert value.shape == spec[name].shape and value.dtype == spec[name].dtype
+    depth = timestep.observation["depth"]
+    assert depth.shape == (128, 128, 1) and 0.0 <= depth.min() and depth.max() <= 1.0 and depth.std() > 0
+    rho, phi = timestep.observation["pointgoal_with_gps_compass"]
+    x, y, yaw = env.physics.robot_pose()
+    gx, gy = env.task.goal
+    assert rho == pytest.approx(np.hypot(gx - x, gy - y), abs=1e-4)
+    assert phi == pytest.approx((np.arctan2(gy - y, gx - x) - yaw + np.pi) % (2 * np.pi) - np.pi, abs=1e-4)
+    privileged = env.task.privileged_observation(env.physics)
+    assert privileged["human_count"] == len(env.task.episode.humans)
+    assert privileged["human_future_positions"].shape == (6, 4, 2)
+    assert not set(privileged) & set(timestep.observation)
+
+
+def test_state_mode_renders_nothing_and_sees_people_in_the_robot_frame():
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    obs = env.reset().observation
+    assert set(obs) == {"pointgoal_with_gps_compass", "robot_velocity", "humans", "humans_mask", "lidar"}
+    n = int(obs["humans_mask"].sum())
+    assert n == len(env.task.crowd.positions) == 4
+    pose = env.physics.robot_pose()
+    nearest = min(np.linalg.norm(env.task.crowd.positions - pose[:2], axis=1))
+    assert np.hypot(*obs["humans"][0, :2]) == pytest.approx(nearest, abs=1e-5)
+    assert np.all(obs["humans"][:n, 4] == pytest.approx(constants.HUMAN_RADIUS))
+    assert obs["lidar"].shape == (180,) and 0 < obs["lidar"].min() < obs["lidar"].max() <= 10.0
+    assert "scene_visual" not in [env.physics.model.ptr.geom(i).name for i in range(env.physics.model.ptr.ngeom)]
+
+
+def test_oracle_path_following_succeeds_without_people():
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "humans": False})
+    env.reset()
+    timestep = follow_shortest_path(env)
+    assert timestep.last() and timestep.discount == 0.0
+    metrics = env.task.episode_metrics
+    assert metrics["success"] == 1 and 0.5 < metrics["spl"] <= 1.0 and metrics["psc"] == 1.0
+    assert env.task.reward_terms["success"] == pytest.approx(10.0)
+
+
+def test_falcon_protocol_ends_on_stop():
+    env = suite.load("socialnav", "falcon", task_kwargs={"seed": 0, "humans": False, "area_classes": ("small",)})
+    env.reset()
+    timestep = env.step(int(DiscreteAction.STOP))        # far from the goal: the episode ends, failed
+    assert timestep.last() and timestep.discount == 0.0
+    assert env.task.episode_metrics["success"] == 0
+    env.reset()
+    timestep = follow_shortest_path(env, stop_at=0.15)
+    assert timestep.last() and env.task.episode_metrics["success"] == 1
+
+
+def test_time_limit_truncates_with_discount_one():
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "max_steps": 3})
+    env.reset()
+    steps = [env.step(int(DiscreteAction.TURN_LEFT)) for _ in range(3)]
+    assert [s.last() for s in steps] == [False, False, True] and steps[-1].discount == 1.0
+    assert env.task.episode_metrics["timeout"] == 1
+
+
+def test_reward_terms_are_reported_and_add_up():
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
+    env.reset()
+    for action in (1, 1, 2, 1):
+        timestep = env.step(action)
+        terms = env.task.reward_terms
+        assert set(terms) >= {"progress", "slack", "success", "static_collision", "human_collision",
+                              "proximity", "path_blocking", "total"}
+        assert terms["total"] == pytest.approx(sum(v for k, v in terms.items() if k != "total"))
+        assert timestep.reward == terms["total"]
+
+
+@pytest.mark.parametrize("action, message", [
+    (float("nan"), "action"), (7, "action"), (np.array([1, 2]), "action"), (-1, "action")])
+def test_bad_discrete_actions_are_errors(action, message):
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
+    env.reset()
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+
+
+@pytest.mark.parametrize("action", [np.array([np.nan, 0.0]), np.array([5.0, 0.0]), np.array([0.5]),
+                                    np.array([0.0, np.inf])])
+def test_bad_continuous_actions_are_errors(action):
+    env = suite.load("socialnav", "small_continuous", task_kwargs={"seed": 0})
+    env.reset()
+    with pytest.raises(ValueError):
+        env.step(action)
+
+
+def test_continuous_and_planar_variants_move_the_robot():
+    for task, kwargs, action in (("small_continuous", {}, np.array([0.5, 0.0])),
+                                 ("small", {"base": "planar"}, 1)):
+        env = suite.load("socialnav", task, task_kwargs={"seed": 0, "humans": False, **kwargs})
+        env.reset()
+        start = env.physics.robot_pose()
+        env.step(action)
+        env.step(action)
+        assert np.linalg.norm(env.physics.robot_pose()[:2] - start[:2]) > 0.1
+
+
+def test_episode_start_inside_an_obstacle_is_an_error_naming_it(tmp_path):
+    data = tmp_path / "splits"
+    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
+    content = data / "val" / "content" / "val-000-small.json.gz"
+    doc = json.loads(gzip.decompress(content.read_bytes()))
+    bad_id = doc["episodes"][1]["episode_id"]
+    doc["episodes"][1]["start_position"] = [0.0, 0.0, 0.0]   # the apartment's outer corner: a wall
+    content.write_bytes(gzip.compress(json.dumps(doc).encode()))
+    with pytest.raises(ValueError, match=rf"val-000-small.json.gz.*{bad_id}.*start_position"):
+        suite.load("socialnav", "small", task_kwargs={"data_dir": data})
+
+
+def test_missing_split_is_an_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such split directory"):
+        suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
