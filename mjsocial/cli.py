@@ -3,8 +3,10 @@
     mjsocial scenes build --split val --num-scenes N --episodes-per-scene K --out DIR
     mjsocial scenes info DIR
 
-Each subcommand module registers its own parser (``add_parser(subparsers)``) and is imported only when
-needed, so ``mjsocial --help`` stays fast.
+    mjsocial bench [--steps N] [--out DIR]
+
+Subcommand modules register their own parser (``add_parser(subparsers)``) and import the simulator only
+when they run, so ``mjsocial --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -71,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_scenes(sub)
+    from eval.benchmarks import sim  # imports mujoco & co. only when a benchmark runs
+
+    sim.add_parser(sub)
     return parser
 
 
