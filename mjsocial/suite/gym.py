@@ -1,0 +1,238 @@
+"""Gymnasium adapter for the socialnav tasks, for SB3, CleanRL and other Gymnasium-based trainers.
+
+    import gymnasium
+    import mjsocial.suite.gym  # registers "mjsocial/SocialNav-<task>-v0" for every task in suite.ALL_TASKS
+
+    env = gymnasium.make("mjsocial/SocialNav-medium-v0", task_kwargs={"split": "train", "shuffle": True})
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+`SocialNavEnv` wraps the dm_control environment of `mjsocial.suite.load` without changing it:
+
+- spaces: ``observation_space`` is a `spaces.Dict` of `spaces.Box` from the task's observation specs (an
+  unbounded spec gives infinite bounds); ``action_space`` is `spaces.Discrete(4)` (habitat's STOP,
+  FORWARD, LEFT, RIGHT) or the twist `spaces.Box` ``(v m/s, omega rad/s)`` with the task's bounds.
+- ``reset(seed=s)`` re-seeds the task exactly as ``task_kwargs={"seed": s}`` would and restarts its
+  episode order, so the same seed gives the same episodes and observations bit for bit; ``reset()``
+  goes on to the next episode. ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the
+  next episode of an in-order (``shuffle=False``) task.
+- ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
+  STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
+  ``privileged`` (the task's training targets, never part of the observation), after a step also
+  ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics``.
+- ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
+  follows the robot from behind and above.
+
+The task has no public hook for re-seeding or choosing an episode; the adapter sets ``task.seed``,
+re-seeds ``task.random`` in place and sets ``task._next_index`` (the index of the next in-order episode).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium
+import numpy as np
+from dm_env import specs
+from gymnasium import spaces
+
+from mjsocial import constants, suite
+
+ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
+
+# Third-person render camera: distance to the point above the robot (m), its height above the floor (m),
+# and the elevation (degrees, < 0 looks down).
+_RENDER_DISTANCE = 4.0
+_RENDER_LOOKAT_HEIGHT = 0.5
+_RENDER_ELEVATION = -60.0
+
+
+def spec_to_space(spec) -> spaces.Space:
+    """The Gymnasium space of a dm_env spec: Discrete, Box (bounded or infinite bounds) or a Dict of them."""
+    if isinstance(spec, dict):
+        return spaces.Dict({name: spec_to_space(s) for name, s in spec.items()})
+    if isinstance(spec, specs.DiscreteArray):
+        return spaces.Discrete(spec.num_values)
+    if isinstance(spec, specs.BoundedArray):
+        low = np.broadcast_to(spec.minimum, spec.shape).astype(spec.dtype)
+        high = np.broadcast_to(spec.maximum, spec.shape).astype(spec.dtype)
+        return spaces.Box(low, high, spec.shape, spec.dtype)
+    return spaces.Box(-np.inf, np.inf, spec.shape, spec.dtype)
+
+
+class SocialNavEnv(gymnasium.Env):
+    """A socialnav task as a `gymnasium.Env`; see the module docstring.
+
+    Args:
+      task_name: a socialnav task of `mjsocial.suite.ALL_TASKS` (``"medium"``, ``"small_continuous"``, ...).
+      task_kwargs: passed to `mjsocial.suite.load` (``split``, ``seed``, ``shuffle``, ``episode_ids``, any
+        `TaskConfig` field such as ``max_steps``).
+      environment_kwargs: passed to `dm_control.rl.control.Environment`.
+      render_mode: None or ``"rgb_array"``.
+      render_size: (width, height) of rendered frames, pixels.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / constants.CONTROL_DT)}
+
+    def __init__(self, task_name: str = "medium", task_kwargs=None, environment_kwargs=None,
+                 render_mode: str | None = None, render_size: tuple[int, int] = (320, 240)):
+        dm_env = suite.load("socialnav", task_name, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)
+        self._bind(dm_env, render_mode, render_size)
+
+    @classmethod
+    def from_dm_env(cls, dm_env, render_mode: str | None = None,
+                    render_size: tuple[int, int] = (320, 240)) -> "SocialNavEnv":
+        """Wrap an existing socialnav `control.Environment` (e.g. one built with `suite.load`)."""
+        env = cls.__new__(cls)
+        env._bind(dm_env, render_mode, render_size)
+        return env
+
+    def _bind(self, dm_env, render_mode, render_size) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; expected None or one of "
+                             f"{self.metadata['render_modes']}")
+        self.dm_env = dm_env
+        self.render_mode = render_mode
+        self.render_size = tuple(int(n) for n in render_size)
+        self.observation_space = spec_to_space(dm_env.observation_spec())
+        self.action_space = spec_to_space(dm_env.action_spec())
+        self._discrete = isinstance(self.action_space, spaces.Discrete)
+        self._renderer = None
+        self._needs_reset = True
+
+    @property
+    def task(self):
+        """The wrapped `SocialNav` task."""
+        return self.dm_env.task
+
+    @property
+    def physics(self):
+        """The wrapped socialnav `Physics`."""
+        return self.dm_env.physics
+
+    # -- Gymnasium API --------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode; see the module docstring for ``seed`` and ``options``. Returns (obs, info)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self._reseed_task(seed)
+        if options:
+            self._select_episode(options)
+        timestep = self.dm_env.reset()
+        self._needs_reset = False
+        return self._observation(timestep.observation), self._info()
+
+    def step(self, action):
+        """Advance one control step (0.25 s). Returns (obs, reward, terminated, truncated, info).
+
+        ``action``: a discrete id (python or numpy integer, 0-d or 1-element integer array) or a twist
+        ``(v m/s, omega rad/s)`` array; an invalid action raises the task's ValueError, nothing is clamped.
+        """
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(), and again after an episode terminated or truncated")
+        timestep = self.dm_env.step(self._task_action(action))
+        info = self._info()
+        info["reward_terms"] = {name: float(value) for name, value in self.task.reward_terms.items()}
+        terminated = truncated = False
+        if timestep.last():
+            self._needs_reset = True
+            terminated = bool(timestep.discount == 0.0)
+            truncated = not terminated
+            # At the step limit dm_control ends the episode without asking the task, which then has not
+            # stored its metrics; they are the same computed now.
+            metrics = self.task.episode_metrics if self.task.episode_metrics is not None else self.task.metrics()
+            info["episode_metrics"] = copy.deepcopy(metrics)
+        return self._observation(timestep.observation), float(timestep.reward), terminated, truncated, info
+
+    def render(self):
+        """An RGB frame, uint8 ``(height, width, 3)``, of the robot seen from behind and above."""
+        if self.render_mode != "rgb_array":
+            raise RuntimeError(f"render() needs render_mode='rgb_array'; this env has render_mode={self.render_mode!r}")
+        from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
+
+        model = self.physics.model.ptr
+        if self._renderer is None or self._renderer.model is not model:  # first frame, or a new scene
+            self._close_renderer()
+            width, height = self.render_size
+            self._renderer = RgbCamera(model, free_camera(model), width, height)
+        x, y, yaw = self.physics.robot_pose()
+        camera = self._renderer.camera
+        camera.lookat[:] = (x, y, self.physics.scene.asset.floor_height + _RENDER_LOOKAT_HEIGHT)
+        camera.distance, camera.azimuth, camera.elevation = _RENDER_DISTANCE, np.degrees(yaw), _RENDER_ELEVATION
+        return self._renderer.render(self.physics.data.ptr)
+
+    def close(self):
+        """Free the renderer and the dm_control environment; calling it again does nothing."""
+        self._close_renderer()
+        self.dm_env.close()
+
+    # -- helpers --------------------------------------------------------------------------------------
+    def _reseed_task(self, seed: int) -> None:
+        """Seed the task as `SocialNav.__init__` does and restart its episode order."""
+        self.task.seed = int(seed)
+        self.task.random.seed(seed)  # in place: the state of `np.random.RandomState(seed)`
+        self._set_next_episode(0)
+
+    def _select_episode(self, options: dict) -> None:
+        """Make the episode named by ``options`` (``episode_index`` or ``episode_id``) the next one."""
+        unknown = set(options) - {"episode_index", "episode_id"}
+        if unknown or len(options) > 1:
+            raise ValueError(f"reset options: expected at most one of 'episode_index', 'episode_id'; "
+                             f"got {sorted(options)}")
+        if self.task.shuffle:
+            raise ValueError("reset options select an episode of an in-order task; this one draws episodes at "
+                             "random (task_kwargs shuffle=True)")
+        episodes = self.task.source.episodes
+        if "episode_id" in options:
+            ids = [ep.episode_id for ep in episodes]
+            if options["episode_id"] not in ids:
+                raise ValueError(f"unknown episode_id {options['episode_id']!r}; this task has {len(ids)} episodes")
+            self._set_next_episode(ids.index(options["episode_id"]))
+        else:
+            index = options["episode_index"]
+            if not 0 <= index < len(episodes):
+                raise ValueError(f"episode_index {index} out of range; this task has {len(episodes)} episodes")
+            self._set_next_episode(int(index))
+
+    def _set_next_episode(self, index: int) -> None:
+        """Point the task's in-order episode iterator (`SocialNav._next_index`) at episode ``index``."""
+        if not hasattr(self.task, "_next_index"):
+            raise ValueError(f"{type(self.task).__name__} has no episode iterator (_next_index) to restart")
+        self.task._next_index = index
+
+    def _task_action(self, action):
+        """What the task expects: a python int id or a float64 twist; anything else is left for it to reject."""
+        if self._discrete:
+            a = np.asarray(action)
+            if a.shape in ((), (1,)) and np.issubdtype(a.dtype, np.integer):
+                return int(a.reshape(()))
+            return action
+        try:
+            return np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            return action
+
+    def _observation(self, observation) -> dict:
+        """A fresh copy of each observation array, in the space's key order and dtypes."""
+        return {name: np.array(observation[name], dtype=space.dtype) for name, space in self.observation_space.items()}
+
+    def _info(self) -> dict:
+        episode = self.task.episode
+        return {"episode_id": episode.episode_id, "scene_id": episode.scene_id,
+                "privileged": self.task.privileged_observation(self.physics)}
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def register_envs() -> None:
+    """Register ``mjsocial/SocialNav-<task>-v0`` for every socialnav task; ids already registered are kept."""
+    for domain, task in suite.ALL_TASKS:
+        env_id = ENV_ID_FORMAT.format(task=task)
+        if domain == "socialnav" and env_id not in gymnasium.registry:
+            gymnasium.register(env_id, entry_point="mjsocial.suite.gym:SocialNavEnv", kwargs={"task_name": task})
+
+
+register_envs()

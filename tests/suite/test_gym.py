@@ -1,0 +1,199 @@
+"""Tests of the Gymnasium adapter (`mjsocial.suite.gym`) on the shipped val split (assets/splits).
+
+Small tasks only: ``small`` (discrete actions, depth), ``small_continuous`` and ``medium_state``.
+"""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import warnings  # noqa: E402
+
+import gymnasium  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from gymnasium import spaces  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from mjsocial import suite  # noqa: E402
+from mjsocial.robot import OMEGA_MAX, V_MAX, DiscreteAction  # noqa: E402
+from mjsocial.suite.gym import ENV_ID_FORMAT, SocialNavEnv  # noqa: E402
+
+# What check_env warns about spaces the task defines on purpose: the goal vector and the state
+# observations declare no bounds, and the twist is in physical units (m/s, rad/s), not [-1, 1].
+EXPECTED_WARNINGS = ("minimum value is -infinity", "maximum value is infinity",
+                     "symmetric and normalized space")
+
+FORWARD, LEFT, STOP = int(DiscreteAction.MOVE_FORWARD), int(DiscreteAction.TURN_LEFT), int(DiscreteAction.STOP)
+DISCRETE_ACTIONS = [FORWARD, FORWARD, LEFT, FORWARD, FORWARD, LEFT]
+
+
+@pytest.fixture(scope="module")
+def discrete_env():
+    env = SocialNavEnv("small", render_mode="rgb_array")
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def continuous_env():
+    env = SocialNavEnv("small_continuous")
+    yield env
+    env.close()
+
+
+def rollout(env, actions, seed=None, options=None):
+    """reset(seed, options), then ``actions``: (reset obs, reset info, [(obs, reward, terminated, truncated, info)])."""
+    obs, info = env.reset(seed=seed, options=options)
+    return obs, info, [env.step(action) for action in actions]
+
+
+def assert_same_obs(a, b):
+    assert a.keys() == b.keys()
+    for name in a:
+        assert a[name].dtype == b[name].dtype and np.array_equal(a[name], b[name]), name
+
+
+def assert_same_rollout(a, b):
+    (obs_a, info_a, steps_a), (obs_b, info_b, steps_b) = a, b
+    assert_same_obs(obs_a, obs_b)
+    assert info_a["episode_id"] == info_b["episode_id"]
+    for (o_a, r_a, term_a, trunc_a, i_a), (o_b, r_b, term_b, trunc_b, i_b) in zip(steps_a, steps_b, strict=True):
+        assert_same_obs(o_a, o_b)
+        assert (r_a, term_a, trunc_a, i_a["reward_terms"]) == (r_b, term_b, trunc_b, i_b["reward_terms"])
+
+
+@pytest.mark.parametrize("task", ["small", "small_continuous", "medium_state"])
+def test_check_env_passes_with_only_the_expected_warnings(task):
+    env = gymnasium.make(ENV_ID_FORMAT.format(task=task))
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)  # with a spec, so it also renders a fresh env in rgb_array mode
+    unexpected = [str(w.message) for w in record if not any(e in str(w.message) for e in EXPECTED_WARNINGS)]
+    assert not unexpected
+    env.close()
+
+
+def test_spaces_follow_the_task_specs(discrete_env, continuous_env):
+    assert discrete_env.action_space == spaces.Discrete(4)
+    depth = discrete_env.observation_space["depth"]
+    assert (depth.shape, depth.dtype, depth.low.min(), depth.high.max()) == ((128, 128, 1), np.float32, 0.0, 1.0)
+    goal = discrete_env.observation_space["pointgoal_with_gps_compass"]
+    assert goal.shape == (2,) and goal.dtype == np.float32 and np.all(np.isinf(goal.low))
+    twist = continuous_env.action_space
+    assert isinstance(twist, spaces.Box) and twist.dtype == np.float64
+    np.testing.assert_array_equal(twist.low, [-V_MAX, -OMEGA_MAX])
+    np.testing.assert_array_equal(twist.high, [V_MAX, OMEGA_MAX])
+
+
+def test_reset_seed_reproduces_observations_and_trajectory_bit_for_bit(discrete_env):
+    first = rollout(discrete_env, DISCRETE_ACTIONS, seed=3)
+    rollout(discrete_env, [FORWARD])  # the next episode, in between
+    assert_same_rollout(first, rollout(discrete_env, DISCRETE_ACTIONS, seed=3))
+    # The same as a task built with that seed.
+    fresh = SocialNavEnv("small", task_kwargs={"seed": 3})
+    assert_same_rollout(first, rollout(fresh, DISCRETE_ACTIONS))
+    fresh.close()
+
+
+def test_seed_restarts_a_shuffled_episode_draw():
+    env = SocialNavEnv("small_continuous", task_kwargs={"shuffle": True})
+    draws = [[env.reset(seed=seed)[1]["episode_id"]] + [env.reset()[1]["episode_id"] for _ in range(4)]
+             for seed in (5, 5, 6)]
+    env.close()
+    assert draws[0] == draws[1] != draws[2]
+
+
+def test_privileged_targets_are_in_info_not_in_the_observation(discrete_env):
+    obs, info, steps = rollout(discrete_env, [FORWARD], seed=0)
+    expected = discrete_env.task.privileged_observation(discrete_env.physics)
+    for observation, step_info in ((obs, info), (steps[0][0], steps[0][4])):
+        assert step_info["privileged"].keys() == expected.keys()
+        assert not step_info["privileged"].keys() & observation.keys()
+    for name, value in expected.items():
+        np.testing.assert_array_equal(steps[0][4]["privileged"][name], value)
+    episode = discrete_env.task.episode
+    assert (info["episode_id"], info["scene_id"]) == (episode.episode_id, episode.scene_id)
+
+
+def test_step_limit_truncates_with_metrics():
+    env = SocialNavEnv("small", task_kwargs={"max_steps": 5})
+    _, _, steps = rollout(env, [LEFT] * 5, seed=0)
+    env_terminated = [s[2] for s in steps]
+    env_truncated = [s[3] for s in steps]
+    assert env_terminated == [False] * 5 and env_truncated == [False] * 4 + [True]
+    assert all("episode_metrics" not in s[4] for s in steps[:4])
+    assert steps[-1][4]["episode_metrics"]["episode_length"] == 5
+    assert steps[-1][4]["episode_metrics"]["timeout"] == 1.0
+    assert all(set(s[4]["reward_terms"]) >= {"progress", "total"} for s in steps)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(LEFT)
+    env.close()
+
+
+def test_falcon_stop_terminates():
+    env = SocialNavEnv("small", task_kwargs={"protocol": "falcon"})
+    _, _, steps = rollout(env, [FORWARD, STOP], seed=0)
+    (_, _, term_0, trunc_0, _), (_, _, term_1, trunc_1, info) = steps
+    assert (term_0, trunc_0, term_1, trunc_1) == (False, False, True, False)
+    assert info["episode_metrics"]["episode_length"] == 2
+    env.close()
+
+
+def test_gymnasium_make_with_registered_ids():
+    ids = {ENV_ID_FORMAT.format(task=task) for _, task in suite.ALL_TASKS}
+    assert ids <= set(gymnasium.registry)
+    env = gymnasium.make("mjsocial/SocialNav-small-v0", task_kwargs={"max_steps": 3})
+    obs, _ = env.reset(seed=1)
+    assert obs in env.observation_space
+    assert isinstance(env.unwrapped, SocialNavEnv) and env.unwrapped.task.config.max_steps == 3
+    env.close()
+
+
+def test_reset_options_select_an_episode(discrete_env):
+    episodes = discrete_env.task.source.episodes
+    assert discrete_env.reset(options={"episode_index": 2})[1]["episode_id"] == episodes[2].episode_id
+    assert discrete_env.reset()[1]["episode_id"] == episodes[3].episode_id
+    assert discrete_env.reset(options={"episode_id": episodes[1].episode_id})[1]["episode_id"] == episodes[1].episode_id
+    for bad in ({"episode_index": len(episodes)}, {"episode_id": "nope"}, {"episode": 0}):
+        with pytest.raises(ValueError):
+            discrete_env.reset(options=bad)
+
+
+@pytest.mark.parametrize("action", [4, -1, 1.0, True, "forward", np.array([1, 2]), None])
+def test_bad_discrete_action_raises_and_leaves_the_episode_usable(discrete_env, action):
+    discrete_env.reset(seed=0)
+    with pytest.raises(ValueError):
+        discrete_env.step(action)
+    discrete_env.step(FORWARD)
+
+
+@pytest.mark.parametrize("action", [[2 * V_MAX, 0.0], [0.0, np.nan], [0.1, 0.0, 0.0], "fast"])
+def test_bad_continuous_action_raises(continuous_env, action):
+    continuous_env.reset(seed=0)
+    with pytest.raises(ValueError):
+        continuous_env.step(action)
+
+
+def test_trainer_action_types_give_the_same_step(discrete_env, continuous_env):
+    for env, variants in ((discrete_env, [LEFT, np.int64(LEFT), np.array(LEFT), np.array([LEFT], np.int32)]),
+                          (continuous_env, [[0.2, 0.3], np.array([0.2, 0.3]), (0.2, 0.3)])):
+        reference = rollout(env, variants[:1], seed=0)
+        for action in variants[1:]:
+            assert_same_rollout(reference, rollout(env, [action], seed=0))
+    # float32 twists, as SB3 and CleanRL pass them, are accepted (rounded to float32, not clamped).
+    _, _, [(obs, *_)] = rollout(continuous_env, [np.array([0.2, -0.3], np.float32)], seed=0)
+    assert obs in continuous_env.observation_space
+
+
+def test_render_follows_the_robot(discrete_env):
+    discrete_env.reset(seed=0)
+    frame = discrete_env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    camera = discrete_env._renderer.camera
+    np.testing.assert_allclose(camera.lookat[:2], discrete_env.physics.robot_pose()[:2])
+    env = SocialNavEnv.from_dm_env(discrete_env.dm_env)
+    with pytest.raises(RuntimeError, match="render_mode"):
+        env.render()
+    with pytest.raises(ValueError, match="render_mode"):
+        SocialNavEnv.from_dm_env(discrete_env.dm_env, render_mode="human")
