@@ -1,0 +1,391 @@
+"""The people of one episode: waypoint tours along geodesic paths, with ORCA avoidance, in numpy.
+
+Frame and units: MuJoCo world frame (x, y), metres, seconds, m/s, radians (yaw about +z, 0 faces +x).
+One `Crowd` per episode; the task calls `Crowd.step` once per control step (``CONTROL_DT``) and places the
+mocap bodies at the physics rate with `Crowd.poses_at_substeps`. No MuJoCo inside.
+
+Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
+
+- **Tour.** It walks the closed tour ``start -> w_1 -> ... -> w_K -> start -> w_1 -> ...`` for as long as
+  the episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path`, string-pulled corners),
+  computed at construction on the *walk map*: the scene's free space eroded by the person's radius plus a
+  cell, so that a path clears walls and furniture for a person, not only for the robot. Where a leg has no
+  such path (a gap the robot fits through but a person does not) the leg follows the scene navmap's path
+  instead, and ORCA and the stuck rule below sort it out. Endpoints off the walk map are moved to its
+  nearest cell.
+- **Speed.** ``robot_speed * U(speed_factor)``, drawn once per person per episode.
+- **Pauses.** On reaching a waypoint (the start included, on later laps) it stands still for
+  ``U(pause)`` seconds, rounded up to whole control steps. The pause at the end of a leg is drawn when the
+  leg begins.
+- **Preferred velocity.** Toward the point ``speed * CONTROL_DT`` further along its path (so it rounds a
+  corner within the step and arrives at a waypoint exactly), plus a random nudge of ``perturbation`` m/s
+  (RVO2's examples do this to break symmetric deadlocks); zero while pausing.
+- **Avoidance.** One ORCA step (`orca_velocities`, ``dt = CONTROL_DT``) over all people, the walls
+  (`walls.wall_polygons`) and, if ``robot_visible``, the robot as one more agent at its measured position
+  and velocity. Its ORCA velocity is discarded: the policy drives it. ORCA is reciprocal, so people take
+  half of the effort of avoiding the robot and count on it for the other half.
+- **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
+  seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
+  same leg, it gives up that waypoint and heads for the next one.
+- **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
+  standing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import ndimage
+
+from mjsocial.asset.navmap import NavMap
+from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
+from mjsocial.episodes.episode import HumanSpec
+from mjsocial.humans.orca import ObstacleSet, orca_velocities
+
+__all__ = ["Crowd", "CrowdParams"]
+
+
+@dataclasses.dataclass(frozen=True)
+class CrowdParams:
+    """How the people walk. Defaults: the seed paper's speeds, ORCA tuned for indoor walking."""
+
+    speed_factor: tuple[float, float] = (0.8, 1.2)  # walking speed range, x robot speed (seed paper)
+    pause: tuple[float, float] = (0.0, 3.0)         # s, standing time at each waypoint
+    radius: float = HUMAN_RADIUS                    # m, a person's ORCA radius (the capsule's)
+    robot_radius: float = ROBOT_RADIUS              # m, the robot's ORCA radius
+    robot_visible: bool = True                      # people avoid the robot (else they ignore it)
+    # ORCA. RVO2's examples use 5-10 s horizons in open fields; indoors that makes people shy of every
+    # wall and doorway (a person walking toward a wall slows down once it is within time_horizon_obst x
+    # speed + radius, even when its waypoint lies before the wall). So: react to people 2 s ahead, to walls
+    # 0.5 s ahead (>= CONTROL_DT, which keeps them out of walls in discrete time).
+    time_horizon: float = 2.0                       # s
+    time_horizon_obst: float = 0.5                  # s
+    neighbor_dist: float = 5.0                      # m
+    max_neighbors: int = 10
+    perturbation: float = 0.01                      # m/s, random nudge of preferred velocities (symmetry)
+    reach_tolerance: float = 0.1                    # m, a corner or waypoint within this is reached
+    stuck_time: float = 8.0                         # s without progress before re-planning
+    yaw_time_constant: float = 0.3                  # s
+
+    def __post_init__(self):
+        for name in ("speed_factor", "pause"):
+            lo, hi = getattr(self, name)
+            if not 0 <= lo <= hi:
+                raise ValueError(f"CrowdParams.{name} must be (low, high) with 0 <= low <= high, got {(lo, hi)}")
+        for name in ("radius", "robot_radius", "time_horizon", "reach_tolerance", "stuck_time",
+                     "yaw_time_constant"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"CrowdParams.{name} must be > 0, got {getattr(self, name)!r}")
+        if not self.time_horizon_obst >= CONTROL_DT:
+            raise ValueError(f"CrowdParams.time_horizon_obst must be >= CONTROL_DT = {CONTROL_DT} s (or people "
+                             f"can step into walls), got {self.time_horizon_obst!r}")
+
+
+class _Planner:
+    """Geodesic paths on one NavMap, with endpoints moved to its nearest navigable cell."""
+
+    def __init__(self, navmap: NavMap):
+        self.navmap = navmap
+        # For every cell, the (row, col) of the nearest navigable cell.
+        self._nearest = ndimage.distance_transform_edt(~navmap.navigable, return_distances=False,
+                                                       return_indices=True)
+
+    def snap(self, xy) -> np.ndarray:
+        """World x, y (m) if navigable, else the centre of the nearest navigable cell."""
+        if self.navmap.is_navigable(xy):
+            return np.asarray(xy, dtype=float)
+        h, w = self.navmap.shape
+        i, j = np.clip(self.navmap.world_to_cell(xy), 0, (h - 1, w - 1))
+        return self.navmap.cell_to_world(self._nearest[:, i, j])
+
+    def path(self, a, b) -> np.ndarray:
+        """(M, 2) corners from (near) ``a`` to (near) ``b``; ValueError if not connected."""
+        return self.navmap.shortest_path(self.snap(a), self.snap(b))
+
+
+class Crowd:
+    """The people of one episode (see the module docstring for how they behave).
+
+    Args:
+      navmap: the scene's navigability map (the robot's); people plan on its free space eroded by their
+        own radius.
+      humans: the episode's people.
+      rng: the episode's generator; speeds, pauses and the ORCA nudges are drawn from it, nothing else.
+      robot_speed: m/s, the robot's nominal speed (FORWARD_STEP / CONTROL_DT for discrete actions).
+      params: behaviour parameters.
+      obstacles: the walls for ORCA, from `walls.wall_polygons` (build the `ObstacleSet` once per scene;
+        a list of polygons is preprocessed here).
+
+    Raises:
+      ValueError naming the person and point when its start or a waypoint is off the scene's navigable map,
+      or a leg of its tour is not connected there.
+    """
+
+    def __init__(self, navmap: NavMap, humans: Sequence[HumanSpec], rng: np.random.Generator,
+                 robot_speed: float, params: CrowdParams, obstacles: ObstacleSet | Sequence):
+        if not (math.isfinite(robot_speed) and robot_speed > 0):
+            raise ValueError(f"robot_speed must be a positive number of m/s, got {robot_speed!r}")
+        if not all(isinstance(h, HumanSpec) for h in humans):
+            raise ValueError("humans must be a sequence of HumanSpec")
+        self.params = params
+        self._obstacles = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet.from_polygons(obstacles)
+        self._walk = _Planner(NavMap(free=navmap.free, origin=navmap.origin, resolution=navmap.resolution,
+                                     robot_radius=params.radius + navmap.resolution))
+        self._scene = _Planner(navmap)
+
+        n = len(humans)
+        self._legs = [self._tour(i, h) for i, h in enumerate(humans)]  # legs[i][l]: (M, 2) corners
+        self._speed = robot_speed * rng.uniform(*params.speed_factor, size=n)
+        self._rng = rng
+        self._position = np.array([h.start_position[:2] for h in humans], dtype=float).reshape(n, 2)
+        self._previous = self._position.copy()
+        self._velocity = np.zeros((n, 2))
+        self._yaw = np.array([h.start_yaw for h in humans], dtype=float)
+        self._previous_yaw = self._yaw.copy()
+        self._leg = np.zeros(n, dtype=int)
+        self._path = [legs[0] for legs in self._legs]   # the path being walked (a leg, or a re-plan of it)
+        self._corner = np.zeros(n, dtype=int)           # index in _path of the next corner to head for
+        self._pause_left = np.zeros(n)                  # s of standing still left
+        self._end_pause = rng.uniform(*params.pause, size=n)  # s, the pause at the end of the current leg
+        self._best_remaining = np.full(n, np.inf)       # m, shortest remaining path length on this leg
+        self._stalled = np.zeros(n)                     # s since the remaining path last shrank
+        self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
+
+    def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
+        points = [human.start_position[:2], *human.waypoints[:, :2]]
+        for k, point in enumerate(points):
+            if not self._scene.navmap.is_navigable(point):
+                name = "start_position" if k == 0 else f"waypoint {k}"
+                raise ValueError(f"human {index}: {name} {point.tolist()} (m, world x, y) is not on the scene's "
+                                 "navigable map")
+        legs = []
+        for k, (a, b) in enumerate(zip(points, points[1:] + points[:1])):
+            try:
+                legs.append(self._plan(a, b))
+            except ValueError as error:
+                name = "the start" if k == len(points) - 1 else f"waypoint {k + 1}"
+                raise ValueError(f"human {index}: no path to {name} {b.tolist()} (m, world x, y) on the "
+                                 f"scene navmap: {error}") from None
+        return legs
+
+    def _plan(self, a, b) -> np.ndarray:
+        """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects."""
+        try:
+            return self._walk.path(a, b)
+        except ValueError:
+            return self._scene.path(a, b)
+
+    # --- State ------------------------------------------------------------------------------------------
+
+    @property
+    def count(self) -> int:
+        """Number of people in the episode (all active)."""
+        return len(self._position)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(N, 2) world x, y of the people's centres, m, after the last `step`."""
+        return self._position.copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(N, 2) world-frame velocities over the last control step, m/s."""
+        return self._velocity.copy()
+
+    @property
+    def yaws(self) -> np.ndarray:
+        """(N,) headings, rad about +z from world +x."""
+        return self._yaw.copy()
+
+    @property
+    def radii(self) -> np.ndarray:
+        """(N,) ORCA radii, m."""
+        return np.full(self.count, self.params.radius)
+
+    @property
+    def speeds(self) -> np.ndarray:
+        """(N,) preferred walking speeds drawn for this episode, m/s."""
+        return self._speed.copy()
+
+    @property
+    def paused(self) -> np.ndarray:
+        """(N,) bool: standing at a waypoint during the next step."""
+        return self._pause_left > 0
+
+    # --- Simulation -------------------------------------------------------------------------------------
+
+    def step(self, robot_position, robot_velocity) -> None:
+        """Advance everyone by one control step (``CONTROL_DT``).
+
+        Args:
+          robot_position: (2,) world x, y of the robot's centre, m.
+          robot_velocity: (2,) its measured world-frame velocity, m/s.
+        """
+        robot_position = _vector("robot_position", robot_position)
+        robot_velocity = _vector("robot_velocity", robot_velocity)
+        n, p = self.count, self.params
+        if n == 0:
+            return
+        walking = self._pause_left <= 0
+        targets = self._position.copy()
+        corners_after = self._corner.copy()
+        for i in np.flatnonzero(walking):
+            targets[i], corners_after[i] = _walk(self._position[i], self._path[i], self._corner[i],
+                                                 self._speed[i] * CONTROL_DT)
+        preferred = (targets - self._position) / CONTROL_DT
+        # RVO2's examples: perturb a little, or perfectly symmetric encounters (two people head-on on one
+        # line) deadlock. Walking people only, so that pauses stay still.
+        angle = self._rng.uniform(0.0, 2.0 * np.pi, size=n)
+        preferred[walking] += (p.perturbation * np.stack([np.cos(angle), np.sin(angle)], axis=1))[walking]
+
+        positions, velocities, radii, max_speeds = self._position, self._velocity, self.radii, self._speed
+        if p.robot_visible:
+            positions = np.vstack([positions, robot_position])
+            velocities = np.vstack([velocities, robot_velocity])
+            preferred = np.vstack([preferred, robot_velocity])
+            radii = np.append(radii, p.robot_radius)
+            max_speeds = np.append(max_speeds, np.hypot(*robot_velocity))
+        new_velocities = orca_velocities(
+            positions, velocities, preferred, radii, max_speeds, self._obstacles,
+            time_horizon=p.time_horizon, time_horizon_obst=p.time_horizon_obst, neighbor_dist=p.neighbor_dist,
+            max_neighbors=p.max_neighbors, dt=CONTROL_DT)[:n]
+
+        self._previous, self._previous_yaw = self._position, self._yaw.copy()
+        self._position = self._position + new_velocities * CONTROL_DT
+        self._velocity = new_velocities
+        self._pause_left[~walking] -= CONTROL_DT
+        for i in np.flatnonzero(walking):
+            self._follow(i, targets[i], corners_after[i])
+        self._turn()
+
+    def _follow(self, i: int, target: np.ndarray, corner_after: int) -> None:
+        """Update person ``i``'s progress along its path after it moved (its step aimed at ``target``)."""
+        tolerance, path, position = self.params.reach_tolerance, self._path[i], self._position[i]
+        if _distance(position, target) <= tolerance:
+            self._corner[i] = corner_after  # the step went as planned: the corners it rounded are behind
+        self._corner[i] = _advance(position, path, self._corner[i], tolerance)
+        if self._corner[i] == len(path):
+            self._start_leg(i, self._leg[i] + 1, self._legs[i][(self._leg[i] + 1) % len(self._legs[i])],
+                            pause=self._end_pause[i])
+            return
+        remaining = _remaining_length(position, path, self._corner[i])
+        if remaining < self._best_remaining[i] - tolerance:
+            self._best_remaining[i], self._stalled[i] = remaining, 0.0
+            return
+        self._stalled[i] += CONTROL_DT
+        if self._stalled[i] < self.params.stuck_time:
+            return
+        leg = self._leg[i] + (1 if self._replanned[i] else 0)  # stuck twice: give up this waypoint
+        goal = self._legs[i][leg % len(self._legs[i])][-1]
+        try:
+            path = self._plan(position, goal)
+        except ValueError:  # pushed somewhere cut off from the goal: keep the old path, try again later
+            path = self._legs[i][leg % len(self._legs[i])]
+        replanned = leg == self._leg[i]
+        self._start_leg(i, leg, path, pause=0.0)
+        self._replanned[i] = replanned
+
+    def _start_leg(self, i: int, leg: int, path: np.ndarray, pause: float) -> None:
+        """Person ``i`` stands for ``pause`` s, then walks ``path`` (leg ``leg`` of its tour)."""
+        if leg != self._leg[i]:
+            self._end_pause[i] = self._rng.uniform(*self.params.pause)
+        self._leg[i], self._path[i], self._corner[i] = leg, path, 0
+        self._pause_left[i] = pause
+        self._best_remaining[i], self._stalled[i], self._replanned[i] = np.inf, 0.0, False
+
+    def _turn(self) -> None:
+        """Relax the yaws toward the walking directions (people standing still keep theirs)."""
+        speed = np.hypot(*self._velocity.T)
+        heading = np.arctan2(self._velocity[:, 1], self._velocity[:, 0])
+        gain = 1.0 - math.exp(-CONTROL_DT / self.params.yaw_time_constant)
+        turn = np.where(speed > 0.1 * self._speed, _wrap(heading - self._yaw), 0.0)
+        self._yaw = _wrap(self._yaw + gain * turn)
+
+    def poses_at_substeps(self, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Poses for the physics substeps of the last control step, interpolated linearly.
+
+        Substep ``k`` (1-based) of ``substeps`` lies a fraction ``k / substeps`` of the way from the pose
+        before the last `step` to the pose after it, so the last substep is the current pose.
+
+        Returns:
+          positions: (substeps, N, 2) world x, y, m.
+          yaws: (substeps, N) rad, turning the short way round.
+        """
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
+        fraction = (np.arange(1, substeps + 1) / substeps)[:, None]
+        positions = self._previous + fraction[..., None] * (self._position - self._previous)
+        yaws = _wrap(self._previous_yaw + fraction * _wrap(self._yaw - self._previous_yaw))
+        return positions, yaws
+
+    def planned_positions(self, horizon: int = 4) -> np.ndarray:
+        """(N, horizon, 2) where each person plans to be after each of the next ``horizon`` control steps.
+
+        Its own walk along its path at its speed, pauses included, with no one to avoid. A pause not drawn
+        yet (at the end of the leg after the current one) counts as standing there to the horizon.
+        """
+        if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+            raise ValueError(f"horizon must be a whole number >= 1, got {horizon!r}")
+        plan = np.empty((self.count, horizon, 2))
+        for i in range(self.count):
+            position, path, corner = self._position[i], self._path[i], int(self._corner[i])
+            pause_left, end_pause, leg = self._pause_left[i], self._end_pause[i], int(self._leg[i])
+            for k in range(horizon):
+                if pause_left > 0:
+                    pause_left -= CONTROL_DT
+                else:
+                    position, corner = _walk(position, path, corner, self._speed[i] * CONTROL_DT)
+                    corner = _advance(position, path, corner, self.params.reach_tolerance)
+                    if corner == len(path):
+                        leg += 1
+                        path, corner = self._legs[i][leg % len(self._legs[i])], 0
+                        pause_left, end_pause = end_pause, math.inf
+                plan[i, k] = position
+        return plan
+
+
+def _walk(position: np.ndarray, path: np.ndarray, corner: int, distance: float) -> tuple[np.ndarray, int]:
+    """The point ``distance`` m along ``position -> path[corner] -> ... -> path[-1]``, and the index of the
+    next corner after it (``len(path)`` once at the end, where it stops)."""
+    here = position
+    while corner < len(path):
+        length = _distance(here, path[corner])
+        if length > distance:
+            return here + (path[corner] - here) * (distance / length), corner
+        distance -= length
+        here = path[corner]
+        corner += 1
+    return path[-1].copy(), corner
+
+
+def _advance(position: np.ndarray, path: np.ndarray, corner: int, tolerance: float) -> int:
+    """The next corner to head for from ``position``: corners within ``tolerance`` m are passed, and
+    ``len(path)`` (arrived) once the path's end is within ``tolerance``."""
+    while corner < len(path) - 1 and _distance(position, path[corner]) <= tolerance:
+        corner += 1
+    return len(path) if corner == len(path) or _distance(position, path[-1]) <= tolerance else corner
+
+
+def _remaining_length(position: np.ndarray, path: np.ndarray, corner: int) -> float:
+    """Length in m of ``position -> path[corner] -> ... -> path[-1]``."""
+    rest = np.vstack([position, path[corner:]])
+    return float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def _wrap(angle):
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _vector(name: str, value) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (2,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be 2 finite numbers (world x, y), got {value!r}")
+    return array

@@ -1,0 +1,260 @@
+"""The crowd: tours, pauses, speeds, ORCA avoidance of people, walls and the robot, determinism,
+smooth substeps, planned positions; and the mocap people in a compiled MuJoCo model."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import shapely
+
+from mjsocial.asset.navmap import NavMap
+from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, PHYSICS_DT, ROBOT_RADIUS
+from mjsocial.episodes.episode import HumanSpec
+from mjsocial.humans import Crowd, CrowdParams, Humans, ObstacleSet, add_humans, wall_polygons
+
+RES = 0.05  # m per cell
+SUBSTEPS = round(CONTROL_DT / PHYSICS_DT)
+FAR = np.array([50.0, 50.0])  # m, a robot out of everyone's way
+
+
+def _navmap(free):
+    return NavMap(free=free, origin=(0.0, 0.0), resolution=RES, robot_radius=ROBOT_RADIUS)
+
+
+@pytest.fixture(scope="module")
+def corridor():
+    """An 11 m x 2 m corridor, x in [0.5, 11.5], y in [0.5, 2.5]."""
+    free = np.zeros((60, 240), dtype=bool)
+    free[10:50, 10:230] = True
+    navmap = _navmap(free)
+    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+
+
+@pytest.fixture(scope="module")
+def two_rooms():
+    """Rooms x in [0.5, 4.5] and [4.65, 8.5], y in [0.5, 4.5], a 0.15 m wall with a 0.9 m door at
+    y in [2.0, 2.9], a stub wall meeting it in a T, and a table in the left room."""
+    free = np.zeros((100, 180), dtype=bool)
+    free[10:90, 10:170] = True
+    free[10:90, 90:93] = False        # the wall
+    free[40:58, 90:93] = True         # the door
+    free[70:73, 93:120] = False       # the stub wall
+    free[20:35, 30:50] = False        # the table
+    navmap = _navmap(free)
+    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+
+
+def _human(start, *waypoints):
+    return HumanSpec(start_position=[*start, 0.0], start_yaw=0.0, waypoints=[[*w, 0.0] for w in waypoints])
+
+
+def _crowd(world, humans, seed=0, **params):
+    navmap, obstacles = world
+    return Crowd(navmap, humans, np.random.default_rng(seed), 1.0, CrowdParams(**params), obstacles)
+
+
+def _run(crowd, steps, robot=FAR, robot_velocity=(0.0, 0.0)):
+    """(steps, N, 2) positions after each step."""
+    trace = []
+    for _ in range(steps):
+        crowd.step(robot, robot_velocity)
+        trace.append(crowd.positions)
+    return np.array(trace)
+
+
+def _six():
+    return [_human((1.0, 1.0), (7.5, 4.0), (1.0, 4.0)), _human((8.0, 1.0), (1.0, 3.0), (8.0, 4.0)),
+            _human((3.0, 4.0), (7.0, 1.0), (3.0, 1.0)), _human((6.5, 3.0), (1.0, 2.5), (6.0, 1.0)),
+            _human((2.0, 2.5), (8.0, 2.5), (3.5, 1.0)), _human((7.0, 2.0), (1.0, 2.0), (4.0, 3.5))]
+
+
+def test_tour_reaches_each_waypoint_and_pauses_there(two_rooms):
+    tour = [(7.5, 4.0), (1.0, 4.2), (1.0, 1.0)]
+    crowd = _crowd(two_rooms, [_human((1.0, 1.0), *tour)], pause=(0.5, 1.5))
+    arrivals, paused_steps, was_paused = [], [], False
+    for _ in range(320):
+        crowd.step(FAR, (0.0, 0.0))
+        if crowd.paused[0] and not was_paused:
+            arrivals.append(crowd.positions[0])
+            paused_steps.append(0)
+        paused_steps[-1:] = [paused_steps[-1] + crowd.paused[0]] if paused_steps else []
+        was_paused = bool(crowd.paused[0])
+    # start -> w1 -> w2 -> back to the start -> w1 ...: the tour is closed.
+    expected = [tour[0], tour[1], tour[2], (1.0, 1.0), tour[0]]
+    assert len(arrivals) >= len(expected)
+    np.testing.assert_allclose(np.array(arrivals)[: len(expected)], expected, atol=0.1)
+    # Pauses of U(0.5, 1.5) s last 2 to 6 control steps (rounded up; the arrival step counts).
+    assert all(2 <= k <= 6 for k in paused_steps[:-1]), paused_steps
+
+
+def test_speeds_are_drawn_in_range_and_never_exceeded(two_rooms):
+    humans = _six()
+    speeds = np.concatenate([_crowd(two_rooms, humans, seed=s).speeds for s in range(20)])
+    assert speeds.min() >= 0.8 and speeds.max() <= 1.2
+    assert speeds.std() > 0.05  # drawn per person per episode, not one factor for all
+    crowd = _crowd(two_rooms, humans)
+    start = crowd.positions
+    trace = np.concatenate([start[None], _run(crowd, 60)])
+    step_length = np.linalg.norm(np.diff(trace, axis=0), axis=2)
+    assert np.all(step_length <= crowd.speeds * CONTROL_DT + 1e-9)
+
+
+def test_head_on_in_a_corridor_they_pass_without_overlap(corridor):
+    humans = [_human((1.5, 1.5), (10.5, 1.5), (10.0, 1.5)), _human((10.5, 1.5), (1.5, 1.5), (2.0, 1.5))]
+    crowd = _crowd(corridor, humans, pause=(0.0, 0.0))
+    trace = _run(crowd, 50)
+    gap = np.linalg.norm(trace[:, 0] - trace[:, 1], axis=1)
+    assert gap.min() >= 2 * HUMAN_RADIUS - 0.01
+    assert trace[:, 0, 0].max() > 10.4 and trace[:, 1, 0].min() < 1.6  # both got past each other
+
+
+@pytest.mark.parametrize("visible", [True, False])
+def test_people_avoid_a_visible_robot_and_ignore_an_invisible_one(corridor, visible):
+    crowd = _crowd(corridor, [_human((1.5, 1.5), (10.5, 1.5), (10.0, 1.5))], robot_visible=visible)
+    robot = np.array([6.0, 1.5])
+    trace = _run(crowd, 45, robot=robot)
+    clearance = np.linalg.norm(trace[:, 0] - robot, axis=1).min()
+    if visible:
+        assert clearance >= HUMAN_RADIUS + ROBOT_RADIUS - 0.02
+    else:
+        assert clearance < 0.1
+    assert trace[-1, 0, 0] > 9.0
+
+
+def test_six_people_stay_on_free_floor_and_off_the_walls(two_rooms):
+    navmap, obstacles = two_rooms
+    walls = shapely.union_all([shapely.Polygon(p) for p in wall_polygons(navmap)])
+    crowd = _crowd(two_rooms, _six())
+    trace = _run(crowd, 240, robot=np.array([4.0, 1.0]))
+    points = trace.reshape(-1, 2)
+    ij = navmap.world_to_cell(points)
+    assert np.all(navmap.free[ij[:, 0], ij[:, 1]])
+    assert shapely.distance(walls, shapely.points(points)).min() >= HUMAN_RADIUS - 0.02
+    assert np.all(np.linalg.norm(trace - [4.0, 1.0], axis=2) >= HUMAN_RADIUS + ROBOT_RADIUS - 0.05)
+    # Everyone gets somewhere: each walked at least one leg's worth.
+    assert np.all(np.linalg.norm(trace[-1] - trace[0], axis=1) + np.ptp(trace, axis=0).sum(axis=1) > 2.0)
+
+
+def test_same_seed_same_crowd_bit_for_bit(two_rooms):
+    runs = [_run(_crowd(two_rooms, _six(), seed=seed), 80) for seed in (7, 7, 8)]
+    assert np.array_equal(runs[0], runs[1])
+    assert not np.array_equal(runs[0], runs[2])
+
+
+def test_substeps_interpolate_without_jumps(two_rooms):
+    crowd = _crowd(two_rooms, _six())
+    last = crowd.positions
+    for _ in range(40):
+        crowd.step(FAR, (0.0, 0.0))
+        positions, yaws = crowd.poses_at_substeps(SUBSTEPS)
+        assert positions.shape == (SUBSTEPS, crowd.count, 2) and yaws.shape == (SUBSTEPS, crowd.count)
+        np.testing.assert_array_equal(positions[-1], crowd.positions)
+        np.testing.assert_allclose(yaws[-1], crowd.yaws, atol=1e-12)
+        moves = np.linalg.norm(np.diff(np.concatenate([last[None], positions]), axis=0), axis=2)
+        assert np.all(moves <= crowd.speeds * PHYSICS_DT + 1e-9)
+        last = positions[-1]
+
+
+def test_yaw_turns_toward_the_walking_direction(corridor):
+    crowd = _crowd(corridor, [HumanSpec([10.5, 1.5, 0.0], 0.0, [[1.5, 1.5, 0.0], [10.5, 1.5, 0.0]])])
+    _run(crowd, 12)  # walking toward -x, having started facing +x
+    assert abs(abs(crowd.yaws[0]) - math.pi) < 0.05
+
+
+@pytest.mark.parametrize("world, perturbation, tolerance", [
+    ("corridor", 0.0, 1e-9),     # straight legs, pauses: the plan is the walk
+    ("two_rooms", 0.0, 0.05),    # near walls ORCA slows people a little (time_horizon_obst); plans do not
+    ("two_rooms", 0.01, 0.05),   # and with the symmetry-breaking nudge
+])
+def test_planned_positions_match_the_walk_when_alone(request, world, perturbation, tolerance):
+    tour = [(10.5, 1.5), (3.0, 1.5)] if world == "corridor" else [(7.5, 4.0), (1.0, 4.2)]
+    start = (1.5, 1.5) if world == "corridor" else (1.0, 1.0)
+    crowd = _crowd(request.getfixturevalue(world), [_human(start, *tour)], perturbation=perturbation)
+    plans, trace = [], []
+    for _ in range(120):  # over several legs and pauses
+        plans.append(crowd.planned_positions(4))
+        crowd.step(FAR, (0.0, 0.0))
+        trace.append(crowd.positions[0])
+    trace = np.array(trace)
+    for t in range(len(trace) - 4):
+        np.testing.assert_allclose(plans[t][0], trace[t:t + 4], atol=tolerance)
+    assert plans[0].shape == (1, 4, 2)
+
+
+def test_a_person_blocked_from_its_waypoint_moves_on(corridor):
+    """The robot stands on the first waypoint: the person re-plans, then gives it up for the next one."""
+    crowd = _crowd(corridor, [_human((1.5, 1.5), (6.0, 1.5), (10.5, 1.5))], stuck_time=3.0, pause=(0.0, 0.0))
+    trace = _run(crowd, 120, robot=np.array([6.0, 1.5]))
+    assert trace[:, 0, 0].max() > 10.0
+
+
+def test_bad_input_raises(two_rooms):
+    navmap, obstacles = two_rooms
+    with pytest.raises(ValueError, match=r"human 1: waypoint 1 \[0.2, 0.2\] .* not on the scene's navigable map"):
+        _crowd(two_rooms, [_human((1.0, 1.0), (2.0, 2.0), (3.0, 3.0)), _human((1.0, 1.0), (0.2, 0.2), (2.0, 2.0))])
+    apart = np.zeros((40, 100), dtype=bool)
+    apart[5:35, 5:45] = apart[5:35, 55:95] = True  # two rooms, no door
+    with pytest.raises(ValueError, match="human 0: no path to waypoint 1"):
+        Crowd(_navmap(apart), [_human((1.0, 1.0), (4.0, 1.0), (1.0, 1.2))], np.random.default_rng(0), 1.0,
+              CrowdParams(), [])
+    with pytest.raises(ValueError, match="robot_speed"):
+        Crowd(navmap, [], np.random.default_rng(0), 0.0, CrowdParams(), obstacles)
+    with pytest.raises(ValueError, match="time_horizon_obst"):
+        CrowdParams(time_horizon_obst=0.1)
+    with pytest.raises(ValueError, match="robot_position"):
+        _crowd(two_rooms, []).step([1.0], [0.0, 0.0])
+
+
+def test_no_people_is_fine(two_rooms):
+    crowd = _crowd(two_rooms, [])
+    crowd.step(FAR, (0.0, 0.0))
+    assert crowd.count == 0 and crowd.positions.shape == (0, 2) and crowd.planned_positions(4).shape == (0, 4, 2)
+
+
+# --- The MuJoCo model -------------------------------------------------------------------------------------
+
+
+def _model(count=6):
+    spec = mujoco.MjSpec()
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX, size=[5, 5, 0.05], pos=[0, 0, -0.05],
+                            contype=1, conaffinity=1)
+    robot = spec.worldbody.add_body(name="robot", pos=[0, 0, 0.3])
+    robot.add_freejoint()
+    robot.add_geom(name="chassis", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[ROBOT_RADIUS, 0.25, 0],
+                   contype=1, conaffinity=3)
+    add_humans(spec, count)
+    model = spec.compile()
+    return model, mujoco.MjData(model)
+
+
+def test_mocap_people_collide_with_the_robot_only():
+    model, data = _model()
+    humans = Humans(model)
+    assert humans.count == 6
+    humans.set_poses(data, [[0.4, 0.0], [2.0, 2.0]], [0.3, -2.0], floor_height=0.0)
+    mujoco.mj_forward(model, data)
+    assert humans.active(data).tolist() == [True, True, False, False, False, False]
+    np.testing.assert_allclose(humans.yaws(data)[:2], [0.3, -2.0])
+    pairs = {frozenset((int(c.geom1), int(c.geom2))) for c in data.contact[: data.ncon]}
+    chassis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "chassis")
+    assert pairs == {frozenset((chassis, int(humans.geom_ids[0])))}  # none with the floor or each other
+    # The capsule stands on the floor: r = HUMAN_RADIUS, from z = 0 to HUMAN_HEIGHT.
+    geom = humans.geom_ids[0]
+    assert model.geom_size[geom, 0] == HUMAN_RADIUS
+    top = data.geom_xpos[geom, 2] + model.geom_size[geom, 1] + HUMAN_RADIUS
+    bottom = data.geom_xpos[geom, 2] - model.geom_size[geom, 1] - HUMAN_RADIUS
+    assert bottom == pytest.approx(0.0) and top == pytest.approx(1.7)
+    humans.park(data)
+    assert not humans.active(data).any()
+    with pytest.raises(ValueError, match="at most 6"):
+        humans.set_poses(data, np.zeros((7, 2)), np.zeros(7))
+
+
+def test_add_humans_checks_its_arguments():
+    spec = mujoco.MjSpec()
+    add_humans(spec, 2)
+    with pytest.raises(ValueError, match="already has a body"):
+        add_humans(spec, 1)
+    with pytest.raises(ValueError, match="count"):
+        add_humans(mujoco.MjSpec(), -1)
