@@ -23,8 +23,7 @@
 - ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
   follows the robot from behind and above.
 
-The task has no public hook for re-seeding or choosing an episode; the adapter sets ``task.seed``,
-re-seeds ``task.random`` in place and sets ``task._next_index`` (the index of the next in-order episode).
+Seeding and episode choice go through the task's `SocialNav.reseed` and `SocialNav.set_next_episode`.
 """
 
 from __future__ import annotations
@@ -138,10 +137,7 @@ class SocialNavEnv(gymnasium.Env):
             self._needs_reset = True
             terminated = bool(timestep.discount == 0.0)
             truncated = not terminated
-            # At the step limit dm_control ends the episode without asking the task, which then has not
-            # stored its metrics; they are the same computed now.
-            metrics = self.task.episode_metrics if self.task.episode_metrics is not None else self.task.metrics()
-            info["episode_metrics"] = copy.deepcopy(metrics)
+            info["episode_metrics"] = copy.deepcopy(self.task.episode_metrics)
         return self._observation(timestep.observation), float(timestep.reward), terminated, truncated, info
 
     def render(self):
@@ -168,10 +164,7 @@ class SocialNavEnv(gymnasium.Env):
 
     # -- helpers --------------------------------------------------------------------------------------
     def _reseed_task(self, seed: int) -> None:
-        """Seed the task as `SocialNav.__init__` does and restart its episode order."""
-        self.task.seed = int(seed)
-        self.task.random.seed(seed)  # in place: the state of `np.random.RandomState(seed)`
-        self._set_next_episode(0)
+        self.task.reseed(seed)
 
     def _select_episode(self, options: dict) -> None:
         """Make the episode named by ``options`` (``episode_index`` or ``episode_id``) the next one."""
@@ -179,26 +172,14 @@ class SocialNavEnv(gymnasium.Env):
         if unknown or len(options) > 1:
             raise ValueError(f"reset options: expected at most one of 'episode_index', 'episode_id'; "
                              f"got {sorted(options)}")
-        if self.task.shuffle:
-            raise ValueError("reset options select an episode of an in-order task; this one draws episodes at "
-                             "random (task_kwargs shuffle=True)")
         episodes = self.task.source.episodes
         if "episode_id" in options:
             ids = [ep.episode_id for ep in episodes]
             if options["episode_id"] not in ids:
                 raise ValueError(f"unknown episode_id {options['episode_id']!r}; this task has {len(ids)} episodes")
-            self._set_next_episode(ids.index(options["episode_id"]))
+            self.task.set_next_episode(ids.index(options["episode_id"]))
         else:
-            index = options["episode_index"]
-            if not 0 <= index < len(episodes):
-                raise ValueError(f"episode_index {index} out of range; this task has {len(episodes)} episodes")
-            self._set_next_episode(int(index))
-
-    def _set_next_episode(self, index: int) -> None:
-        """Point the task's in-order episode iterator (`SocialNav._next_index`) at episode ``index``."""
-        if not hasattr(self.task, "_next_index"):
-            raise ValueError(f"{type(self.task).__name__} has no episode iterator (_next_index) to restart")
-        self.task._next_index = index
+            self.task.set_next_episode(options["episode_index"])
 
     def _task_action(self, action):
         """What the task expects: a python int id or a float64 twist; anything else is left for it to reject."""

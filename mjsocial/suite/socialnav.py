@@ -96,7 +96,9 @@ def _make_factory(task_name: str):
         source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
         task = SocialNav(config, source, seed=seed, shuffle=shuffle)
         physics = Physics.for_scene(task.first_scene_model())
-        env_kwargs = dict(time_limit=config.max_steps * constants.CONTROL_DT, control_timestep=constants.CONTROL_DT)
+        # The task ends episodes at config.max_steps itself (discount 1: truncation), so that a success on
+        # the last step still counts as termination; dm_control's own time limit is off.
+        env_kwargs = dict(time_limit=float("inf"), control_timestep=constants.CONTROL_DT)
         env_kwargs.update(environment_kwargs or {})
         return control.Environment(physics, task, **env_kwargs)
 
@@ -209,6 +211,20 @@ class SocialNav(base.Task):
         self.reward_terms: dict[str, float] = {}
         self.episode_metrics: dict | None = None
 
+    def reseed(self, seed: int) -> None:
+        """Seed the task as the constructor does and restart the episode order."""
+        self.seed = int(seed)
+        self.random.seed(self.seed)  # dm_control's `random` is read-only: re-seed the RandomState in place
+        self._next_index = 0
+
+    def set_next_episode(self, index: int) -> None:
+        """Make ``source.episodes[index]`` the next episode (in-order tasks only)."""
+        if self.shuffle:
+            raise ValueError("this task draws episodes at random (shuffle=True); it has no episode order to set")
+        if not 0 <= index < len(self.source.episodes):
+            raise ValueError(f"episode index {index} out of range; this task has {len(self.source.episodes)} episodes")
+        self._next_index = int(index)
+
     # -- scenes ---------------------------------------------------------------------------------------
     def scene_model(self, scene_id: str) -> SceneModel:
         if scene_id not in self._scene_models:
@@ -241,7 +257,8 @@ class SocialNav(base.Task):
 
     def observation_spec(self, physics):
         cfg = self.config
-        spec = {"pointgoal_with_gps_compass": specs.Array((2,), np.float32, name="pointgoal_with_gps_compass")}
+        spec = {"pointgoal_with_gps_compass": specs.BoundedArray(
+            (2,), np.float32, [0.0, -np.pi], [np.inf, np.pi], name="pointgoal_with_gps_compass")}
         if cfg.observation == "depth":
             spec["depth"] = specs.BoundedArray((cfg.depth_size, cfg.depth_size, 1), np.float32, 0.0, 1.0, name="depth")
         else:
@@ -249,7 +266,8 @@ class SocialNav(base.Task):
             spec["humans"] = specs.Array((cfg.max_humans, 5), np.float32, name="humans")
             spec["humans_mask"] = specs.BoundedArray((cfg.max_humans,), np.float32, 0.0, 1.0, name="humans_mask")
             if cfg.lidar_beams > 0:
-                spec["lidar"] = specs.Array((cfg.lidar_beams,), np.float32, name="lidar")
+                spec["lidar"] = specs.BoundedArray((cfg.lidar_beams,), np.float32, 0.0, constants.DEPTH_MAX,
+                                                   name="lidar")
         return spec
 
     def _pick_episode(self):
@@ -329,8 +347,7 @@ class SocialNav(base.Task):
         self.recorder.add_step(pose=pose, action=self._action, human_distances=distances,
                                human_collision=physics.human_contact, static_collision=physics.static_contact,
                                geodesic=self.geodesic, euclidean=euclid, stop_called=self.stop_called)
-        # Success, a person touched, or STOP where the protocol ends episodes on it; the step limit is
-        # dm_control's (it truncates with discount 1), but the metrics are taken here either way.
+        # Success, a person touched, or STOP where the protocol ends episodes on it; or the step limit.
         self.terminal = (self.success or physics.human_contact
                          or (self.protocol.requires_stop and self.stop_called))
         if self.terminal or self.recorder.num_steps >= self.config.max_steps:
@@ -340,7 +357,9 @@ class SocialNav(base.Task):
         return self.reward_terms["total"]
 
     def get_termination(self, physics):
-        return 0.0 if self.terminal else None
+        if self.terminal:
+            return 0.0
+        return 1.0 if self.recorder.num_steps >= self.config.max_steps else None
 
     def metrics(self) -> dict:
         """This episode's metrics so far under the task's protocol (`mjsocial.metrics.episode_metrics`)."""

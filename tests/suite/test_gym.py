@@ -79,7 +79,9 @@ def test_spaces_follow_the_task_specs(discrete_env, continuous_env):
     depth = discrete_env.observation_space["depth"]
     assert (depth.shape, depth.dtype, depth.low.min(), depth.high.max()) == ((128, 128, 1), np.float32, 0.0, 1.0)
     goal = discrete_env.observation_space["pointgoal_with_gps_compass"]
-    assert goal.shape == (2,) and goal.dtype == np.float32 and np.all(np.isinf(goal.low))
+    assert goal.shape == (2,) and goal.dtype == np.float32
+    np.testing.assert_array_equal(goal.low, np.float32([0.0, -np.pi]))
+    assert np.isinf(goal.high[0]) and goal.high[1] == np.float32(np.pi)
     twist = continuous_env.action_space
     assert isinstance(twist, spaces.Box) and twist.dtype == np.float64
     np.testing.assert_array_equal(twist.low, [-V_MAX, -OMEGA_MAX])
