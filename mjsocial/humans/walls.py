@@ -1,4 +1,4 @@
-"""Static ORCA obstacles from a scene's navigability map: the blocked cells as simple CCW polygons.
+"""Static ORCA obstacles from a scene's navigability map: the blocked cells as convex CCW polygons.
 
 The input is the map's **uninflated** occupancy (``~navmap.free``, cells outside the grid count as
 blocked); the output is a list of (M, 2) vertex arrays in the MuJoCo world frame (x, y in metres), each a
@@ -17,7 +17,11 @@ Steps:
 2. label the blocked region (4-connected) and cut pieces with holes as above;
 3. trace each piece's outline along the cell edges (the polygon covers exactly its cells), CCW;
 4. simplify with Douglas-Peucker at ``tolerance`` (shapely's topology-preserving variant, so a thin wall
-   never collapses), which also turns the cell staircases of slanted walls into straight edges.
+   never collapses), which also turns the cell staircases of slanted walls into straight edges;
+5. split each piece into convex polygons (ear clipping, then Hertel-Mehlhorn merging). RVO2 misjudges
+   non-convex obstacles whose far faces an agent can see through a thin part (a person below a thin wall
+   seeing the inside corner of a room beyond it gets a constraint that is neither needed nor safe, and
+   can be steered into the wall); with convex pieces every edge an agent faces is a real boundary.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ def wall_polygons(navmap: NavMap, *, tolerance: float = 0.05, min_area: float = 
       min_area: m², blocked specks and enclosed free pockets smaller than this are ignored (filled).
 
     Returns:
-      A list of (M, 2) float arrays, M >= 3: simple counter-clockwise polygons in world x, y (metres), whose
+      A list of (M, 2) float arrays, M >= 3: convex counter-clockwise polygons in world x, y (metres), whose
       insides are blocked and whose union covers the blocked cells (up to ``tolerance``). Pieces touch only
       along their edges. Empty if the map has no free cell.
     """
