@@ -40,3 +40,7 @@ GROUP_SCENE_VISUAL = 0       # the scene's visual mesh and the floor
 GROUP_HUMANS = 1             # human capsules
 GROUP_ROBOT = 2              # robot visuals; hidden from the robot's own depth camera
 GROUP_COLLISION = 3          # CoACD hulls: collide, never rendered
+
+# Collision bits (contype / conaffinity); the full table is in mjsocial.robot.model.
+COLLISION_BIT_SCENE = 1      # floor and scene hulls: contype = conaffinity = 1
+COLLISION_BIT_HUMAN = 2      # human capsules: contype = 2, conaffinity = 0 (they touch only the robot)

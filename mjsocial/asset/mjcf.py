@@ -3,7 +3,7 @@
 Geoms (groups from `mjsocial.constants`):
 - ``floor``: a box whose top is the floor height, covering the navigability map (a box, not a plane:
   planes render as a fine grid of quads and cost milliseconds per depth frame in software);
-- ``hull_{i}``: convex mesh geoms, group 3 (never rendered), contype = conaffinity = `SCENE_COLLISION_BITS`;
+- ``hull_{i}``: convex mesh geoms, group 3 (never rendered), contype = conaffinity = `COLLISION_BIT_SCENE`;
 - ``scene_visual``: the full mesh, group 0, contype = conaffinity = 0 (rendered, never collided with).
 The robot and the humans are attached afterwards by `mjsocial.robot` and `mjsocial.humans`, to the
 spec this module returns (its ``worldbody``); nothing here knows about them.
@@ -16,7 +16,7 @@ import numpy as np
 
 from mjsocial import constants
 
-SCENE_COLLISION_BITS = 1   # contype and conaffinity of the floor and the hulls
+SCENE_BITS = constants.COLLISION_BIT_SCENE
 
 
 def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = True,
@@ -40,14 +40,14 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
                    pos=[*(0.5 * (lo + hi)), asset.floor_height - thickness / 2],
                    size=[*(0.5 * (hi - lo)), thickness / 2], rgba=[0.55, 0.5, 0.45, 1],
                    friction=list(floor_friction), group=constants.GROUP_SCENE_VISUAL,
-                   contype=SCENE_COLLISION_BITS, conaffinity=SCENE_COLLISION_BITS)
+                   contype=SCENE_BITS, conaffinity=SCENE_BITS)
 
     for i, (v, f) in enumerate(asset.hulls):
         spec.add_mesh(name=f"hull_{i}", uservert=np.asarray(v, np.float32).ravel().tolist(),
                       userface=np.asarray(f, np.int32).ravel().tolist())
         world.add_geom(name=f"hull_{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{i}",
                        group=constants.GROUP_COLLISION, rgba=[0.3, 0.6, 0.9, 0.5],
-                       contype=SCENE_COLLISION_BITS, conaffinity=SCENE_COLLISION_BITS)
+                       contype=SCENE_BITS, conaffinity=SCENE_BITS)
 
     if visual and len(asset.visual_faces):
         mesh = spec.add_mesh(name="scene_visual", uservert=np.asarray(asset.visual_vertices, np.float32).ravel().tolist(),

@@ -7,7 +7,7 @@ body origin (the body frame sits on the floor, z up; the capsule spans z in [0, 
 then serves every episode, and the bodies an episode does not use are parked ``PARK_DEPTH`` below the
 world origin, far under the floor, where nothing sees or touches them.
 
-Collisions (see the table in `mjsocial.robot.model`): contype ``COLLISION_BIT_HUMAN`` (2), conaffinity 0.
+Collisions (see the table in `mjsocial.robot.model`): contype `constants.COLLISION_BIT_HUMAN` (2), conaffinity 0.
 MuJoCo then reports contacts between a capsule and the robot's body (conaffinity 1|2), and none with the
 floor, the scene hulls (contype = conaffinity = 1) or other people: ORCA keeps people apart and off the
 walls; the physics only has to tell the task when the robot touches someone.
@@ -21,8 +21,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from mjsocial.constants import GROUP_HUMANS, HUMAN_HEIGHT, HUMAN_RADIUS
-from mjsocial.robot.model import COLLISION_BIT_HUMAN
+from mjsocial.constants import COLLISION_BIT_HUMAN, GROUP_HUMANS, HUMAN_HEIGHT, HUMAN_RADIUS
 
 __all__ = ["PARK_DEPTH", "Humans", "add_humans"]
 

@@ -55,15 +55,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjsocial.constants import CAMERA_HFOV_DEG, PHYSICS_DT
+from mjsocial.constants import CAMERA_HFOV_DEG, COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, PHYSICS_DT
 
 BASES = ("diffdrive", "planar")
 
 #: Folder of the robot MJCF files (``assets/robot`` at the repository root).
 ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "robot"
 
-COLLISION_BIT_SCENE = 1      # floor and scene hulls: contype = conaffinity = 1
-COLLISION_BIT_HUMAN = 2      # human capsules: contype = 2, conaffinity = 0
 IMPRATIO = 10.0              # friction-to-normal impedance ratio set by configure_physics
 
 ROBOT_BODY_CONTYPE = COLLISION_BIT_SCENE
