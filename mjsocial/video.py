@@ -1,0 +1,540 @@
+"""Episode videos: a third-person RGB view, the depth observation and a top-down map, side by side.
+
+    from mjsocial import suite, video
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
+    clip = video.record_episode(env, policy, width=320, height=240)
+    video.write_video(clip.frames, "episode.mp4", fps=8)
+
+One frame per control step (the state after reset, then after every step), ``height`` pixels tall::
+
+    +------------------------+-------------+-------------+
+    | RGB, width x height    | depth       | top-down    |
+    | (camera behind and     | height x    | map         |
+    |  above the robot)      | height      | height x    |
+    |                        |             | height      |
+    +------------------------+-------------+-------------+
+    | policy signals: one bar group per name (optional)  |
+    +----------------------------------------------------+
+
+The depth panel is the task's depth observation (black = 0 m, white = ``DEPTH_MAX``), upscaled with
+nearest-neighbour sampling; state-observation tasks have none and their frames omit it. The map is drawn
+north-up (world +x to the right, +y up) with numpy only: blocked cells dark, the inflation margin (free but
+too close to an obstacle for the robot's centre) grey, navigable floor light; the robot's path and disc
+(with a heading tick), each person's path and disc in the colour of their capsule, and the goal with its
+success-radius circle. The signals strip appears when the policy reports signals (it returns
+``(action, {name: scalar or vector})``): each vector element is a bar, coloured like the person of the
+same index (so per-person risk scores match the map), scalars in grey.
+
+Text uses a built-in 3x5 bitmap font (digits, capital letters, a few signs); lower case is drawn as upper
+case, other characters as ``?``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from mjsocial import constants
+
+__all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "depth_panel", "draw_text", "read_video",
+           "record_episode", "text_size", "topdown_map", "write_video"]
+
+# Colours (RGB uint8).
+BACKGROUND = (24, 24, 28)
+BLOCKED = (64, 64, 70)
+MARGIN = (150, 150, 156)
+NAVIGABLE = (236, 236, 232)
+ROBOT = (30, 30, 30)
+ROBOT_TRAIL = (90, 90, 90)
+HEADING = (255, 255, 255)
+GOAL = (20, 160, 60)
+TEXT = (255, 255, 255)
+SCALAR_BAR = (170, 170, 170)
+OUT_OF_RANGE = (230, 40, 40)
+
+#: Person colours when the caller gives none (the capsule colours of `mjsocial.humans.model`, cycled).
+HUMAN_COLOURS = ((204, 84, 66), (61, 120, 184), (92, 158, 84), (217, 166, 51), (140, 92, 168), (77, 168, 173))
+
+
+# ------------------------------------------------------------------------------------------------------
+# Raster helpers. Images are (H, W, 3) uint8; points are pixel coordinates (x to the right, y down),
+# the centre of pixel (row r, column c) being (c + 0.5, r + 0.5).
+
+def _fill_disc(image: np.ndarray, centre, radius: float, colour) -> None:
+    """Fill the pixels whose centres lie within ``radius`` px of ``centre`` (x, y px)."""
+    _fill_where(image, centre, radius + 0.5, colour, lambda d2: d2 <= radius * radius)
+
+
+def _draw_ring(image: np.ndarray, centre, radius: float, colour, width: float = 1.5) -> None:
+    """Draw a circle of ``radius`` px around ``centre`` (x, y px) with a pen ``width`` px wide."""
+    half = 0.5 * width
+    _fill_where(image, centre, radius + half + 0.5, colour,
+                lambda d2: np.abs(np.sqrt(d2) - radius) <= half)
+
+
+def _fill_where(image: np.ndarray, centre, extent: float, colour, inside: Callable) -> None:
+    """Set the pixels within ``extent`` px of ``centre`` for which ``inside(squared distance px²)``."""
+    h, w = image.shape[:2]
+    cx, cy = float(centre[0]), float(centre[1])
+    c0, c1 = max(int(math.floor(cx - extent)), 0), min(int(math.ceil(cx + extent)) + 1, w)
+    r0, r1 = max(int(math.floor(cy - extent)), 0), min(int(math.ceil(cy + extent)) + 1, h)
+    if c0 >= c1 or r0 >= r1:
+        return
+    yy, xx = np.mgrid[r0:r1, c0:c1]
+    mask = inside((xx + 0.5 - cx) ** 2 + (yy + 0.5 - cy) ** 2)
+    image[r0:r1, c0:c1][mask] = colour
+
+
+def _draw_polyline(image: np.ndarray, points, colour, width: float = 2.0) -> None:
+    """Draw the polyline through (K, 2) pixel points (x, y) with a round pen ``width`` px wide.
+
+    The path is sampled every half pixel and each sample stamps the pen, so the cost grows with the
+    path's length in pixels, not with the number of segments.
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if len(pts) == 0:
+        return
+    if len(pts) > 1:
+        seg = np.diff(pts, axis=0)
+        counts = np.maximum(np.ceil(np.linalg.norm(seg, axis=1) / 0.5).astype(int), 1)
+        index = np.repeat(np.arange(len(seg)), counts)
+        t = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)) / np.repeat(counts, counts)
+        pts = np.concatenate([pts[index] + t[:, None] * seg[index], pts[-1:]])
+    r = max(0.5 * width, 0.5)
+    k = int(math.ceil(r))
+    dy, dx = np.mgrid[-k:k + 1, -k:k + 1]
+    pen = dx**2 + dy**2 <= r * r
+    cols = (np.floor(pts[:, 0]).astype(int)[:, None] + dx[pen]).ravel()
+    rows = (np.floor(pts[:, 1]).astype(int)[:, None] + dy[pen]).ravel()
+    keep = (rows >= 0) & (rows < image.shape[0]) & (cols >= 0) & (cols < image.shape[1])
+    image[rows[keep], cols[keep]] = colour
+
+
+def _fill_rect(image: np.ndarray, x0: int, y0: int, x1: int, y1: int, colour) -> None:
+    """Fill columns [x0, x1) and rows [y0, y1) (clipped to the image)."""
+    h, w = image.shape[:2]
+    image[max(y0, 0):min(y1, h), max(x0, 0):min(x1, w)] = colour
+
+
+# ------------------------------------------------------------------------------------------------------
+# A 3x5 bitmap font: each glyph is five rows of three cells, '#' set.
+
+_GLYPHS = {
+    "0": "### #.# #.# #.# ###", "1": ".#. ##. .#. .#. ###", "2": "### ..# ### #.. ###",
+    "3": "### ..# .## ..# ###", "4": "#.# #.# ### ..# ..#", "5": "### #.. ### ..# ###",
+    "6": "### #.. ### #.# ###", "7": "### ..# .#. .#. .#.", "8": "### #.# ### #.# ###",
+    "9": "### #.# ### ..# ###",
+    "A": ".#. #.# ### #.# #.#", "B": "##. #.# ##. #.# ##.", "C": ".## #.. #.. #.. .##",
+    "D": "##. #.# #.# #.# ##.", "E": "### #.. ##. #.. ###", "F": "### #.. ##. #.. #..",
+    "G": ".## #.. #.# #.# .##", "H": "#.# #.# ### #.# #.#", "I": "### .#. .#. .#. ###",
+    "J": "..# ..# ..# #.# .#.", "K": "#.# #.# ##. #.# #.#", "L": "#.. #.. #.. #.. ###",
+    "M": "#.# ### ### #.# #.#", "N": "##. #.# #.# #.# #.#", "O": ".#. #.# #.# #.# .#.",
+    "P": "##. #.# ##. #.. #..", "Q": ".#. #.# #.# ##. .##", "R": "##. #.# ##. #.# #.#",
+    "S": ".## #.. .#. ..# ##.", "T": "### .#. .#. .#. .#.", "U": "#.# #.# #.# #.# ###",
+    "V": "#.# #.# #.# #.# .#.", "W": "#.# #.# ### ### #.#", "X": "#.# #.# .#. #.# #.#",
+    "Y": "#.# #.# .#. .#. .#.", "Z": "### ..# .#. #.. ###",
+    " ": "... ... ... ... ...", ".": "... ... ... ... .#.", "-": "... ... ### ... ...",
+    "+": "... .#. ### .#. ...", ":": "... .#. ... .#. ...", "/": "..# ..# .#. #.. #..",
+    "_": "... ... ... ... ###", "=": "... ### ... ### ...", "?": "### ..# .## ... .#.",
+    "(": ".#. #.. #.. #.. .#.", ")": ".#. ..# ..# ..# .#.", "%": "#.# ..# .#. #.. #.#",
+}
+_GLYPH_MASKS = {ch: np.array([[c == "#" for c in row] for row in rows.split()]) for ch, rows in _GLYPHS.items()}
+
+
+def text_size(text: str, scale: int = 2) -> tuple[int, int]:
+    """(width, height) in pixels of ``text`` drawn by `draw_text` at ``scale``."""
+    return (4 * len(text) - 1) * scale if text else 0, 5 * scale
+
+
+def draw_text(image: np.ndarray, text: str, x: int, y: int, colour=TEXT, scale: int = 2) -> None:
+    """Draw ``text`` with its top-left corner at pixel (x, y), each font cell ``scale`` px square."""
+    for k, ch in enumerate(text.upper()):
+        mask = _GLYPH_MASKS.get(ch, _GLYPH_MASKS["?"])
+        big = np.kron(mask, np.ones((scale, scale), bool))
+        x0, y0 = x + 4 * scale * k, y
+        h, w = image.shape[:2]
+        r0, c0 = max(y0, 0), max(x0, 0)
+        r1, c1 = min(y0 + big.shape[0], h), min(x0 + big.shape[1], w)
+        if r0 < r1 and c0 < c1:
+            image[r0:r1, c0:c1][big[r0 - y0:r1 - y0, c0 - x0:c1 - x0]] = colour
+
+
+def _label(image: np.ndarray, text: str, x: int = 4, y: int = 4, scale: int = 2) -> None:
+    """White text on a dark box at (x, y), for panel titles."""
+    w, h = text_size(text, scale)
+    _fill_rect(image, x - 2, y - 2, x + w + 2, y + h + 2, BACKGROUND)
+    draw_text(image, text, x, y, TEXT, scale)
+
+
+# ------------------------------------------------------------------------------------------------------
+# Top-down map
+
+class MapView:
+    """The navigability map of one scene fitted into a ``size`` = (width, height) pixel image.
+
+    The map keeps its aspect ratio and is centred; pixels outside it are ``BACKGROUND``. World x runs to the
+    right and world y up. The shaded background is computed once; `draw` adds an episode's state on a copy.
+    """
+
+    def __init__(self, navmap, size: tuple[int, int]):
+        width, height = (int(s) for s in size)
+        if width < 1 or height < 1:
+            raise ValueError(f"map size must be positive pixels (width, height), got {size!r}")
+        self.navmap = navmap
+        self.size = (width, height)
+        rows, cols = navmap.shape
+        extent = np.array([cols, rows], float) * navmap.resolution          # m, (x, y)
+        self.pixels_per_metre = float(min(width / extent[0], height / extent[1]))
+        # Pixel position of the map's (x min, y max) corner, so the map sits centred.
+        self._corner = 0.5 * (np.array([width, height]) - extent * self.pixels_per_metre)
+        self.background = self._shade()
+
+    def world_to_pixel(self, xy) -> np.ndarray:
+        """(..., 2) world x, y (m) -> (..., 2) pixel x (right), y (down), continuous."""
+        xy = np.asarray(xy, float)
+        nm = self.navmap
+        top = nm.origin[1] + nm.shape[0] * nm.resolution
+        px = self._corner[0] + (xy[..., 0] - nm.origin[0]) * self.pixels_per_metre
+        py = self._corner[1] + (top - xy[..., 1]) * self.pixels_per_metre
+        return np.stack([px, py], axis=-1)
+
+    def _shade(self) -> np.ndarray:
+        width, height = self.size
+        nm = self.navmap
+        image = np.empty((height, width, 3), np.uint8)
+        image[:] = BACKGROUND
+        # The world point under each pixel centre, then the cell it falls in (nearest-neighbour scaling).
+        top = nm.origin[1] + nm.shape[0] * nm.resolution
+        x = nm.origin[0] + (np.arange(width) + 0.5 - self._corner[0]) / self.pixels_per_metre
+        y = top - (np.arange(height) + 0.5 - self._corner[1]) / self.pixels_per_metre
+        col = np.floor((x - nm.origin[0]) / nm.resolution).astype(int)
+        row = np.floor((y - nm.origin[1]) / nm.resolution).astype(int)
+        col_ok, row_ok = (col >= 0) & (col < nm.shape[1]), (row >= 0) & (row < nm.shape[0])
+        rr, cc = np.ix_(np.flatnonzero(row_ok), np.flatnonzero(col_ok))
+        cells = (row[row_ok][:, None], col[col_ok][None, :])
+        shade = np.where(nm.navigable[cells][..., None], NAVIGABLE,
+                         np.where(nm.free[cells][..., None], MARGIN, BLOCKED))
+        image[rr, cc] = shade
+        return image
+
+    def draw(self, robot_trajectory, human_trajectories=(), goal=None, *, human_colours=None,
+             robot_radius: float = constants.ROBOT_RADIUS, human_radius: float = constants.HUMAN_RADIUS,
+             success_radius: float | None = None) -> np.ndarray:
+        """The map with an episode's state drawn on it: see `topdown_map` for the arguments."""
+        image = self.background.copy()
+        ppm = self.pixels_per_metre
+        line = max(2.0, 0.04 * ppm)       # px, trails are ~4 cm wide (at least two pixels)
+        if goal is not None:
+            goal_px = self.world_to_pixel(np.asarray(goal, float)[:2])
+            if success_radius is not None:
+                _draw_ring(image, goal_px, success_radius * ppm, GOAL, width=max(1.0, 0.03 * ppm))
+            _fill_disc(image, goal_px, max(2.5, 0.12 * ppm), GOAL)
+        colours = HUMAN_COLOURS if human_colours is None else human_colours
+        humans = [np.asarray(t, float).reshape(-1, 2) for t in human_trajectories]
+        for k, trajectory in enumerate(humans):
+            if len(trajectory):
+                colour = np.asarray(colours[k % len(colours)], int)
+                _draw_polyline(image, self.world_to_pixel(trajectory), (colour + 255) // 2, line)
+        robot = np.asarray(robot_trajectory, float)
+        robot = robot.reshape(-1, robot.shape[-1]) if robot.size else robot.reshape(0, 2)
+        if robot.shape[-1] not in (2, 3):
+            raise ValueError(f"robot_trajectory must be (T, 2) x, y or (T, 3) x, y, yaw, got {robot.shape}")
+        if len(robot):
+            _draw_polyline(image, self.world_to_pixel(robot[:, :2]), ROBOT_TRAIL, line)
+        for k, trajectory in enumerate(humans):
+            if len(trajectory):
+                _fill_disc(image, self.world_to_pixel(trajectory[-1]), human_radius * ppm,
+                           colours[k % len(colours)])
+        if len(robot):
+            centre = self.world_to_pixel(robot[-1, :2])
+            radius = robot_radius * ppm
+            _fill_disc(image, centre, radius, ROBOT)
+            if robot.shape[-1] == 3:
+                yaw = robot[-1, 2]
+                tip = centre + radius * np.array([math.cos(yaw), -math.sin(yaw)])
+                _draw_polyline(image, [centre, tip], HEADING, max(1.0, 0.3 * radius))
+        return image
+
+
+def topdown_map(navmap, robot_trajectory, human_trajectories=(), goal=None, size=(240, 240), *,
+                human_colours=None, robot_radius: float = constants.ROBOT_RADIUS,
+                human_radius: float = constants.HUMAN_RADIUS, success_radius: float | None = None) -> np.ndarray:
+    """A north-up map of one episode's state as a uint8 RGB ``(height, width, 3)`` image.
+
+    Args:
+      navmap: the scene's `mjsocial.asset.navmap.NavMap`.
+      robot_trajectory: (T, 2) world x, y (m) or (T, 3) x, y, yaw (rad) of the robot so far; the last row
+        is its current pose (a disc of ``robot_radius``, with a heading tick when the yaw is given).
+      human_trajectories: one (T_k, 2) world x, y array (m) per person, or a (N, T, 2) array; the last row
+        is the person's current position (a disc of ``human_radius``).
+      goal: world x, y (m) of the goal, or None; drawn as a dot and, with ``success_radius`` (m), a circle.
+      size: (width, height) of the image, pixels; the map keeps its aspect ratio and is centred.
+      human_colours: RGB per person (cycled); default `HUMAN_COLOURS`. Trails are drawn half-way to white.
+      robot_radius, human_radius: disc radii, m.
+    """
+    return MapView(navmap, size).draw(robot_trajectory, human_trajectories, goal, human_colours=human_colours,
+                                      robot_radius=robot_radius, human_radius=human_radius,
+                                      success_radius=success_radius)
+
+
+# ------------------------------------------------------------------------------------------------------
+# Panels
+
+@dataclasses.dataclass(frozen=True)
+class FollowCamera:
+    """A free camera behind and above the robot, turning with it (robot forward = up in the image).
+
+    distance: m from the look-at point; elevation: degrees (< 0 looks down; steep views see over the
+    walls of narrow rooms); lookat_height: m above the robot's floor position.
+    """
+
+    distance: float = 5.0
+    elevation: float = -65.0
+    lookat_height: float = 0.5
+
+    def place(self, camera, pose) -> None:
+        """Aim the ``MjvCamera`` at the robot's pose (x m, y m, yaw rad)."""
+        camera.lookat[:] = (pose[0], pose[1], self.lookat_height)
+        camera.distance = self.distance
+        camera.azimuth = math.degrees(pose[2])
+        camera.elevation = self.elevation
+
+
+def depth_panel(depth: np.ndarray, size: int) -> np.ndarray:
+    """(H, W, 1) or (H, W) depth in [0, 1] -> (size, size·W/H, 3) uint8 grey (black near), nearest-neighbour."""
+    d = np.asarray(depth, float).reshape(depth.shape[0], depth.shape[1])
+    h, w = d.shape
+    out_w = max(1, round(size * w / h))
+    rows, cols = (np.arange(size) * h) // size, (np.arange(out_w) * w) // out_w
+    grey = np.round(np.clip(d[np.ix_(rows, cols)], 0.0, 1.0) * 255).astype(np.uint8)
+    return np.repeat(grey[..., None], 3, axis=-1)
+
+
+class SignalStrip:
+    """Draws a policy's named per-step signals as groups of bars in a ``width x height`` strip.
+
+    names: the signal names, left to right; ranges: name -> (low, high) of the bar scale (default (0, 1)).
+    Each signal keeps the size it had the first time it was drawn. A value outside its range fills its
+    bar to the edge in ``OUT_OF_RANGE`` red; a name missing at a step leaves its group empty.
+    """
+
+    def __init__(self, names: Sequence[str], width: int, height: int, ranges: Mapping | None = None):
+        self.names = list(names)
+        self.width, self.height = int(width), int(height)
+        ranges = dict(ranges or {})
+        self.ranges = {}
+        for name in self.names:
+            low, high = (float(v) for v in ranges.get(name, (0.0, 1.0)))
+            if not high > low:
+                raise ValueError(f"signal {name!r}: display range must have high > low, got ({low}, {high})")
+            self.ranges[name] = (low, high)
+        self.sizes: dict[str, int] = {}
+
+    def draw(self, signals: Mapping[str, object], step: int) -> np.ndarray:
+        image = np.empty((self.height, self.width, 3), np.uint8)
+        image[:] = BACKGROUND
+        unknown = sorted(set(signals) - set(self.names))
+        if unknown:
+            raise ValueError(f"step {step}: policy signals {unknown} are not in the strip's signals {self.names}")
+        if not self.names:
+            return image
+        group = self.width // len(self.names)
+        top, bottom = 16, self.height - 4          # px: room for the label above the bars
+        for g, name in enumerate(self.names):
+            x0 = g * group + 6
+            if name not in signals:
+                draw_text(image, name, x0, 4)
+                continue
+            values = np.asarray(signals[name], float).ravel()
+            size = self.sizes.setdefault(name, values.size)
+            if values.size != size or size == 0:
+                raise ValueError(f"step {step}: signal {name!r} has {values.size} values, expected {size}")
+            if not np.all(np.isfinite(values)):
+                raise ValueError(f"step {step}: signal {name!r} is not finite: {values}")
+            draw_text(image, name if size > 1 else f"{name} {values[0]:.3g}", x0, 4)
+            low, high = self.ranges[name]
+            span = bottom - top
+
+            def level(v):
+                return bottom - int(round((min(max(v, low), high) - low) / (high - low) * span))
+
+            base = level(0.0)
+            bar_w = min(max(1, (group - 12) // size - 2), 28)  # px
+            for k, v in enumerate(values):
+                colour = SCALAR_BAR if size == 1 else HUMAN_COLOURS[k % len(HUMAN_COLOURS)]
+                if not low <= v <= high:
+                    colour = OUT_OF_RANGE
+                y = level(v)
+                bx = x0 + k * (bar_w + 2)
+                _fill_rect(image, bx, min(y, base), bx + bar_w, max(y, base) + 1, colour)
+            _fill_rect(image, x0, base, x0 + size * (bar_w + 2) - 2, base + 1, TEXT)
+        return image
+
+
+# ------------------------------------------------------------------------------------------------------
+# Recording
+
+def _split_policy_output(output):
+    """A policy returns an action or (action, signals dict)."""
+    if isinstance(output, tuple) and len(output) == 2 and isinstance(output[1], Mapping):
+        return output[0], dict(output[1])
+    return output, {}
+
+
+class EpisodeVideo:
+    """Composited frames of one episode of a socialnav environment; see the module docstring for the layout.
+
+    Create it after ``env.reset()`` (it reads that episode's scene), call `add` once per timestep, then
+    use ``frames``; `close` frees the RGB renderer's GL context.
+
+    Args:
+      env: a socialnav `dm_control.rl.control.Environment`.
+      width, height: the RGB panel, pixels; every panel is ``height`` pixels tall.
+      camera: ``"follow"`` (a `FollowCamera`), a `FollowCamera`, or the name of a camera in the model
+        (``"robot/depth"`` gives the robot's own view in colour).
+      signals: the names in the signals strip and their display ranges, ``{name: (low, high)}``; with
+        None, the names the policy reports at the first step, each on a (0, 1) scale. The strip is
+        omitted when there are no names.
+    """
+
+    def __init__(self, env, width: int = 320, height: int = 240, camera="follow",
+                 signals: Mapping[str, tuple[float, float]] | None = None):
+        from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
+
+        if width < 1 or height < 1:
+            raise ValueError(f"width and height must be positive pixels, got {width}x{height}")
+        self.env = env
+        self.width, self.height = int(width), int(height)
+        task, physics = env.task, env.physics
+        self.episode_id = task.episode.episode_id
+        self.scene_id = task.episode.scene_id
+        model = physics.model.ptr
+        if camera == "follow":
+            camera = FollowCamera()
+        if isinstance(camera, FollowCamera):
+            self._follow = camera
+            self._rgb = RgbCamera(model, free_camera(model), self.width, self.height)
+        else:
+            self._follow = None
+            self._rgb = RgbCamera(model, camera, self.width, self.height)
+        self._map = MapView(task.source.asset(self.scene_id).navmap, (self.height, self.height))
+        self._human_colours = [tuple(int(round(255 * c)) for c in rgba[:3])
+                               for rgba in model.geom_rgba[physics.scene.humans.geom_ids]] or None
+        self._success_radius = task.protocol.success_distance
+        self._signal_ranges = signals
+        self._strip: SignalStrip | None = None
+        self._robot: list[np.ndarray] = []
+        self._humans: list[np.ndarray] = []
+        self.frames: list[np.ndarray] = []
+        self.rewards: list[float] = []
+
+    def add(self, timestep, signals: Mapping[str, object] | None = None) -> np.ndarray:
+        """Render the environment's current state (``timestep`` is the one it just returned) as a frame."""
+        signals = dict(signals or {})
+        task, physics = self.env.task, self.env.physics
+        pose = np.array(physics.robot_pose(), float)
+        self._robot.append(pose)
+        self._humans.append(np.array(task.crowd.positions, float).reshape(-1, 2))
+        if timestep.reward is not None:
+            self.rewards.append(float(timestep.reward))
+        step = len(self.frames)
+        scale = max(2, self.height // 120)   # font cell, px: titles grow with the panels
+
+        if self._follow is not None:
+            self._follow.place(self._rgb.camera, pose)
+        panels = [self._rgb.render(physics.data.ptr)]
+        _label(panels[0], "RGB", scale=scale)
+        if "depth" in timestep.observation:
+            panels.append(depth_panel(timestep.observation["depth"], self.height))
+            _label(panels[-1], "DEPTH", scale=scale)
+        humans = np.stack(self._humans, axis=1) if self._humans[0].size else ()
+        topdown = self._map.draw(np.array(self._robot), humans, task.goal, human_colours=self._human_colours,
+                                 success_radius=self._success_radius)
+        _label(topdown, f"STEP {step}", scale=scale)
+        panels.append(topdown)
+        row = np.concatenate(panels, axis=1)
+
+        if self._strip is None:
+            names = list(self._signal_ranges) if self._signal_ranges is not None else list(signals)
+            self._strip = SignalStrip(names, row.shape[1], max(40, self.height // 4), self._signal_ranges)
+        if self._strip.names:
+            row = np.concatenate([row, self._strip.draw(signals, step)], axis=0)
+        elif signals:
+            raise ValueError(f"step {step}: the policy reported signals {sorted(signals)} but the strip "
+                             f"has none (they must start at the first step, or be named in `signals`)")
+        frame = np.zeros((row.shape[0] + row.shape[0] % 2, row.shape[1] + row.shape[1] % 2, 3), np.uint8)
+        frame[:row.shape[0], :row.shape[1]] = row   # even sizes, as h264's yuv420p needs
+        self.frames.append(frame)
+        return frame
+
+    @property
+    def metrics(self) -> dict:
+        """The episode's metrics: final if it ended, else so far (`SocialNav.metrics`)."""
+        task = self.env.task
+        return task.episode_metrics if task.episode_metrics is not None else task.metrics()
+
+    def close(self) -> None:
+        self._rgb.close()
+
+
+def record_episode(env, policy, *, width: int = 320, height: int = 240, max_steps: int | None = None,
+                   signals: Mapping[str, tuple[float, float]] | None = None, camera="follow") -> EpisodeVideo:
+    """Reset ``env``, run ``policy`` until the episode ends (or ``max_steps`` steps), record every state.
+
+    ``policy(timestep)`` returns an action, or ``(action, {name: scalar or vector})`` to fill the signals
+    strip. It is also called on the last timestep, for that frame's signals; that action is not taken.
+    The video has one frame per timestep (steps + 1). ``width``, ``height``, ``signals`` and ``camera``:
+    see `EpisodeVideo`.
+    """
+    if max_steps is not None and max_steps < 0:
+        raise ValueError(f"max_steps must be >= 0 control steps, got {max_steps}")
+    timestep = env.reset()
+    clip = EpisodeVideo(env, width, height, camera=camera, signals=signals)
+    try:
+        steps = 0
+        while True:
+            action, step_signals = _split_policy_output(policy(timestep))
+            clip.add(timestep, step_signals)
+            if timestep.last() or (max_steps is not None and steps >= max_steps):
+                break
+            timestep = env.step(action)
+            steps += 1
+    finally:
+        clip.close()
+    return clip
+
+
+def write_video(frames, path, fps: float = 8.0) -> Path:
+    """Write uint8 RGB frames (T, H, W, 3) to ``path``: h264 for ``.mp4`` (or any ffmpeg container), a
+    palette GIF for ``.gif``. Uses the ffmpeg binary of the ``imageio-ffmpeg`` wheel. Returns the path."""
+    import imageio_ffmpeg
+    import mediapy
+
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
+        raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} {frames.shape}")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0 frames per second, got {fps!r}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    codec = "gif" if path.suffix.lower() == ".gif" else "h264"
+    mediapy.write_video(path, frames, fps=fps, codec=codec)
+    return path
+
+
+def read_video(path) -> np.ndarray:
+    """Decode a video file into uint8 RGB frames (T, H, W, 3), with the ``imageio-ffmpeg`` wheel's ffmpeg.
+
+    (``mediapy.read_video`` passes ``-vsync``, an option the wheel's ffmpeg 9 no longer has.)
+    """
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    width, height = next(reader)["size"]
+    frames = [np.frombuffer(buffer, np.uint8).reshape(height, width, 3) for buffer in reader]
+    return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)
