@@ -1,0 +1,149 @@
+"""``mjsocial video``: record episodes of a socialnav task as videos, with a random or a scripted policy.
+
+    mjsocial video --task medium --episodes 2 --policy scripted --out videos/
+    python -m eval.video_cli video --task small --episodes 1 --max-steps 20 --out /tmp/v
+
+Writes ``OUT/{task}_{episode_id}.mp4`` (or ``.gif`` with ``--format gif``) per episode, in the split's
+episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Frames: see
+`mjsocial.video`. The scripted policy reports its goal distance and heading error, drawn in the signals
+strip.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+class RandomPolicy:
+    """Random actions from a seeded generator.
+
+    Discrete: STOP, FORWARD, TURN_LEFT, TURN_RIGHT with probabilities ``probabilities`` (mostly forward,
+    rarely STOP). Continuous: (v, omega) uniform within the action spec's bounds (m/s, rad/s).
+    """
+
+    def __init__(self, action_spec, seed: int = 0, probabilities=(0.02, 0.58, 0.2, 0.2)):
+        self.spec = action_spec
+        self.rng = np.random.default_rng(seed)
+        self.probabilities = np.asarray(probabilities, float)
+        if hasattr(action_spec, "num_values") and len(self.probabilities) != action_spec.num_values:
+            raise ValueError(f"probabilities has {len(self.probabilities)} entries, the action spec "
+                             f"{action_spec.num_values} actions")
+
+    def __call__(self, timestep):
+        if hasattr(self.spec, "num_values"):
+            return int(self.rng.choice(len(self.probabilities), p=self.probabilities))
+        return self.rng.uniform(self.spec.minimum, self.spec.maximum)
+
+
+class ScriptedPolicy:
+    """Turn toward the goal, then drive at it, from the ``pointgoal_with_gps_compass`` (rho m, phi rad).
+
+    Discrete: STOP when rho < ``stop_distance``; else turn (left for phi > 0) while |phi| > ``turn_above``,
+    else FORWARD. Continuous: v = V_MAX·cos(phi) when |phi| <= ``turn_above`` (else 0), omega
+    proportional to phi, within the spec's bounds. It ignores people and walls (a baseline for videos,
+    not for scores). Returns ``(action, {"goal_m": rho, "heading": phi})``.
+    """
+
+    #: Display ranges of the signals, for `mjsocial.video.record_episode`.
+    SIGNALS = {"goal_m": (0.0, 10.0), "heading": (-math.pi, math.pi)}
+
+    def __init__(self, action_spec, turn_above: float = math.radians(15.0), stop_distance: float = 0.2,
+                 turn_gain: float = 2.0):
+        from mjsocial.robot.actions import DiscreteAction  # imports the robot package: not at CLI start
+
+        self.actions = DiscreteAction
+        self.spec = action_spec
+        self.turn_above, self.stop_distance, self.turn_gain = turn_above, stop_distance, turn_gain
+
+    def __call__(self, timestep):
+        DiscreteAction = self.actions
+        rho, phi = (float(v) for v in timestep.observation["pointgoal_with_gps_compass"])
+        signals = {"goal_m": rho, "heading": phi}
+        if hasattr(self.spec, "num_values"):
+            if rho < self.stop_distance:
+                action = DiscreteAction.STOP
+            elif abs(phi) > self.turn_above:
+                action = DiscreteAction.TURN_LEFT if phi > 0 else DiscreteAction.TURN_RIGHT
+            else:
+                action = DiscreteAction.MOVE_FORWARD
+            return int(action), signals
+        v_max, omega_max = self.spec.maximum
+        v = v_max * math.cos(phi) if abs(phi) <= self.turn_above and rho >= self.stop_distance else 0.0
+        omega = min(max(self.turn_gain * phi, -omega_max), omega_max)
+        return np.array([v, omega]), signals
+
+
+POLICIES = {"random": RandomPolicy, "scripted": ScriptedPolicy}
+
+
+def add_parser(subparsers) -> None:
+    """Register the ``video`` subcommand (its ``func`` returns an exit code)."""
+    p = subparsers.add_parser("video", help="record episodes as videos (RGB, depth, top-down map)")
+    _arguments(p)
+    p.set_defaults(func=run)
+
+
+def _arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", default="medium", help="socialnav task (mjsocial.suite.ALL_TASKS)")
+    p.add_argument("--episodes", type=int, default=2, help="episodes to record, in the split's order")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--policy", default="random", choices=sorted(POLICIES))
+    p.add_argument("--seed", type=int, default=0, help="task and random-policy seed")
+    p.add_argument("--split", default="val")
+    p.add_argument("--data-dir", type=Path, default=None, help="split directory (default: the shipped one)")
+    p.add_argument("--width", type=int, default=320, help="RGB panel width, pixels")
+    p.add_argument("--height", type=int, default=240, help="panel height, pixels")
+    p.add_argument("--fps", type=float, default=8.0, help="frames per second (one frame per 0.25 s step)")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="end episodes after this many control steps (the task's limit; default 500)")
+    p.add_argument("--camera", default="follow",
+                   help="'follow' (behind and above the robot) or a model camera, e.g. robot/depth")
+    p.add_argument("--format", default="mp4", choices=("mp4", "gif"))
+
+
+def run(args) -> int:
+    """Record ``args.episodes`` episodes; print one line per video: path, then metrics as JSON."""
+    from mjsocial import suite, video
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    task_kwargs = {"split": args.split, "seed": args.seed, "data_dir": args.data_dir}
+    if args.max_steps is not None:
+        task_kwargs["max_steps"] = args.max_steps
+    env = suite.load("socialnav", args.task, task_kwargs=task_kwargs)
+    available = len(env.task.source)
+    if args.episodes > available:
+        raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {available} episode(s) in "
+                         f"split {args.split!r}")
+    policy_class = POLICIES[args.policy]
+    policy = (RandomPolicy(env.action_spec(), seed=args.seed) if policy_class is RandomPolicy
+              else ScriptedPolicy(env.action_spec()))
+    signals = getattr(policy, "SIGNALS", None)
+    for _ in range(args.episodes):
+        clip = video.record_episode(env, policy, width=args.width, height=args.height, signals=signals,
+                                    camera=args.camera)
+        path = video.write_video(clip.frames, args.out / f"{args.task}_{clip.episode_id}.{args.format}",
+                                 fps=args.fps)
+        print(path, json.dumps(clip.metrics), flush=True)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m eval.video_cli", description=__doc__.split("\n")[0])
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"video: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""Videos: the top-down map's geometry and colours, frame composition, video files and the CLI."""
+
+import json
+import math
+import os
+import types
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from dm_env import specs  # noqa: E402
+
+from eval import video_cli  # noqa: E402
+from mjsocial import video  # noqa: E402
+from mjsocial.asset.navmap import NavMap  # noqa: E402
+from mjsocial.robot.actions import DiscreteAction  # noqa: E402
+
+
+@pytest.fixture
+def navmap():
+    """3 m (x) by 2 m (y) at 5 cm; a blocked 0.5 m square in the top-left corner (x < 0.5, y > 1.5)."""
+    free = np.ones((40, 60), bool)
+    free[30:, :10] = False
+    return NavMap(free=free, origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+
+
+def colour_at(image, pixel):
+    x, y = (int(v) for v in pixel)
+    return tuple(int(c) for c in image[y, x])
+
+
+def colours_near(image, pixel):
+    """The colours within one pixel of ``pixel`` (for 1-2 px lines, whose exact pixels depend on rounding)."""
+    x, y = (int(v) for v in pixel)
+    return {tuple(int(c) for c in rgb) for rgb in image[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3)}
+
+
+def test_topdown_map_shape_and_north_up_shading(navmap):
+    image = video.topdown_map(navmap, np.zeros((0, 3)), size=(120, 80))
+    assert image.shape == (80, 120, 3) and image.dtype == np.uint8
+    view = video.MapView(navmap, (120, 80))
+    assert view.pixels_per_metre == pytest.approx(40.0)
+    np.testing.assert_allclose(view.world_to_pixel([1.0, 0.5]), [40.0, 60.0])  # +y up: row from the top
+    assert colour_at(image, view.world_to_pixel([0.25, 1.75])) == video.BLOCKED      # the blocked square
+    assert colour_at(image, view.world_to_pixel([1.5, 1.0])) == video.NAVIGABLE      # open floor
+    assert colour_at(image, view.world_to_pixel([0.6, 1.75])) == video.MARGIN        # free, < robot radius
+    assert colour_at(image, view.world_to_pixel([2.99, 0.01])) == video.MARGIN       # the map's edge
+
+
+def test_topdown_map_letterboxes_and_centres(navmap):
+    view = video.MapView(navmap, (200, 80))
+    np.testing.assert_allclose(view.world_to_pixel([0.0, 2.0]), [40.0, 0.0])  # (x min, y max) corner
+    assert colour_at(view.background, (10, 40)) == video.BACKGROUND
+    assert colour_at(view.background, (190, 40)) == video.BACKGROUND
+
+
+def test_topdown_map_draws_robot_people_and_goal_where_they_are(navmap):
+    robot = np.array([[0.6, 0.4, 0.0], [1.0, 0.5, 0.0]])                # x, y m, yaw 0 (facing +x)
+    person = np.array([[2.0, 1.0], [2.0, 1.5]])
+    colours = [(200, 0, 200)]
+    image = video.topdown_map(navmap, robot, [person], goal=(2.5, 0.5), size=(120, 80), human_colours=colours,
+                              success_radius=0.4)
+    view = video.MapView(navmap, (120, 80))
+    centre = view.world_to_pixel(robot[-1, :2])
+    assert colour_at(image, centre + (-5, 0)) == video.ROBOT                        # disc, 0.25 m = 10 px
+    assert colour_at(image, centre + (7, 0)) == video.HEADING                       # tick toward +x
+    assert colour_at(image, centre + (-7, 0)) == video.ROBOT
+    assert video.ROBOT_TRAIL in colours_near(image, view.world_to_pixel([0.7, 0.425]))  # a quarter along the path
+    assert colour_at(image, view.world_to_pixel(person[-1]) + (0, 10)) == colours[0]  # 0.3 m = 12 px disc
+    trail = tuple((c + 255) // 2 for c in colours[0])
+    assert trail in colours_near(image, view.world_to_pixel([2.0, 1.1]))
+    assert colour_at(image, view.world_to_pixel([2.5, 0.5])) == video.GOAL
+    assert video.GOAL in colours_near(image, view.world_to_pixel([2.5 + 0.4, 0.5]))  # success circle
+    assert colour_at(image, view.world_to_pixel([2.5, 0.5 + 0.25])) == video.NAVIGABLE  # inside the circle
+
+
+def test_topdown_map_rejects_bad_trajectories(navmap):
+    with pytest.raises(ValueError, match="robot_trajectory"):
+        video.topdown_map(navmap, np.zeros((3, 4)), size=(60, 40))
+    with pytest.raises(ValueError, match="map size"):
+        video.MapView(navmap, (0, 40))
+
+
+def test_text_stays_inside_its_box():
+    image = np.zeros((20, 60, 3), np.uint8)
+    video.draw_text(image, "Step 12", 2, 3, scale=2)
+    w, h = video.text_size("Step 12", 2)
+    ys, xs = np.nonzero(image.any(axis=-1))
+    assert len(xs) > 0 and xs.min() >= 2 and xs.max() < 2 + w and ys.min() >= 3 and ys.max() < 3 + h
+
+
+def test_signal_strip_bars_and_errors():
+    strip = video.SignalStrip(["risk", "v"], 200, 50, ranges={"v": (-1.0, 1.0)})
+    image = strip.draw({"risk": [0.0, 1.0, 2.0], "v": -0.5}, step=0)
+    assert image.shape == (50, 200, 3)
+    risk = image[16:, :100]
+    assert (risk == video.HUMAN_COLOURS[1]).all(axis=-1).any()   # element 1 in person 1's colour
+    assert (risk == video.OUT_OF_RANGE).all(axis=-1).any()       # 2.0 is beyond (0, 1): shown red
+    with pytest.raises(ValueError, match="expected 3"):
+        strip.draw({"risk": [0.5]}, step=1)
+    with pytest.raises(ValueError, match="not in the strip"):
+        strip.draw({"other": 1.0}, step=1)
+    with pytest.raises(ValueError, match="high > low"):
+        video.SignalStrip(["x"], 100, 40, ranges={"x": (1.0, 1.0)})
+
+
+@pytest.fixture(scope="module")
+def clip():
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
+    rng = np.random.default_rng(0)
+
+    def policy(timestep):
+        return int(rng.integers(1, 4)), {"risk": rng.uniform(0, 1, 2), "rho": 0.3}
+
+    return video.record_episode(env, policy, width=160, height=120, max_steps=10)
+
+
+def test_recorded_episode_frames_have_one_layout(clip):
+    assert len(clip.frames) == 11                              # reset + 10 steps
+    shapes = {f.shape for f in clip.frames}
+    assert shapes == {(120 + 40, 160 + 120 + 120, 3)}          # RGB | depth | map, signals strip below
+    assert all(f.dtype == np.uint8 for f in clip.frames)
+    assert not np.array_equal(clip.frames[0], clip.frames[-1])
+    assert clip.metrics["episode_length"] == 10 and len(clip.rewards) == 10
+    assert clip.episode_id.startswith("val-000-small")
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_write_video_is_readable(clip, tmp_path, suffix):
+    path = video.write_video(clip.frames, tmp_path / f"ep{suffix}", fps=4)
+    frames = video.read_video(path)
+    assert frames.shape == (11,) + clip.frames[0].shape
+    assert np.abs(frames.astype(int) - np.array(clip.frames, int)).mean() < 12  # lossy, but the same picture
+
+
+def test_write_video_rejects_bad_frames(tmp_path):
+    with pytest.raises(ValueError, match="uint8"):
+        video.write_video(np.zeros((2, 8, 8, 3), np.float32), tmp_path / "x.mp4", fps=4)
+    with pytest.raises(ValueError, match="fps"):
+        video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=0)
+
+
+def _timestep(rho, phi):
+    return types.SimpleNamespace(observation={"pointgoal_with_gps_compass": np.array([rho, phi], np.float32)})
+
+
+def test_scripted_policy_turns_toward_the_goal_then_drives():
+    policy = video_cli.ScriptedPolicy(specs.DiscreteArray(4))
+    assert policy(_timestep(3.0, 0.5))[0] == DiscreteAction.TURN_LEFT
+    assert policy(_timestep(3.0, -0.5))[0] == DiscreteAction.TURN_RIGHT
+    assert policy(_timestep(3.0, math.radians(10)))[0] == DiscreteAction.MOVE_FORWARD
+    action, signals = policy(_timestep(0.1, 0.0))
+    assert action == DiscreteAction.STOP and signals["goal_m"] == pytest.approx(0.1)
+    twist_spec = specs.BoundedArray((2,), float, [-1.0, -1.5], [1.0, 1.5])
+    v, omega = video_cli.ScriptedPolicy(twist_spec)(_timestep(3.0, 1.2))[0]
+    assert v == 0.0 and omega == 1.5
+
+
+def test_random_policy_is_seeded():
+    a = video_cli.RandomPolicy(specs.DiscreteArray(4), seed=3)
+    b = video_cli.RandomPolicy(specs.DiscreteArray(4), seed=3)
+    actions = [a(None) for _ in range(50)]
+    assert actions == [b(None) for _ in range(50)] and set(actions) <= {0, 1, 2, 3}
+    twist = video_cli.RandomPolicy(specs.BoundedArray((2,), float, [-1.0, -1.5], [1.0, 1.5]))(None)
+    assert twist.shape == (2,) and abs(twist[0]) <= 1.0 and abs(twist[1]) <= 1.5
+
+
+def test_cli_writes_one_video_per_episode(tmp_path, capsys):
+    code = video_cli.main(["video", "--task", "small", "--episodes", "1", "--max-steps", "5", "--policy",
+                           "scripted", "--width", "96", "--height", "64", "--out", str(tmp_path)])
+    assert code == 0
+    path, metrics = capsys.readouterr().out.strip().split(" ", 1)
+    assert path == str(tmp_path / "small_val-000-small_0000.mp4")
+    assert json.loads(metrics)["episode_length"] <= 5
+    frames = video.read_video(path)
+    assert frames.shape[1:] == (64 + 40, 96 + 64 + 64, 3) and 2 <= len(frames) <= 6
+
+
+def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):
+    code = video_cli.main(["video", "--task", "small", "--episodes", "1000", "--out", str(tmp_path)])
+    assert code == 2 and "1000" in capsys.readouterr().err
