@@ -242,7 +242,11 @@ class Crowd:
         preferred[walking] += (p.perturbation * np.stack([np.cos(angle), np.sin(angle)], axis=1))[walking]
 
         positions, velocities, radii, max_speeds = self._position, self._velocity, self.radii, self._speed
+        reciprocates = np.ones(n, dtype=bool)
         if p.robot_visible:
+            # The robot is an ORCA agent people see, but it is driven by its policy and does not do its
+            # half of the avoidance: people take all of it.
+            reciprocates = np.append(reciprocates, False)
             positions = np.vstack([positions, robot_position])
             velocities = np.vstack([velocities, robot_velocity])
             preferred = np.vstack([preferred, robot_velocity])
@@ -251,7 +255,9 @@ class Crowd:
         new_velocities = orca_velocities(
             positions, velocities, preferred, radii, max_speeds, self._obstacles,
             time_horizon=p.time_horizon, time_horizon_obst=p.time_horizon_obst, neighbor_dist=p.neighbor_dist,
-            max_neighbors=p.max_neighbors, dt=CONTROL_DT)[:n]
+            max_neighbors=p.max_neighbors, dt=CONTROL_DT, reciprocates=reciprocates)[:n]
+        if p.robot_visible:
+            new_velocities = self._yield_to_robot(new_velocities, robot_position)
 
         self._previous, self._previous_yaw = self._position, self._yaw.copy()
         self._position = self._position + new_velocities * CONTROL_DT
@@ -260,6 +266,21 @@ class Crowd:
         for i in np.flatnonzero(walking):
             self._follow(i, targets[i], corners_after[i])
         self._turn()
+
+    def _yield_to_robot(self, velocities: np.ndarray, robot_position: np.ndarray) -> np.ndarray:
+        """People do not walk into the robot: where ORCA's fallback (a person squeezed between the robot
+        and a wall, its program infeasible) would bring someone into contact with it, that person stands
+        still for the step (standing still enters neither the robot nor a wall) and waits for room."""
+        offset = robot_position - self._position
+        distance = np.linalg.norm(offset, axis=1)
+        after = np.linalg.norm(robot_position - (self._position + velocities * CONTROL_DT), axis=1)
+        contact = self.radii + self.params.robot_radius
+        squeezed = (after < contact) & (after < distance) & (distance > 0)
+        if not squeezed.any():
+            return velocities
+        velocities = velocities.copy()
+        velocities[squeezed] = 0.0
+        return velocities
 
     def _follow(self, i: int, target: np.ndarray, corner_after: int) -> None:
         """Update person ``i``'s progress along its path after it moved (its step aimed at ``target``)."""

@@ -46,6 +46,7 @@ def orca_velocities(
     neighbor_dist,
     max_neighbors,
     dt: float,
+    reciprocates=None,
 ) -> np.ndarray:
     """New velocities of N agents, as RVO2's ``computeNewVelocity`` gives them.
 
@@ -62,6 +63,8 @@ def orca_velocities(
       neighbor_dist: m, >= 0, other agents closer than this are considered (scalar or (N,)).
       max_neighbors: how many of the nearest agents are considered (int >= 0, scalar or (N,)).
       dt: s, > 0, the simulation step; agents already overlapping resolve the overlap within it.
+      reciprocates: (N,) bool, whether each agent does its half of the avoidance (default: all, as in
+        RVO2). An agent avoiding one that does not (a robot driven by a policy) takes all of it.
 
     Returns:
       (N, 2) new velocities, m/s.
@@ -83,6 +86,13 @@ def orca_velocities(
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     if not isinstance(obstacles, ObstacleSet):
         obstacles = ObstacleSet.from_polygons(obstacles)
+    if reciprocates is None:
+        share = [0.5] * n
+    else:
+        reciprocates = np.asarray(reciprocates)
+        if reciprocates.shape != (n,) or reciprocates.dtype != bool:
+            raise ValueError(f"reciprocates must be a ({n},) bool array, got {reciprocates.shape} {reciprocates.dtype}")
+        share = np.where(reciprocates, 0.5, 1.0).tolist()
 
     obstacle_range = time_horizon_obst * max_speeds + radii
     obstacle_neighbours = obstacles.neighbours(positions, obstacle_range**2)
@@ -97,7 +107,7 @@ def orca_velocities(
         lines = _obstacle_lines(pos[i], vel[i], radius[i], inv_tau_obst[i], obstacle_neighbours[i], obstacles)
         num_obstacle_lines = len(lines)
         for j in agent_neighbours[i]:
-            line = _agent_line(pos[i], vel[i], radius[i], pos[j], vel[j], radius[j], inv_tau[i], inv_dt)
+            line = _agent_line(pos[i], vel[i], radius[i], pos[j], vel[j], radius[j], inv_tau[i], inv_dt, share[j])
             if line is not None:
                 lines.append(line)
         fail, result = _linear_program2(lines, speed[i], pref[i], False)
@@ -166,9 +176,10 @@ def _agent_neighbours(positions: np.ndarray, neighbor_dist: np.ndarray, max_neig
 # --- ORCA lines -----------------------------------------------------------------------------------------
 
 
-def _agent_line(p, v, r, p_other, v_other, r_other, inv_tau, inv_dt) -> Line | None:
-    """The ORCA half-plane for an agent (position p m, velocity v m/s, radius r m) against another; each
-    takes half of the avoidance effort. Already overlapping agents separate within one step (1/dt).
+def _agent_line(p, v, r, p_other, v_other, r_other, inv_tau, inv_dt, share=0.5) -> Line | None:
+    """The ORCA half-plane for an agent (position p m, velocity v m/s, radius r m) against another; the
+    agent takes ``share`` of the avoidance effort (RVO2: half, 0.5). Already overlapping agents separate
+    within one step (1/dt).
 
     None where the overlap case has no direction (relative velocity exactly relative position / dt): RVO2
     builds a NaN line there, which its linear programs never act on, so leaving it out is the same.
@@ -210,7 +221,7 @@ def _agent_line(p, v, r, p_other, v_other, r_other, inv_tau, inv_dt) -> Line | N
         d_x, d_y = unit_y, -unit_x
         scale = combined * inv_dt - w_len
         u_x, u_y = scale * unit_x, scale * unit_y
-    return (v[0] + 0.5 * u_x, v[1] + 0.5 * u_y, d_x, d_y)
+    return (v[0] + share * u_x, v[1] + share * u_y, d_x, d_y)
 
 
 def _obstacle_lines(p, v, r, inv_tau, edges: list[int], obstacles: ObstacleSet) -> list[Line]:

@@ -333,3 +333,20 @@ def _two_agents(**overrides):
 def test_bad_input_raises_naming_the_argument(name, value):
     with pytest.raises(ValueError, match=name):
         orca_velocities(**_two_agents(**{name: value}))
+
+
+def test_an_agent_takes_all_the_avoidance_against_one_that_does_not_reciprocate():
+    """Two agents head-on: with reciprocates=[True, False] agent 0 swerves twice as much as in RVO2."""
+    positions = np.array([[0.0, 0.0], [3.0, 0.05]])
+    velocities = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    kwargs = dict(time_horizon=2.0, time_horizon_obst=1.0, neighbor_dist=10.0, max_neighbors=5, dt=0.25)
+    radii, speeds = np.array([0.3, 0.3]), np.array([1.5, 1.5])
+    shared = orca_velocities(positions, velocities, velocities, radii, speeds, [], **kwargs)
+    alone = orca_velocities(positions, velocities, velocities, radii, speeds, [],
+                            reciprocates=np.array([True, False]), **kwargs)
+    change_shared = np.linalg.norm(shared[0] - velocities[0])
+    change_alone = np.linalg.norm(alone[0] - velocities[0])
+    assert change_shared > 0.01
+    assert change_alone == pytest.approx(2 * change_shared, rel=0.05)
+    with pytest.raises(ValueError, match="reciprocates"):
+        orca_velocities(positions, velocities, velocities, radii, speeds, [], reciprocates=[1, 0], **kwargs)
