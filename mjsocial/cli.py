@@ -3,6 +3,7 @@
     mjsocial scenes build --split val --num-scenes N --episodes-per-scene K --out DIR
     mjsocial scenes info DIR
 
+    mjsocial video --task medium --episodes 2 --policy scripted --out DIR
     mjsocial bench [--steps N] [--out DIR]
 
 Subcommand modules register their own parser (``add_parser(subparsers)``) and import the simulator only
@@ -73,8 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_scenes(sub)
-    from eval.benchmarks import sim  # imports mujoco & co. only when a benchmark runs
+    from eval import video_cli  # these import the simulator only when they run
+    from eval.benchmarks import sim
 
+    video_cli.add_parser(sub)
     sim.add_parser(sub)
     return parser
 
