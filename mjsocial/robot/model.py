@@ -263,6 +263,14 @@ class Robot:
             raise ValueError(f"robot {self.name!r} has base {self.base!r}, which has no wheel joints")
         return np.array([data.qpos[self.qpos_adr[1]], data.qpos[self.qpos_adr[2]]])
 
+    def controls(self, twists: np.ndarray) -> np.ndarray:
+        """(n, 2) twists (v m/s, omega rad/s) -> (n, len(actuator_ids)) actuator controls."""
+        twists = np.asarray(twists, float).reshape(-1, 2)
+        if self.base == "diffdrive":
+            half = twists[:, 1] * self.wheel_track / 2.0
+            return np.stack([twists[:, 0] - half, twists[:, 0] + half], axis=1) / self.wheel_radius
+        return np.stack([twists[:, 0], np.zeros(len(twists)), twists[:, 1]], axis=1)
+
     def set_twist(self, data: mujoco.MjData, v: float, omega: float) -> None:
         """Command the robot-frame twist ``v`` [m/s] forward, ``omega`` [rad/s] CCW; hold until changed.
 
@@ -276,6 +284,29 @@ class Robot:
             data.ctrl[list(self.actuator_ids)] = wheel_speeds(v, omega, self.wheel_radius, self.wheel_track)
         else:
             data.ctrl[list(self.actuator_ids)] = (v, 0.0, omega)
+
+
+#: m/s², the most a wheel rim's speed changes per second under `twist_ramp`: below the ~4 m/s² the
+#: servos' 7 N m torque limit allows, so neither wheel saturates (measured: TURN then FORWARD turns
+#: 11.0°, FORWARD then STOP travels 0.253 m; at 4 m/s² 11.3° and 0.243 m, unramped 18.7°).
+WHEEL_ACCELERATION = 3.0
+
+
+def twist_ramp(previous, target, substeps: int, dt: float, wheel_track: float,
+               acceleration: float = WHEEL_ACCELERATION) -> np.ndarray:
+    """(substeps, 2) twists (v m/s, omega rad/s) for the physics steps of one control step.
+
+    ``v`` and ``omega`` each ramp straight from ``previous`` to ``target`` (both (v, omega)) as fast as
+    ``acceleration`` allows on the wheel rims (omega's share of a rim's speed is omega * track / 2),
+    then hold. Commanding new wheel speeds at once saturates the servos' torque unevenly: a TURN
+    followed by a FORWARD would keep turning by as much again during the FORWARD.
+    """
+    previous, target = np.asarray(previous, float), np.asarray(target, float)
+    rim_change = np.abs(target - previous) * (1.0, wheel_track / 2.0)
+    t = np.arange(1, substeps + 1)[:, None] * dt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fraction = np.where(rim_change > 0, np.minimum(t * acceleration / rim_change, 1.0), 1.0)
+    return previous + fraction * (target - previous)
 
 
 def wheel_speeds(v: float, omega: float, wheel_radius: float, wheel_track: float) -> tuple[float, float]:

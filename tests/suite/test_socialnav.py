@@ -171,3 +171,20 @@ def test_episode_start_inside_an_obstacle_is_an_error_naming_it(tmp_path):
 def test_missing_split_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such split directory"):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
+
+
+@pytest.mark.parametrize("base", ["diffdrive", "planar"])
+def test_discrete_actions_move_by_their_step_whatever_came_before(base):
+    """FORWARD travels 0.25 m and TURN turns 10° (± 10 %, rest to rest), also when one follows the other:
+    the wheel commands ramp (`twist_ramp`), so a turn does not carry on into the next FORWARD."""
+    env = suite.load("socialnav", "small", task_kwargs={
+        "seed": 0, "episode_ids": ["val-000-small_0000"], "humans": False, "base": base})
+    for actions, distance, turn in (([1, 0, 0], 0.25, 0.0), ([2, 0, 0], 0.0, 10.0), ([3, 0, 0], 0.0, -10.0),
+                                    ([2, 1, 0, 0], 0.25, 10.0), ([1, 3, 1, 0, 0], 0.5, -10.0)):
+        env.reset()
+        start = env.physics.robot_pose()
+        for a in actions:
+            env.step(a)
+        end = env.physics.robot_pose()
+        assert np.hypot(*(end[:2] - start[:2])) == pytest.approx(distance, rel=0.1, abs=0.01), actions
+        assert np.degrees(end[2] - start[2]) == pytest.approx(turn, rel=0.1, abs=0.5), actions
