@@ -1,0 +1,123 @@
+"""The evaluation runner: per-episode seeding, worker and order independence, videos, policy specs, splits."""
+
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from eval import runner
+from eval.policy import episode_seed
+from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+SPEC = runner.EvalSpec(policy="eval_policies:GoalSeeker", split="val", max_steps=12)
+
+
+@pytest.fixture(scope="module")
+def keys():
+    """Four episodes from all three val scenes."""
+    all_keys, _ = runner.select_episodes(SPEC)
+    return [all_keys[i] for i in (0, 1, 10, 20)]
+
+
+@pytest.fixture(scope="module")
+def rows(keys):
+    return runner.evaluate(SPEC, keys, workers=1, progress=False)
+
+
+def test_rows_follow_the_episodes_and_carry_their_seeds(rows, keys):
+    assert [(r["scene_id"], r["episode_id"]) for r in rows] == keys
+    for row in rows:
+        assert row["policy_seed"] == episode_seed(SPEC.seed, row["scene_id"], row["episode_id"])
+        assert row["episode_length"] <= SPEC.max_steps
+        assert {"success", "spl", "psc", "human_collision", "total", "return"} <= set(row)
+
+
+def test_one_and_two_workers_give_bit_identical_rows(rows, keys):
+    assert json.dumps(runner.evaluate(SPEC, keys, workers=2, progress=False)) == json.dumps(rows)
+
+
+def test_episode_order_changes_nothing(rows, keys):
+    reversed_rows = runner.evaluate(SPEC, keys[::-1], workers=1, progress=False)
+    assert json.dumps(reversed_rows[::-1]) == json.dumps(rows)
+
+
+def test_seed_changes_the_policy_seeds(rows, keys):
+    other = runner.evaluate(dataclasses.replace(SPEC, seed=1), keys[:1], progress=False)
+    assert other[0]["policy_seed"] != rows[0]["policy_seed"]
+
+
+def test_a_recorded_episode_has_the_same_metrics(rows, keys, tmp_path):
+    recorded = runner.evaluate(SPEC, keys[:1], video=1, video_dir=tmp_path, progress=False)
+    assert json.dumps(recorded) == json.dumps(rows[:1])
+    scene_id, episode_id = keys[0]
+    assert (tmp_path / f"{scene_id}_{episode_id}.mp4").stat().st_size > 0
+
+
+def test_chunks_cover_the_episodes_in_order():
+    assert runner._chunks(list(range(7)), 3) == [[0, 1, 2], [3, 4], [5, 6]]
+    assert sum(runner._chunks(list(range(2)), 2), []) == [0, 1]
+
+
+def test_bad_counts_are_errors():
+    with pytest.raises(ValueError, match="--workers must be >= 1, got 0"):
+        runner.evaluate(SPEC, [("s", "e")], workers=0, progress=False)
+    with pytest.raises(ValueError, match="--episodes 31: split 'val' .* has only 30 episodes"):
+        runner.select_episodes(SPEC, 31)
+
+
+# -- policies -------------------------------------------------------------------------------------------
+
+def test_policy_specs_resolve_and_bad_ones_are_errors(tmp_path, monkeypatch):
+    assert runner.load_policy("eval_policies:GoalSeeker").name == "goal_seeker"
+    assert runner.policy_info("random")["kind"] == "baseline"
+    with pytest.raises(ValueError, match="unknown policy 'nope'.*random, forward, oracle, orca"):
+        runner.load_policy("nope")
+    weights = tmp_path / "policy.bin"
+    weights.write_bytes(b"\0" * 8)
+    with pytest.raises(ValueError, match=r"policy.bin: a file, but '.bin' is not a known checkpoint format"):
+        runner.load_policy(str(weights))
+    with pytest.raises(ValueError, match="cannot import 'Missing' from 'eval_policies'"):
+        runner.load_policy("eval_policies:Missing")
+    with pytest.raises(ValueError, match="returned object, not a Policy"):
+        runner.load_policy("eval_policies:not_a_policy")
+
+    import eval_policies
+
+    monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".bin", lambda path, seed: eval_policies.GoalSeeker(seed))
+    info = runner.policy_info(str(weights))
+    assert info["kind"] == "checkpoint" and info["checkpoint_sha256"] == runner.sha256_file(weights)
+    assert len(info["checkpoint_sha256"]) == 64
+
+
+# -- splits ---------------------------------------------------------------------------------------------
+
+def _split_dir(root: Path, *splits: str) -> Path:
+    """A split directory like `mjsocial scenes build` writes, with the shipped scenes linked in."""
+    root.mkdir()
+    (root / "scenes").symlink_to(DEFAULT_DATA_DIR / "scenes")
+    for split in splits:
+        shutil.copytree(DEFAULT_DATA_DIR / split, root / split)
+    return root
+
+
+def test_a_split_directory_resolves_to_its_one_split(tmp_path):
+    root = _split_dir(tmp_path / "built", "test")
+    assert runner.resolve_split(str(root)) == (root, "test")
+    assert runner.resolve_split("val") == (DEFAULT_DATA_DIR, "val")
+
+
+def test_bad_splits_are_errors(tmp_path):
+    empty = tmp_path / "empty"
+    (empty / "val").mkdir(parents=True)
+    with pytest.raises(ValueError, match="empty: no split folder with episodes"):
+        runner.resolve_split(str(empty))
+    with pytest.raises(ValueError, match="neither one of val, test nor a directory"):
+        runner.resolve_split(str(tmp_path / "missing"))
+    two = _split_dir(tmp_path / "two", "val", "test")
+    with pytest.raises(ValueError, match="several splits with episodes \\(test, val\\); pick one with --split-name"):
+        runner.resolve_split(str(two))
+    assert runner.resolve_split(str(two), "val") == (two, "val")
+    with pytest.raises(ValueError, match="no split folder 'train'"):
+        runner.resolve_split(str(two), "train")
