@@ -1,0 +1,199 @@
+"""A leaderboard of evaluation directories: a Markdown table ranked by Total and a PNG bar chart.
+
+    board = compare(["runs/oracle", "runs/random"], out="runs/board", reference=True)
+
+Each row is one ``results.json`` (`eval.results`): SR, SPL, PSC, H-Coll and Total with their 95 %
+bootstrap intervals, the protocol, task, split and episode count. Rows are sorted by Total, highest first.
+With ``reference``, the seed paper's published rows (`REFERENCE_ROWS`: the Falcon baseline and the top
+three teams of its Table I) are ranked beside ours and marked with a dagger: they were measured on
+Social-HM3D in Habitat, on the challenge's private test set, not in this simulator, and have no intervals.
+
+The chart (`bar_chart`) has one group of five bars per row, in table order, the bar height the mean and a
+whisker the interval; reference groups are drawn pale and labelled ``REF``, ours with their rank. It is
+drawn with numpy and labelled with `mjsocial.video`'s bitmap font (upper case); the Markdown carries the
+full names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from eval.results import MAIN_METRICS, read_results
+
+MARKDOWN_FILE, PNG_FILE = "leaderboard.md", "leaderboard.png"
+
+REFERENCE_SOURCE = "seed paper Table I: Social-HM3D in Habitat, not here"
+REFERENCE_NOTE = ("† Published in the seed paper's Table I (IROS 2025 RoboSense challenge, social navigation "
+                  "track, private test set): measured on Social-HM3D in Habitat, not here, so not directly "
+                  "comparable with the mjsocial rows; no intervals were published.")
+
+#: The seed paper's Table I rows: (paper rank, team, SR, SPL, PSC, H-Coll, Total).
+REFERENCE_ROWS = (
+    (1, "Are Ivan", 0.6600, 0.5977, 0.8629, 0.3240, 0.7022),
+    (2, "Xiaomi EV-AD VLA (seed paper: Falcon + risk head)", 0.6560, 0.5958, 0.8608, 0.3300, 0.6994),
+    (3, "Auto Robot", 0.6480, 0.6010, 0.8607, 0.3420, 0.6977),
+    (16, "Falcon (baseline)", 0.5400, 0.4997, 0.8630, 0.3920, 0.6248),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Entry:
+    """One leaderboard row.
+
+    name: the policy or team; metrics: {metric key: (mean, ci_low, ci_high)}, bounds None when unknown;
+    protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
+    from (an evaluation directory, or the seed paper); reference: a published row, not measured here.
+    """
+
+    name: str
+    metrics: dict
+    protocol: str
+    task: str
+    split: str
+    episodes: int | None
+    source: str
+    reference: bool = False
+
+    @property
+    def total(self) -> float:
+        return self.metrics["total"][0]
+
+
+def entry_from_results(path: str | Path) -> Entry:
+    """The row of one evaluation directory (or results.json file)."""
+    results = read_results(path)
+    summary = results["summary"]
+    metrics = {key: (summary["metrics"][key]["mean"], summary["metrics"][key]["ci_low"],
+                     summary["metrics"][key]["ci_high"]) for key, _ in MAIN_METRICS}
+    return Entry(name=results["policy"]["name"], metrics=metrics, protocol=results["protocol"]["name"],
+                 task=results["task"]["name"], split=results["split"]["name"], episodes=summary["num_episodes"],
+                 source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})")
+
+
+def reference_entries() -> list[Entry]:
+    """The seed paper's published rows (`REFERENCE_ROWS`), marked as references."""
+    keys = [key for key, _ in MAIN_METRICS]
+    return [Entry(name=f"{team} †", metrics={k: (v, None, None) for k, v in zip(keys, values)},
+                  protocol="robosense", task="Social-HM3D", split=f"private test (rank {rank})", episodes=None,
+                  source=REFERENCE_SOURCE, reference=True)
+            for rank, team, *values in REFERENCE_ROWS]
+
+
+def ranked(entries: Sequence[Entry]) -> list[Entry]:
+    """``entries`` by Total, highest first (ties by name)."""
+    return sorted(entries, key=lambda e: (-e.total, e.name))
+
+
+def _cell(mean: float, low: float | None, high: float | None) -> str:
+    return f"{mean:.4f}" if low is None else f"{mean:.4f} [{low:.4f}, {high:.4f}]"
+
+
+def markdown_table(entries: Sequence[Entry]) -> str:
+    """The leaderboard as Markdown, ranked by Total, with notes on mixed protocols and on references.
+    Measured rows are numbered by rank among themselves; reference rows sit where their Total puts them,
+    marked † instead of a number."""
+    rows = ranked(entries)
+    header = ["#", "policy", *(title for _, title in MAIN_METRICS), "protocol", "task", "split", "episodes",
+              "measured"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    rank = 0
+    for e in rows:
+        rank += not e.reference
+        cells = ["†" if e.reference else str(rank), e.name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
+                 e.protocol, e.task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
+              "seed paper. H-Coll: lower is better."]
+    measured = [e for e in rows if not e.reference]
+    for what in ("protocol", "task", "split"):
+        values = sorted({getattr(e, what) for e in measured})
+        if len(values) > 1:
+            lines.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
+                         f"the same {what}.")
+    if any(e.reference for e in rows):
+        lines.append(REFERENCE_NOTE)
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------------------
+# The chart
+
+BAR_COLOURS = ((51, 102, 204), (230, 140, 30), (60, 160, 80), (210, 60, 50), (90, 60, 140))  # MAIN_METRICS order
+BAR_WIDTH, BAR_GAP, GROUP_GAP = 12, 2, 24
+GROUP_WIDTH = len(MAIN_METRICS) * (BAR_WIDTH + BAR_GAP) - BAR_GAP + GROUP_GAP
+LEFT, RIGHT, TOP, PLOT_HEIGHT, BOTTOM = 40, 16, 34, 200, 34
+MIN_WIDTH = 240  # room for the legend
+BACKGROUND, AXIS, GRID, TEXT, WHISKER = (255, 255, 255), (40, 40, 40), (225, 225, 225), (30, 30, 30), (0, 0, 0)
+
+
+def chart_shape(num_entries: int) -> tuple[int, int, int]:
+    """(height, width, 3) of the chart of ``num_entries`` rows."""
+    return TOP + PLOT_HEIGHT + BOTTOM, max(LEFT + num_entries * GROUP_WIDTH + RIGHT, MIN_WIDTH), 3
+
+
+def _y(value: float) -> int:
+    """Pixel row of a metric value in [0, 1] (1 at the top of the plot)."""
+    return TOP + int(round((1.0 - float(np.clip(value, 0.0, 1.0))) * PLOT_HEIGHT))
+
+
+def _pale(colour) -> tuple:
+    return tuple(int(c + 0.55 * (255 - c)) for c in colour)
+
+
+def bar_chart(entries: Sequence[Entry]) -> np.ndarray:
+    """(H, W, 3) uint8 chart of ``entries`` in ranked order; see the module docstring."""
+    from mjsocial.video import draw_text, text_size
+
+    rows = ranked(entries)
+    height, width, _ = chart_shape(len(rows))
+    image = np.full((height, width, 3), BACKGROUND, np.uint8)
+    for tick in (0.0, 0.25, 0.5, 0.75, 1.0):
+        y = _y(tick)
+        image[y, LEFT:width - RIGHT] = GRID
+        label = f"{tick:g}"
+        draw_text(image, label, LEFT - 6 - text_size(label, 1)[0], y - 2, TEXT, scale=1)
+    x = LEFT
+    for (_, title), colour in zip(MAIN_METRICS, BAR_COLOURS):  # legend
+        image[8:16, x:x + 8] = colour
+        draw_text(image, title, x + 11, 9, TEXT, scale=1)
+        x += 14 + text_size(title, 1)[0] + 10
+    rank = 0
+    for g, entry in enumerate(rows):
+        rank += not entry.reference
+        x0 = LEFT + g * GROUP_WIDTH + GROUP_GAP // 2
+        for b, ((key, _), colour) in enumerate(zip(MAIN_METRICS, BAR_COLOURS)):
+            mean, low, high = entry.metrics[key]
+            bx = x0 + b * (BAR_WIDTH + BAR_GAP)
+            image[_y(mean):_y(0.0), bx:bx + BAR_WIDTH] = _pale(colour) if entry.reference else colour
+            if low is not None:
+                cx, top, bottom = bx + BAR_WIDTH // 2, _y(high), _y(low)
+                image[top:bottom + 1, cx] = WHISKER
+                image[[top, bottom], cx - 3:cx + 4] = WHISKER
+        label = "REF" if entry.reference else str(rank)
+        draw_text(image, label, x0, _y(0.0) + 6, TEXT, scale=2)
+        name = entry.name.rstrip(" †")[: (GROUP_WIDTH - GROUP_GAP) // 4]
+        draw_text(image, name, x0, _y(0.0) + 22, TEXT, scale=1)
+    image[TOP:_y(0.0) + 1, LEFT - 1] = AXIS
+    image[_y(0.0), LEFT - 1:width - RIGHT] = AXIS
+    return image
+
+
+def compare(dirs: Sequence[str | Path], out: str | Path | None = None, reference: bool = False) -> str:
+    """The Markdown leaderboard of evaluation directories ``dirs`` (plus the seed paper's rows with
+    ``reference``); with ``out``, also write ``leaderboard.md`` and ``leaderboard.png`` there."""
+    import mediapy
+
+    if not dirs:
+        raise ValueError("compare needs at least one evaluation directory")
+    entries = [entry_from_results(d) for d in dirs] + (reference_entries() if reference else [])
+    board = markdown_table(entries)
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / MARKDOWN_FILE).write_text(board + "\n")
+        mediapy.write_image(out / PNG_FILE, bar_chart(entries))
+    return board

@@ -1,0 +1,160 @@
+"""Evaluation results: the summary table, per-episode CSV/JSON, and ``results.json`` for reproduction.
+
+An evaluation directory holds::
+
+    results.json    what ran (command, package version, policy and checkpoint hash, protocol, task preset,
+                    seed, split and its episode files' hashes) and the summary (means, 95 % bootstrap CIs)
+    episodes.json   one row per episode: scene_id, episode_id, policy_seed, humans, return, metrics
+    episodes.csv    the same rows as CSV (empty cell = undefined metric)
+    table.txt       the printed table
+
+Numbers are fractions in [0, 1] with four decimals, as in the seed paper's Table I (SR 0.6560). The
+summary comes from `mjsocial.metrics.aggregate`: episode means, percentile-bootstrap intervals over
+episodes seeded with the evaluation seed, Total = 0.4 SR + 0.3 SPL + 0.3 PSC from the means.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from pathlib import Path
+from typing import Sequence
+
+#: The seed paper's columns: (metric key, column title).
+MAIN_METRICS = (("success", "SR"), ("spl", "SPL"), ("psc", "PSC"), ("human_collision", "H-Coll"),
+                ("total", "Total"))
+#: Further metrics printed under the table: (metric key, label, number format).
+EXTRA_METRICS = (
+    ("static_collisions", "static collisions (steps/episode)", "{:.2f}"),
+    ("static_collision", "static collision rate", "{:.4f}"),
+    ("timeout", "timeout rate", "{:.4f}"),
+    ("min_human_distance", "min human distance (m)", "{:.3f}"),
+    ("time_to_collision", "time to human collision (s)", "{:.2f}"),
+    ("mean_jerk", "mean jerk (m/s^3)", "{:.2f}"),
+    ("path_length", "path length (m)", "{:.2f}"),
+    ("episode_length", "episode length (steps)", "{:.1f}"),
+    ("return", "return", "{:.3f}"),
+)
+#: Per-episode columns before the metrics.
+ID_COLUMNS = ("scene_id", "episode_id", "policy_seed", "humans")
+
+RESULTS_FILE, EPISODES_JSON, EPISODES_CSV, TABLE_FILE = "results.json", "episodes.json", "episodes.csv", "table.txt"
+RESULTS_FORMAT = 1
+
+
+def episode_metric_dicts(rows: Sequence[dict]) -> list[dict]:
+    """The metric part of each row (everything but `ID_COLUMNS`), as `aggregate` takes it."""
+    return [{k: v for k, v in row.items() if k not in ID_COLUMNS} for row in rows]
+
+
+def summarize(rows: Sequence[dict], seed: int = 0, num_resamples: int = 2000) -> dict:
+    """`mjsocial.metrics.aggregate` of the rows' metrics, bootstrap seeded with ``seed``."""
+    from mjsocial.metrics import aggregate
+
+    return aggregate(episode_metric_dicts(rows), num_resamples=num_resamples, seed=seed)
+
+
+def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, command: str, workers: int,
+                 wall_s: float, num_resamples: int = 2000) -> dict:
+    """The ``results.json`` dict of one evaluation.
+
+    Args:
+      spec: the `eval.runner.EvalSpec` that ran.
+      task_config: the task's `TaskConfig` (``env.task.config``), stored field by field.
+      policy: `eval.runner.policy_info` of the policy.
+      rows: the per-episode rows, in episode order.
+      command: the command line, as typed.
+      workers: worker processes used; wall_s: seconds the episodes took.
+      num_resamples: bootstrap resamples of the summary.
+    """
+    import mjsocial
+    from eval.runner import episode_files, sha256_file
+    from mjsocial.metrics import get_protocol
+
+    data_dir, split = spec.data_location()
+    split_dir = data_dir / split
+    return {
+        "format": RESULTS_FORMAT,
+        "mjsocial_version": mjsocial.__version__,
+        "command": command,
+        "policy": policy,
+        "protocol": dataclasses.asdict(get_protocol(spec.protocol)),
+        "task": {"name": spec.task, "config": dataclasses.asdict(task_config)},
+        "seed": spec.seed,
+        "split": {"name": split, "data_dir": str(data_dir.resolve()),
+                  "episode_files": {str(p.relative_to(split_dir)): sha256_file(p) for p in episode_files(split_dir)}},
+        "run": {"workers": workers, "wall_s": round(wall_s, 3), "episodes_per_s": round(len(rows) / wall_s, 3)},
+        "summary": summarize(rows, spec.seed, num_resamples),
+    }
+
+
+def _cell(stat: dict, fmt: str = "{:.4f}") -> str:
+    if stat["mean"] is None:
+        return "n/a"
+    return f"{fmt.format(stat['mean'])} [{fmt.format(stat['ci_low'])}, {fmt.format(stat['ci_high'])}]"
+
+
+def format_table(results: dict) -> str:
+    """The printed summary of a ``results.json`` dict: a header naming the run, the seed paper's
+    columns with 95 % CIs, then the extras (each with the number of episodes where it is defined)."""
+    summary, task = results["summary"], results["task"]
+    confidence = round(100 * summary["confidence"])
+    header = (f"policy {results['policy']['name']} | task {task['name']} | split {results['split']['name']} | "
+              f"protocol {results['protocol']['name']} | seed {results['seed']} | "
+              f"{summary['num_episodes']} episodes | mjsocial {results['mjsocial_version']}")
+    metrics = summary["metrics"]
+    width = max(len(_cell(metrics[key])) for key, _ in MAIN_METRICS)
+    lines = [header, f"mean [{confidence} % bootstrap CI], fractions as in the seed paper", "",
+             "  ".join(f"{title:<{width}}" for _, title in MAIN_METRICS),
+             "  ".join(f"{_cell(metrics[key]):<{width}}" for key, _ in MAIN_METRICS), ""]
+    label_width = max(len(label) for _, label, _ in EXTRA_METRICS)
+    for key, label, fmt in EXTRA_METRICS:
+        stat = metrics[key]
+        lines.append(f"{label:<{label_width}}  {_cell(stat, fmt):<28} n={stat['n']}")
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def _csv_value(value) -> str:
+    return "" if value is None else repr(value) if isinstance(value, float) else str(value)
+
+
+def write_episodes(out_dir: Path, rows: Sequence[dict]) -> None:
+    """``episodes.json`` and ``episodes.csv`` in ``out_dir``."""
+    (out_dir / EPISODES_JSON).write_text(json.dumps(list(rows), indent=1) + "\n")
+    columns = list(rows[0])
+    with open(out_dir / EPISODES_CSV, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_csv_value(row[c]) for c in columns])
+
+
+def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> Path:
+    """Write the evaluation directory (see the module docstring); returns ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_episodes(out_dir, rows)
+    (out_dir / RESULTS_FILE).write_text(json.dumps(results, indent=1) + "\n")
+    (out_dir / TABLE_FILE).write_text(format_table(results) + "\n")
+    return out_dir
+
+
+def read_results(path: str | Path) -> dict:
+    """The ``results.json`` of an evaluation directory (or the file itself), checked for the fields the
+    leaderboard needs; raises ValueError/FileNotFoundError naming the file and what is missing."""
+    path = Path(path)
+    file = path / RESULTS_FILE if path.is_dir() else path
+    if not file.is_file():
+        raise FileNotFoundError(f"{path}: no {RESULTS_FILE} (write one with `mjsocial eval --out DIR`)")
+    try:
+        results = json.loads(file.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{file}: not valid JSON ({err})") from None
+    for field in ("policy", "protocol", "task", "split", "summary"):
+        if field not in results:
+            raise ValueError(f"{file}: missing field {field!r}")
+    missing = [key for key, _ in MAIN_METRICS if key not in results["summary"].get("metrics", {})]
+    if missing:
+        raise ValueError(f"{file}: summary.metrics lacks {', '.join(missing)}")
+    return results

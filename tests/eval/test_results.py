@@ -1,0 +1,130 @@
+"""Results files (results.json, per-episode CSV/JSON, table) and the leaderboard (Markdown, PNG)."""
+
+import csv
+import dataclasses
+import json
+
+import mediapy
+import numpy as np
+import pytest
+
+import mjsocial
+from eval import leaderboard, results, runner
+from mjsocial.metrics import PROTOCOLS
+
+SPEC = runner.EvalSpec(policy="eval_policies:GoalSeeker", split="val", protocol="falcon", seed=3, max_steps=8)
+
+
+@pytest.fixture(scope="module")
+def evaluation(tmp_path_factory):
+    """(directory, results dict, rows) of a three-episode evaluation."""
+    keys, config = runner.select_episodes(SPEC, 3)
+    rows = runner.evaluate(SPEC, keys, progress=False)
+    summary = results.make_results(SPEC, config, runner.policy_info(SPEC.policy), rows, command="mjsocial eval ...",
+                                   workers=1, wall_s=1.0)
+    out = results.write_results(tmp_path_factory.mktemp("eval"), summary, rows)
+    return out, summary, rows, config
+
+
+def test_results_json_names_everything_needed_to_reproduce_a_row(evaluation):
+    out, _, _, config = evaluation
+    saved = json.loads((out / results.RESULTS_FILE).read_text())
+    assert saved["mjsocial_version"] == mjsocial.__version__
+    assert saved["command"] == "mjsocial eval ..."
+    assert saved["seed"] == 3
+    assert saved["policy"] == {"spec": SPEC.policy, "name": "goal_seeker", "kind": "python", "privileged": False,
+                               "checkpoint_sha256": None}
+    assert saved["protocol"] == json.loads(json.dumps(dataclasses.asdict(PROTOCOLS["falcon"])))
+    assert saved["task"]["name"] == "all"
+    assert saved["task"]["config"] == json.loads(json.dumps(dataclasses.asdict(config)))
+    assert saved["task"]["config"]["protocol"] == "falcon" and saved["task"]["config"]["max_steps"] == 8
+    data_dir, split = SPEC.data_location()
+    assert saved["split"]["name"] == "val" and saved["split"]["data_dir"] == str(data_dir)
+    files = saved["split"]["episode_files"]
+    assert "val.json.gz" in files and len(files) == 4
+    for name, digest in files.items():
+        assert digest == runner.sha256_file(data_dir / split / name)
+    assert saved["summary"]["num_episodes"] == 3 and saved["summary"]["seed"] == 3
+    for key, _ in results.MAIN_METRICS:
+        assert set(saved["summary"]["metrics"][key]) == {"mean", "ci_low", "ci_high", "n"}
+
+
+def test_per_episode_files_hold_the_rows(evaluation):
+    out, _, rows, _ = evaluation
+    assert json.loads((out / results.EPISODES_JSON).read_text()) == rows
+    with open(out / results.EPISODES_CSV, newline="") as f:
+        table = list(csv.DictReader(f))
+    assert [r["episode_id"] for r in table] == [r["episode_id"] for r in rows]
+    assert list(table[0]) == list(rows[0])
+    for csv_row, row in zip(table, rows):
+        assert float(csv_row["spl"]) == row["spl"]
+        assert csv_row["time_to_collision"] == ("" if row["time_to_collision"] is None
+                                                else repr(row["time_to_collision"]))
+
+
+def test_table_has_the_paper_columns_and_the_extras(evaluation):
+    out, summary, _, _ = evaluation
+    table = (out / results.TABLE_FILE).read_text()
+    assert table.strip() == results.format_table(summary)
+    header = table.splitlines()
+    assert "protocol falcon" in header[0] and "3 episodes" in header[0]
+    assert header[3].split() == ["SR", "SPL", "PSC", "H-Coll", "Total"]
+    total = summary["summary"]["metrics"]["total"]
+    assert f"{total['mean']:.4f} [{total['ci_low']:.4f}, {total['ci_high']:.4f}]" in header[4]
+    for _, label, _ in results.EXTRA_METRICS:
+        assert label in table
+
+
+def test_read_results_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no results.json"):
+        results.read_results(tmp_path)
+    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"policy": {}}))
+    with pytest.raises(ValueError, match="missing field 'protocol'"):
+        results.read_results(tmp_path)
+
+
+# -- leaderboard ----------------------------------------------------------------------------------------
+
+def _fake_results(root, name, success, protocol="robosense"):
+    """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8."""
+    episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
+                for s in [success] * 3 + [0.0]]
+    summary = {"policy": {"name": name}, "protocol": {"name": protocol}, "task": {"name": "all"},
+               "split": {"name": "val"}, "mjsocial_version": "0.1.0",
+               "summary": results.summarize(episodes)}
+    directory = root / name
+    directory.mkdir()
+    (directory / results.RESULTS_FILE).write_text(json.dumps(summary))
+    return directory
+
+
+def test_compare_ranks_by_total_and_marks_reference_rows(tmp_path):
+    dirs = [_fake_results(tmp_path, "weak", 0.0), _fake_results(tmp_path, "strong", 1.0),
+            _fake_results(tmp_path, "falcon_proto", 1.0, protocol="falcon")]
+    board = leaderboard.compare(dirs, out=tmp_path / "board", reference=True)
+    rows = [line.split(" | ") for line in board.splitlines() if line.startswith("| ") and "---" not in line][1:]
+    totals = [float(r[6].split()[0]) for r in rows]
+    assert totals == sorted(totals, reverse=True)
+    names = [r[1] for r in rows]
+    assert names.index("falcon_proto") < names.index("weak") and names.index("strong") < names.index("weak")
+    reference = [r for r in rows if r[0] == "| †"]
+    assert len(reference) == len(leaderboard.REFERENCE_ROWS)
+    assert all(r[1].endswith("†") and "Social-HM3D in Habitat, not here" in r[-1] for r in reference)
+    assert any(r[1] == "Falcon (baseline) †" and r[6] == "0.6248" for r in reference)
+    assert [r[0] for r in rows if r[0] != "| †"] == ["| 1", "| 2", "| 3"]
+    assert "measured on Social-HM3D in Habitat, not here" in board
+    assert "differ in protocol (falcon, robosense)" in board
+    assert (tmp_path / "board" / leaderboard.MARKDOWN_FILE).read_text().strip() == board
+
+    image = mediapy.read_image(tmp_path / "board" / leaderboard.PNG_FILE)
+    assert image.shape == leaderboard.chart_shape(len(dirs) + len(leaderboard.REFERENCE_ROWS))
+    assert image.shape[1] == leaderboard.LEFT + 7 * leaderboard.GROUP_WIDTH + leaderboard.RIGHT
+    sr_colour = np.array(leaderboard.BAR_COLOURS[0])
+    assert (image == sr_colour).all(axis=-1).any()  # a measured SR bar, drawn full colour
+
+
+def test_compare_without_reference_has_no_reference_rows(tmp_path):
+    board = leaderboard.compare([_fake_results(tmp_path, "only", 1.0)])
+    assert "†" not in board and "| 1 | only |" in board
+    with pytest.raises(FileNotFoundError, match="no results.json"):
+        leaderboard.compare([tmp_path / "nowhere"])
