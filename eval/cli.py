@@ -1,0 +1,142 @@
+"""``mjsocial eval``: evaluate a policy on a split; ``mjsocial eval compare``: a leaderboard of results.
+
+    mjsocial eval --policy random --split val --protocol robosense --episodes 30 --seed 0 --out runs/random
+    mjsocial eval --policy orca --split DIR --workers 2 --video 3 --out runs/orca
+    mjsocial eval compare runs/random runs/orca --reference --out runs/board
+    python -m eval.cli eval --policy random --episodes 2 --max-steps 20 --out /tmp/e
+
+An evaluation prints SR, SPL, PSC, H-Coll and Total (fractions, as in the seed paper) with 95 % bootstrap
+intervals, then the extra metrics, and writes ``OUT/results.json``, ``episodes.csv``, ``episodes.json``,
+``table.txt`` and, with ``--video K``, ``OUT/videos/`` (see `eval.results`). The same command gives the
+same numbers with any ``--workers``. ``compare`` writes ``leaderboard.md`` and ``leaderboard.png``
+(see `eval.leaderboard`). Bad input is an error naming the problem (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+
+def add_parser(subparsers) -> None:
+    """Register ``eval`` (and its ``compare`` action) on the ``mjsocial`` subparsers."""
+    p = subparsers.add_parser("eval", help="evaluate a policy on a split; `eval compare` for a leaderboard",
+                              description=__doc__.split("\n")[0])
+    p.add_argument("--policy", help="a baseline (random, forward, oracle, orca), a checkpoint file, "
+                                    "or module:callable returning a Policy")
+    p.add_argument("--split", default="val", help="val, test, or a directory written by `mjsocial scenes build`")
+    p.add_argument("--split-name", help="the split folder to use when the directory holds several")
+    p.add_argument("--protocol", default="robosense",
+                   help="robosense (seed paper: 1.0 m, PSC 0.5 m) or falcon (Falcon's code: STOP within 0.2 m "
+                        "geodesic, PSC 1.0 m); default robosense")
+    p.add_argument("--episodes", type=int, help="evaluate the first N episodes of the split (default all)")
+    p.add_argument("--seed", type=int, default=0, help="episode and policy seed (default 0)")
+    p.add_argument("--out", help="output directory (required to evaluate)")
+    p.add_argument("--video", type=int, default=0, metavar="K", help="record videos of the first K episodes")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")
+    p.add_argument("--no-humans", action="store_true", help="remove every person from the scenes")
+    p.add_argument("--max-steps", type=int, help=argparse.SUPPRESS)  # short episodes for tests and smoke runs
+    p.set_defaults(func=run)
+    actions = p.add_subparsers(dest="eval_command", metavar="{compare}")
+    c = actions.add_parser("compare", help="leaderboard of several evaluation directories",
+                           description="Rank evaluation directories by Total; Markdown table and PNG chart.")
+    c.add_argument("dirs", nargs="+", help="evaluation directories (each with a results.json)")
+    c.add_argument("--out", help="write leaderboard.md and leaderboard.png here")
+    c.add_argument("--reference", action="store_true",
+                   help="add the seed paper's published rows (measured on Social-HM3D in Habitat, not here)")
+    c.set_defaults(func=compare)
+
+
+def command_line(args) -> str:
+    """The canonical command that reproduces ``args``'s evaluation (every option spelled out)."""
+    words = ["mjsocial", "eval", "--policy", args.policy, "--split", args.split]
+    if args.split_name is not None:
+        words += ["--split-name", args.split_name]
+    words += ["--protocol", args.protocol, "--task", args.task, "--seed", str(args.seed)]
+    if args.episodes is not None:
+        words += ["--episodes", str(args.episodes)]
+    if args.no_humans:
+        words.append("--no-humans")
+    if args.max_steps is not None:
+        words += ["--max-steps", str(args.max_steps)]
+    words += ["--workers", str(args.workers), "--out", args.out]
+    if args.video:
+        words += ["--video", str(args.video)]
+    return shlex.join(words)
+
+
+def _check_arguments(args) -> None:
+    for option, value in (("--policy", args.policy), ("--out", args.out)):
+        if value is None:
+            raise ValueError(f"{option} is required to evaluate (or use `mjsocial eval compare DIR ...`)")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.video < 0:
+        raise ValueError(f"--video must be >= 0 episodes, got {args.video}")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
+    if args.episodes is not None and args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+
+
+def run(args) -> int:
+    """``mjsocial eval``: evaluate, write the evaluation directory, print the table."""
+    from eval import results, runner
+    from mjsocial.metrics import get_protocol
+
+    _check_arguments(args)
+    get_protocol(args.protocol)
+    spec = runner.EvalSpec(policy=args.policy, split=args.split, split_name=args.split_name, task=args.task,
+                           protocol=args.protocol, seed=args.seed, humans=not args.no_humans,
+                           max_steps=args.max_steps)
+    spec.data_location()
+    policy = runner.policy_info(spec.policy, spec.seed)
+    episodes, config = runner.select_episodes(spec, args.episodes)
+    out = Path(args.out)
+    video = args.video
+    if video:
+        missing = runner.video_module_missing()
+        if missing:
+            print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
+            video = 0
+    start = time.perf_counter()
+    rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
+    wall_s = time.perf_counter() - start
+    summary = results.make_results(spec, config, policy, rows, command=command_line(args),
+                                   workers=min(args.workers, len(episodes)), wall_s=wall_s)
+    results.write_results(out, summary, rows)
+    print(results.format_table(summary))
+    print(f"\nwrote {out / results.RESULTS_FILE}, {results.EPISODES_CSV}, {results.EPISODES_JSON}, "
+          f"{results.TABLE_FILE}" + (f" and {min(video, len(rows))} video(s) in {out / 'videos'}" if video else ""))
+    return 0
+
+
+def compare(args) -> int:
+    """``mjsocial eval compare``: print the leaderboard; write it (Markdown + PNG) with ``--out``."""
+    from eval import leaderboard
+
+    board = leaderboard.compare(args.dirs, out=args.out, reference=args.reference)
+    print(board)
+    if args.out:
+        print(f"\nwrote {Path(args.out) / leaderboard.MARKDOWN_FILE} and {Path(args.out) / leaderboard.PNG_FILE}")
+    return 0
+
+
+def main(argv=None) -> int:
+    """``python -m eval.cli eval ...``, with `mjsocial.cli`'s error handling (one line, exit code 2)."""
+    parser = argparse.ArgumentParser(prog="python -m eval.cli", description=__doc__.split("\n")[0])
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"mjsocial: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""``mjsocial eval`` and ``mjsocial eval compare`` through the command line (`eval.cli.main`)."""
+
+import contextlib
+import io
+import json
+import re
+import shlex
+import shutil
+
+import pytest
+
+from eval import cli, leaderboard, results, runner
+from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+BASE = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "2", "--max-steps", "10"]
+
+
+@pytest.fixture(scope="module")
+def evaluated(tmp_path_factory):
+    """An evaluation directory written by the CLI with two workers, and what it printed."""
+    out = tmp_path_factory.mktemp("cli") / "run"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert cli.main(BASE + ["--workers", "2", "--out", str(out)]) == 0
+    return out, printed.getvalue()
+
+
+def test_eval_prints_the_table_and_writes_the_results(evaluated):
+    out, printed = evaluated
+    for name in (results.RESULTS_FILE, results.EPISODES_JSON, results.EPISODES_CSV, results.TABLE_FILE):
+        assert (out / name).is_file()
+    assert "SR" in printed and "Total" in printed and "2 episodes" in printed
+    saved = json.loads((out / results.RESULTS_FILE).read_text())
+    assert saved["run"]["workers"] == 2
+    assert saved["command"].startswith("mjsocial eval --policy eval_policies:GoalSeeker --split val")
+
+
+def test_the_recorded_command_reproduces_the_episodes_bit_for_bit_with_one_worker(evaluated, tmp_path):
+    out, _ = evaluated
+    words = shlex.split(json.loads((out / results.RESULTS_FILE).read_text())["command"])[1:]
+    words[words.index("--workers") + 1] = "1"
+    words[words.index("--out") + 1] = str(tmp_path)
+    assert cli.main(words) == 0
+    assert (tmp_path / results.EPISODES_JSON).read_bytes() == (out / results.EPISODES_JSON).read_bytes()
+    first, again = (json.loads((d / results.RESULTS_FILE).read_text()) for d in (out, tmp_path))
+    assert first["summary"] == again["summary"]
+
+
+def test_compare_writes_the_leaderboard(evaluated, tmp_path, capsys):
+    out, _ = evaluated
+    assert cli.main(["eval", "compare", str(out), "--reference", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "| 1 | goal_seeker |" in printed and "Falcon (baseline) †" in printed
+    assert (tmp_path / leaderboard.MARKDOWN_FILE).is_file() and (tmp_path / leaderboard.PNG_FILE).is_file()
+
+
+def test_missing_video_module_is_skipped_with_a_message(monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(runner, "video_module_missing", lambda: "the video module mjsocial.video is missing")
+    args = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "1", "--max-steps", "2"]
+    assert cli.main(args + ["--video", "1", "--out", str(tmp_path)]) == 0
+    assert "skipping --video 1: the video module mjsocial.video is missing" in capsys.readouterr().err
+    assert not (tmp_path / "videos").exists()
+
+
+def _split_without_episodes(tmp_path):
+    root = tmp_path / "built"
+    (root / "val").mkdir(parents=True)
+    return str(root)
+
+
+def _split_with_empty_episode_file(tmp_path):
+    root = tmp_path / "empty_file"
+    root.mkdir()
+    (root / "scenes").symlink_to(DEFAULT_DATA_DIR / "scenes")
+    shutil.copytree(DEFAULT_DATA_DIR / "val", root / "val", ignore=shutil.ignore_patterns("content"))
+    return str(root)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"--split": _split_without_episodes}, "built: no split folder with episodes"),
+    ({"--split": _split_with_empty_episode_file}, "no episodes"),
+    ({"--split": lambda t: str(t / "absent")}, "absent': neither one of val, test nor a directory"),
+    ({"--policy": "nope"}, "unknown policy 'nope'"),
+    ({"--policy": lambda t: str(t)}, "unknown policy"),  # a directory is not a checkpoint
+    ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),
+    ({"--episodes": "999"}, "--episodes 999: split 'val' of .* has only 30 episodes"),
+    ({"--episodes": "0"}, "--episodes must be >= 1, got 0"),
+    ({"--workers": "0"}, "--workers must be >= 1, got 0"),
+    ({"--task": "tiny"}, "unknown task 'tiny'"),
+    ({"--policy": None}, "--policy is required"),
+])
+def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_path, capsys):
+    options = {"--policy": "eval_policies:GoalSeeker", "--episodes": "1", "--max-steps": "2",
+               "--out": str(tmp_path / "out")}
+    for option, value in change.items():
+        options[option] = value(tmp_path) if callable(value) else value
+    argv = ["eval"] + [word for option, value in options.items() if value is not None for word in (option, value)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("mjsocial: error: ")
+    assert re.search(message, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_compare_of_a_directory_without_results_is_an_error(tmp_path, capsys):
+    assert cli.main(["eval", "compare", str(tmp_path)]) == 2
+    assert "no results.json" in capsys.readouterr().err
