@@ -3,6 +3,8 @@
     mjsocial scenes build --split val --num-scenes N --episodes-per-scene K --out DIR
     mjsocial scenes info DIR
 
+    mjsocial eval --policy oracle --split val --protocol robosense --episodes 30 --out DIR [--video K]
+    mjsocial eval compare DIR1 DIR2 ... [--reference]
     mjsocial video --task medium --episodes 2 --policy scripted --out DIR
     mjsocial bench [--steps N] [--out DIR]
 
@@ -74,9 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_scenes(sub)
-    from eval import video_cli  # these import the simulator only when they run
+    from eval import cli as eval_cli  # these import the simulator only when they run
+    from eval import video_cli
     from eval.benchmarks import sim
 
+    eval_cli.add_parser(sub)
     video_cli.add_parser(sub)
     sim.add_parser(sub)
     return parser

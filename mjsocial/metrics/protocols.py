@@ -7,9 +7,12 @@ Every results table names its protocol. Both protocols share the metric definiti
 "the agent reaches within 1.0 meter of the goal position" and "at least 0.5 meters separation from all
 humans". The paper does not mention STOP, so none is required: success is judged on the robot's Euclidean
 distance to the goal when the episode ends (by STOP, by the step limit, or by a collision).
-Note that the challenge's own README (github.com/robosense2025/track2, "Evaluation Metrics") gives the
-PSC threshold as 1.0 m "considering a 0.3m human radius and 0.25m robot radius", i.e. a centre distance
-whose surface gap is 0.45 m; the paper's 0.5 m is taken here as written, as a centre-to-centre distance.
+The 0.5 m is read as the gap between the robot's body and a person's, i.e. a centre-to-centre threshold
+of 0.5 + 0.25 (robot radius) + 0.3 (person radius) = 1.05 m: read as a centre distance it would lie
+inside the contact distance (0.55 m), so PSC could never fall below 1 without a collision, which already
+ends the episode. The challenge's own README (github.com/robosense2025/track2, "Evaluation Metrics")
+agrees within 5 cm: it gives 1.0 m centre to centre, "considering a 0.3m human radius and 0.25m robot
+radius".
 
 ``falcon`` follows Falcon's code as evaluated (``falcon_hm3d.yaml`` -> ``socialnav_task_detail.yaml``):
 habitat-lab's ``Success`` (``habitat/tasks/nav/nav.py``) is 1 only if STOP was called and the geodesic
@@ -25,6 +28,8 @@ failure"; in Falcon the contact ends the episode).
 
 import dataclasses
 from typing import Literal, Mapping
+
+from mjsocial.constants import HUMAN_RADIUS, ROBOT_RADIUS
 
 DistanceKind = Literal["euclidean", "geodesic"]
 
@@ -59,7 +64,8 @@ class Protocol:
 
 PROTOCOLS: Mapping[str, Protocol] = {
     "robosense": Protocol(name="robosense", requires_stop=False, success_distance=1.0,
-                          success_distance_kind="euclidean", psc_threshold=0.5),
+                          success_distance_kind="euclidean",
+                          psc_threshold=0.5 + ROBOT_RADIUS + HUMAN_RADIUS),  # a 0.5 m gap between bodies
     "falcon": Protocol(name="falcon", requires_stop=True, success_distance=0.2,
                        success_distance_kind="geodesic", psc_threshold=1.0),
 }

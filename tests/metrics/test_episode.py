@@ -78,13 +78,13 @@ def test_psc_counts_steps_with_every_human_beyond_the_threshold():
     steps = 10
     distances = np.full((steps, 2), 5.0)
     distances[0, 0] = 0.4       # inside both thresholds
-    distances[1, 1] = 0.7       # inside falcon's 1.0 m only
-    distances[2, :] = 0.9       # both humans, inside falcon's only: one step
-    distances[3, 0] = 0.5       # exactly at robosense's threshold: compliant there
+    distances[1, 1] = 1.02      # inside robosense's 1.05 m only
+    distances[2, :] = 0.9       # both humans, inside both: one step
+    distances[3, 0] = 1.05      # exactly at robosense's threshold: compliant there
     distances[4, 1] = np.inf    # absent human
     record = record_from_path(straight_line(steps=steps), human_distances=distances)
-    assert episode_metrics(record, ROBOSENSE)["psc"] == pytest.approx(9 / 10)
-    assert episode_metrics(record, FALCON)["psc"] == pytest.approx(6 / 10)
+    assert episode_metrics(record, ROBOSENSE)["psc"] == pytest.approx(7 / 10)
+    assert episode_metrics(record, FALCON)["psc"] == pytest.approx(8 / 10)
     assert episode_metrics(record, FALCON)["min_human_distance"] == 0.4
 
 

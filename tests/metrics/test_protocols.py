@@ -8,7 +8,7 @@ from mjsocial.metrics import PROTOCOLS, Protocol, get_protocol
 def test_numbers():
     robosense, falcon = get_protocol("robosense"), get_protocol("falcon")
     assert (robosense.requires_stop, robosense.success_distance, robosense.success_distance_kind,
-            robosense.psc_threshold) == (False, 1.0, "euclidean", 0.5)
+            robosense.psc_threshold) == (False, 1.0, "euclidean", 1.05)
     assert (falcon.requires_stop, falcon.success_distance, falcon.success_distance_kind,
             falcon.psc_threshold) == (True, 0.2, "geodesic", 1.0)
     assert all(protocol.name == name for name, protocol in PROTOCOLS.items())
