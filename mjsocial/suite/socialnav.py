@@ -25,7 +25,7 @@ from mjsocial.episodes import stable_hash
 from mjsocial.humans.crowd import Crowd, CrowdParams
 from mjsocial.metrics import get_protocol
 from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteAction, Odometry, OdometryNoise,
-                            continuous_twist, discrete_twist)
+                            continuous_twist, discrete_twist, twist_ramp)
 from mjsocial.suite import observations
 from mjsocial.suite.recorder import EpisodeRecorder
 from mjsocial.suite.scenes import ROBOT_HUMAN, ROBOT_STATIC, EpisodeSource, SceneModel
@@ -131,6 +131,7 @@ class Physics(_MjPhysics):
             self._reload_from_model(wrapper.MjModel(scene.model))  # dm_control's own reload path
         self.scene = scene
         self._human_path = None
+        self._robot_path = None
         self.human_contact = False
         self.static_contact = False
 
@@ -150,8 +151,9 @@ class Physics(_MjPhysics):
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v - s * vl, s * v + c * vl])
 
-    def set_twist(self, v: float, omega: float) -> None:
-        self.scene.robot.set_twist(self.data.ptr, v, omega)
+    def queue_robot_controls(self, controls: np.ndarray) -> None:
+        """(n, n_actuators) robot actuator controls for the next ``n`` physics steps."""
+        self._robot_path = (np.asarray(self.scene.robot.actuator_ids), controls)
 
     # -- stepping --------------------------------------------------------------------------------------
     def queue_human_motion(self, positions: np.ndarray, yaws: np.ndarray) -> None:
@@ -169,9 +171,11 @@ class Physics(_MjPhysics):
         data, model = self.data.ptr, self.model.ptr
         kind = self.scene.geom_kind
         human_contact = static_contact = False
-        path = self._human_path
+        path, robot = self._human_path, self._robot_path
         with self.check_invalid_state():
             for k in range(nstep):
+                if robot is not None:
+                    data.ctrl[robot[0]] = robot[1][min(k, len(robot[1]) - 1)]
                 if path is not None:
                     ids, pos, quat = path
                     k_path = min(k, len(pos) - 1)
@@ -182,7 +186,7 @@ class Physics(_MjPhysics):
                 human_contact = human_contact or bool((pair == ROBOT_HUMAN).any())
                 static_contact = static_contact or bool((pair == ROBOT_STATIC).any())
         self.human_contact, self.static_contact = human_contact, static_contact
-        self._human_path = None
+        self._human_path = self._robot_path = None
 
 
 class SocialNav(base.Task):
@@ -299,6 +303,7 @@ class SocialNav(base.Task):
         self.distance_field = navmap.distance_field(self.goal)
         self.geodesic = self._geodesic(physics)
         self.stop_called = False
+        self._twist = (0.0, 0.0)  # the last commanded (v, omega); the robot starts at rest
         self.success = False
         self.terminal = False
         self.reward_terms = {}
@@ -319,7 +324,10 @@ class SocialNav(base.Task):
         else:
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
         self._action = action
-        physics.set_twist(v, omega)
+        twists = twist_ramp(self._twist, (v, omega), self.substeps(physics), physics.timestep(),
+                            physics.scene.robot.wheel_track)
+        physics.queue_robot_controls(physics.scene.robot.controls(twists))
+        self._twist = (v, omega)
         self.crowd.step(physics.robot_pose()[:2], physics.robot_world_velocity())
         physics.queue_human_motion(*self.crowd.poses_at_substeps(self.substeps(physics)))
 
