@@ -145,10 +145,23 @@ def _arguments(p) -> None:
     p.add_argument("--steps", type=int, default=600, help="control steps per block")
     p.add_argument("--blocks", type=int, default=5, help="blocks per case (medians are reported)")
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json")
+    p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
+    p.add_argument("--report", action="store_true",
+                   help="also run the scene build and memory benchmarks; write report.json and report.md")
+    p.add_argument("--long-steps", type=int, default=3000, help="steps of the memory-growth run (--report)")
+    p.add_argument("--skip-scan", action="store_true", help="--report without the scan-like large scene")
 
 
 def _cli(args) -> int:
+    if args.report:
+        from eval.benchmarks import report
+
+        results = report.run(args.steps, args.blocks, args.workers, args.long_steps, args.skip_scan)
+        print(json.dumps(results, indent=1))
+        print(report.markdown(results))
+        for path in report.write(results, args.out or Path("bench")):
+            print(f"wrote {path}")
+        return 0
     results = run(args.steps, args.blocks, args.workers)
     text = json.dumps(results, indent=1)
     print(text)

@@ -1,0 +1,73 @@
+"""`mjsocial bench --report`: the simulation and scene benchmarks in one JSON plus a Markdown table.
+
+Adds memory figures: peak resident memory of the process, and the growth of resident memory over a long
+run of env steps (a leak shows as growth that keeps rising with the step count).
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import time
+from pathlib import Path
+
+from eval.benchmarks import scenes, sim
+
+
+def _rss_mb() -> float:
+    """Current resident set size of this process, MiB (Linux /proc)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def memory_growth(steps: int) -> dict:
+    """RSS after warm-up and after ``steps`` more control steps of the medium depth task."""
+    env = sim._make_env("medium")
+    sim._run_steps(env, 200)
+    before = _rss_mb()
+    t = time.perf_counter()
+    sim._run_steps(env, steps, seed=1)
+    return {"steps": steps, "rss_after_warmup_mib": before, "rss_after_mib": _rss_mb(),
+            "growth_mib": _rss_mb() - before, "seconds": time.perf_counter() - t}
+
+
+def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool) -> dict:
+    results = {"simulation": sim.run(steps, blocks, workers), "memory": memory_growth(long_steps),
+               "scenes": scenes.run(skip_scan, cached_repeats=5, workers=workers)}
+    results["memory"]["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return results
+
+
+def markdown(results: dict) -> str:
+    s = results["simulation"]
+    d, st = s["depth"], s["state"]
+    w = next(v for k, v in s.items() if k.endswith("_workers"))
+    m = results["memory"]
+    rows = [
+        "| figure | value | target |", "|---|---|---|",
+        f"| steps/s, one env, depth {d['depth_size']}², {d['humans']} people | {d['steps_per_s']:.0f} | ≥ 300 |",
+        f"| step time / depth render alone | {d['step_over_render']:.2f} ({d['step_ms']:.2f} ms / "
+        f"{d['render_alone_ms']:.2f} ms) | ≤ 1.5 |",
+        "| step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
+        f"| steps/s, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
+        f"| steps/s, state observations, {st['humans']} people | {st['steps_per_s']:.0f} | ≥ 3000 |",
+        f"| memory: peak RSS | {m['peak_rss_mib']:.0f} MiB | |",
+        f"| memory: growth over {m['steps']} steps | {m['growth_mib']:+.1f} MiB | ~0 |",
+    ]
+    for name, case in results["scenes"]["cases"].items():
+        f = case["first"]
+        rows.append(f"| scene `{name}` ({f['triangles']} triangles, {f['hulls']} hulls), first build | "
+                    f"{f['total_s']:.1f} s | ≤ {case['target_first_s']} s |")
+        if "cached_median_s" in case:
+            rows.append(f"| scene `{name}`, from cache | {case['cached_median_s']:.3f} s | ≤ {case['target_cached_s']} s |")
+    return "\n".join(rows) + "\n"
+
+
+def write(results: dict, out: Path) -> tuple[Path, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(results, indent=1))
+    (out / "report.md").write_text(markdown(results))
+    return out / "report.json", out / "report.md"
