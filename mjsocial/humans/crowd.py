@@ -55,7 +55,9 @@ class CrowdParams:
     speed_factor: tuple[float, float] = (0.8, 1.2)  # walking speed range, x robot speed (seed paper)
     pause: tuple[float, float] = (0.0, 3.0)         # s, standing time at each waypoint
     radius: float = HUMAN_RADIUS                    # m, a person's ORCA radius (the capsule's)
-    robot_radius: float = ROBOT_RADIUS              # m, the robot's ORCA radius
+    # m, the robot's ORCA radius as people see it: 10 cm more than its body, so that they keep clear of
+    # it instead of settling at the contact distance (where a turning robot touches them).
+    robot_radius: float = ROBOT_RADIUS + 0.1
     robot_visible: bool = True                      # people avoid the robot (else they ignore it)
     # ORCA. RVO2's examples use 5-10 s horizons in open fields; indoors that makes people shy of every
     # wall and doorway (a person walking toward a wall slows down once it is within time_horizon_obst x
