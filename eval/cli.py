@@ -3,7 +3,6 @@
     mjsocial eval --policy random --split val --protocol robosense --episodes 30 --seed 0 --out runs/random
     mjsocial eval --policy orca --split DIR --workers 2 --video 3 --out runs/orca
     mjsocial eval compare runs/random runs/orca --reference --out runs/board
-    python -m eval.cli eval --policy random --episodes 2 --max-steps 20 --out /tmp/e
 
 An evaluation prints SR, SPL, PSC, H-Coll and Total (fractions, as in the seed paper) with 95 % bootstrap
 intervals, then the extra metrics, and writes ``OUT/results.json``, ``episodes.csv``, ``episodes.json``,
@@ -125,18 +124,3 @@ def compare(args) -> int:
         print(f"\nwrote {Path(args.out) / leaderboard.MARKDOWN_FILE} and {Path(args.out) / leaderboard.PNG_FILE}")
     return 0
 
-
-def main(argv=None) -> int:
-    """``python -m eval.cli eval ...``, with `mjsocial.cli`'s error handling (one line, exit code 2)."""
-    parser = argparse.ArgumentParser(prog="python -m eval.cli", description=__doc__.split("\n")[0])
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"mjsocial: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,7 +1,6 @@
 """``mjsocial video``: record episodes of a socialnav task as videos, with a random or a scripted policy.
 
     mjsocial video --task medium --episodes 2 --policy scripted --out videos/
-    python -m eval.video_cli video --task small --episodes 1 --max-steps 20 --out /tmp/v
 
 Writes ``OUT/{task}_{episode_id}.mp4`` (or ``.gif`` with ``--format gif``) per episode, in the split's
 episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Frames: see
@@ -14,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -133,17 +131,3 @@ def run(args) -> int:
         print(path, json.dumps(clip.metrics), flush=True)
     return 0
 
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m eval.video_cli", description=__doc__.split("\n")[0])
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"video: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

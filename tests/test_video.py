@@ -12,6 +12,7 @@ import pytest  # noqa: E402
 from dm_env import specs  # noqa: E402
 
 from eval import video_cli  # noqa: E402
+from mjsocial import cli as mjsocial_cli  # noqa: E402
 from mjsocial import video  # noqa: E402
 from mjsocial.asset.navmap import NavMap  # noqa: E402
 from mjsocial.robot.actions import DiscreteAction  # noqa: E402
@@ -169,7 +170,7 @@ def test_random_policy_is_seeded():
 
 
 def test_cli_writes_one_video_per_episode(tmp_path, capsys):
-    code = video_cli.main(["video", "--task", "small", "--episodes", "1", "--max-steps", "5", "--policy",
+    code = mjsocial_cli.main(["video", "--task", "small", "--episodes", "1", "--max-steps", "5", "--policy",
                            "scripted", "--width", "96", "--height", "64", "--out", str(tmp_path)])
     assert code == 0
     path, metrics = capsys.readouterr().out.strip().split(" ", 1)
@@ -180,5 +181,5 @@ def test_cli_writes_one_video_per_episode(tmp_path, capsys):
 
 
 def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):
-    code = video_cli.main(["video", "--task", "small", "--episodes", "1000", "--out", str(tmp_path)])
+    code = mjsocial_cli.main(["video", "--task", "small", "--episodes", "1000", "--out", str(tmp_path)])
     assert code == 2 and "1000" in capsys.readouterr().err

@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from eval.baselines.oracle import GoalStop, PathTracker, heading_action, heading_error, heading_twist, wrap_angle
-from eval.policy import EpisodeContext, Policy
+from eval.baselines.oracle import OraclePolicy, heading_action, heading_error, heading_twist, wrap_angle
+from eval.policy import EpisodeContext
 from mjsocial.constants import CONTROL_DT, ROBOT_RADIUS
 from mjsocial.humans.crowd import CrowdParams
 from mjsocial.humans.orca import orca_velocities
@@ -40,7 +40,7 @@ from mjsocial.robot import V_MAX, DiscreteAction
 SIDESTEP_ANGLES = (-math.pi / 4, math.pi / 4, -math.pi / 2, math.pi / 2)
 
 
-class OrcaPolicy(Policy):
+class OrcaPolicy(OraclePolicy):
     """ORCA toward the next point of the oracle's path (see the module docstring).
 
     margin: m added to the robot's radius for ORCA (walls and people).
@@ -55,22 +55,15 @@ class OrcaPolicy(Policy):
 
     def __init__(self, margin: float = 0.05, social_margin: float = 0.15, stand_speed: float = 0.3,
                  lookahead: float = 0.5, clearance: float = 0.3, params: CrowdParams = CrowdParams()):
+        super().__init__(lookahead=lookahead, clearance=clearance)
         self.margin = float(margin)
         self.social_margin = float(social_margin)
         self.stand_speed = float(stand_speed)
-        self.lookahead = float(lookahead)
-        self.clearance = float(clearance)
         self.params = params
-        self._env = None
 
     def reset(self, context: EpisodeContext) -> None:
-        env = self._env = context.env
-        task = env.task
-        self._tracker = PathTracker(task.source.asset(task.episode.scene_id).navmap, task.goal,
-                                    clearance=self.clearance, lookahead=self.lookahead)
-        self._at_goal = GoalStop(task)
-        self._discrete = task.config.action == "discrete"
-        self._stop_to_wait = not task.protocol.requires_stop
+        super().reset(context)  # the oracle's path tracker and goal test
+        self._stop_to_wait = not context.env.task.protocol.requires_stop
 
     def velocity(self, pose: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(2,) the robot's ORCA velocity (world m/s) at ``pose`` (x m, y m, yaw rad) heading for ``target``.

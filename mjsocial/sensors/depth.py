@@ -135,7 +135,7 @@ def _visible_option(hidden_groups: Sequence[int]) -> mujoco.MjvOption:
     return opt
 
 
-class DepthCamera:
+class DepthCamera(gl.ContextOwner):
     """Normalised planar depth from a named camera of ``model``; see the module docstring.
 
     Args:
@@ -253,24 +253,6 @@ class DepthCamera:
         mujoco.mjr_render(self._rect, self._scene, self._ctx.mjr)
         mujoco.mjr_readPixels(None, self._raw, self._rect, self._ctx.mjr)
         return self._raw
-
-    def close(self) -> None:
-        """Free the GL resources; the camera cannot render afterwards."""
-        if getattr(self, "_ctx", None) is not None:
-            self._ctx.close()
-            self._ctx = None
-
-    def __enter__(self) -> "DepthCamera":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # noqa: BLE001 -- interpreter shutdown may have torn GL down already
-            pass
 
 
 def falcon_depth_camera(model: mujoco.MjModel, camera: str | int, **kwargs) -> DepthCamera:

@@ -216,3 +216,28 @@ class OffscreenContext:
         if getattr(self, "gl", None) is not None:
             self.gl.free()
             self.gl = None
+
+
+class ContextOwner:
+    """`close` (idempotent), context-manager use and a finaliser for a renderer whose `OffscreenContext`
+    is ``self._ctx``."""
+
+    _ctx: OffscreenContext | None = None
+
+    def close(self) -> None:
+        """Free the GL resources; the renderer cannot render afterwards."""
+        if self._ctx is not None:
+            self._ctx.close()
+            self._ctx = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 -- interpreter shutdown may have torn GL down already
+            pass

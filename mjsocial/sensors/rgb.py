@@ -37,7 +37,7 @@ def free_camera(model: mujoco.MjModel, lookat=None, distance: float | None = Non
     return cam
 
 
-class RgbCamera:
+class RgbCamera(gl.ContextOwner):
     """RGB frames of ``width × height`` pixels.
 
     Args:
@@ -92,21 +92,3 @@ class RgbCamera:
         mujoco.mjr_readPixels(self._raw, None, self._rect, self._ctx.mjr)
         np.copyto(out, self._raw[::-1])
         return out
-
-    def close(self) -> None:
-        """Free the GL resources; the camera cannot render afterwards."""
-        if getattr(self, "_ctx", None) is not None:
-            self._ctx.close()
-            self._ctx = None
-
-    def __enter__(self) -> "RgbCamera":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # noqa: BLE001 -- interpreter shutdown may have torn GL down already
-            pass

@@ -1,4 +1,4 @@
-"""``mjsocial eval`` and ``mjsocial eval compare`` through the command line (`eval.cli.main`)."""
+"""``mjsocial eval`` and ``mjsocial eval compare`` through the command line (`mjsocial.cli.main`)."""
 
 import contextlib
 import io
@@ -9,7 +9,8 @@ import shutil
 
 import pytest
 
-from eval import cli, leaderboard, results, runner
+from eval import leaderboard, results, runner
+from mjsocial import cli
 from mjsocial.suite.scenes import DEFAULT_DATA_DIR
 
 BASE = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "2", "--max-steps", "10"]
