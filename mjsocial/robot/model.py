@@ -90,13 +90,14 @@ def camera_fovy_deg(width: int, height: int, hfov_deg: float = CAMERA_HFOV_DEG) 
 
 
 def add_robot(spec: mujoco.MjSpec, base: str = "diffdrive", name: str = "robot", *,
-              configure_option: bool = True) -> None:
+              configure_option: bool = True, floor_height: float = 0.0) -> None:
     """Attach the robot to ``spec``'s world body under the name prefix ``name + "/"``.
 
     Args:
       spec: the scene, built with `mujoco.MjSpec`. Its floor must be contype = conaffinity = 1.
       base: ``"diffdrive"`` (wheels and contact physics) or ``"planar"`` (idealised slides and hinge).
       name: element prefix; several robots need distinct names. Must not contain ``"/"``.
+      floor_height: z of the floor the robot drives on, metres (scanned scenes rarely have it at 0).
       configure_option: set ``spec.option`` to what the robot is calibrated for (`configure_physics`).
         Pass False only if the caller sets the same options itself (MuJoCo warns on a mismatch and
         keeps the scene's values).
@@ -111,7 +112,7 @@ def add_robot(spec: mujoco.MjSpec, base: str = "diffdrive", name: str = "robot",
     child = mujoco.MjSpec.from_file(str(robot_xml_path(base)))
     if configure_option:   # before attaching, so that the parent and child options agree
         configure_physics(spec)
-    spec.attach(child, prefix=f"{name}/", frame=spec.worldbody.add_frame())
+    spec.attach(child, prefix=f"{name}/", frame=spec.worldbody.add_frame(pos=[0.0, 0.0, float(floor_height)]))
 
 
 def configure_physics(spec: mujoco.MjSpec) -> None:
@@ -209,19 +210,20 @@ class Robot:
 
     # -- state ------------------------------------------------------------------------------------
 
-    def set_pose(self, data: mujoco.MjData, x: float, y: float, yaw: float) -> None:
+    def set_pose(self, data: mujoco.MjData, x: float, y: float, yaw: float, floor_height: float = 0.0) -> None:
         """Place the robot at world ``(x, y)`` [m] facing ``yaw`` [rad], at rest, commands zeroed.
 
         Writes qpos/qvel/ctrl only; call ``mujoco.mj_forward`` (dm_control: ``physics.forward()``)
         before reading derived quantities. The diffdrive base is put with its wheels touching the floor
-        at z = 0; it settles by a fraction of a millimetre in the first steps.
+        at z = ``floor_height`` (the planar base's slides already sit on the floor it was added at); it
+        settles by a fraction of a millimetre in the first steps.
         """
         for label, value in (("x", x), ("y", y), ("yaw", yaw)):
             if not math.isfinite(value):
                 raise ValueError(f"robot pose {label} must be finite, got {value!r}")
         if self.base == "diffdrive":
             a = self.qpos_adr[0]
-            data.qpos[a:a + 7] = (x, y, 0.0, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            data.qpos[a:a + 7] = (x, y, floor_height, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
             data.qvel[self.dof_adr[0]:self.dof_adr[0] + 6] = 0.0
             for j in (1, 2):
                 data.qpos[self.qpos_adr[j]] = 0.0

@@ -47,7 +47,7 @@ class SceneModel:
     @classmethod
     def build(cls, asset: SceneAsset, base: str, max_humans: int, visual: bool = True) -> "SceneModel":
         spec = asset.spec(visual=visual)
-        add_robot(spec, base=base)
+        add_robot(spec, base=base, floor_height=asset.floor_height)
         add_humans(spec, max_humans)
         model = spec.compile()
         robot = Robot.from_model(model)

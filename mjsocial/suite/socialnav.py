@@ -287,7 +287,8 @@ class SocialNav(base.Task):
         scene = self.scene_model(ep.scene_id)
         physics.bind(scene)
         rng = np.random.default_rng([self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)])
-        scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw)
+        scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw,
+                             scene.asset.floor_height)
         navmap = scene.asset.navmap
         humans = ep.humans[: self.config.max_humans] if self.config.humans else []
         self.crowd = Crowd(navmap, humans, rng, robot_speed=constants.FORWARD_STEP / constants.CONTROL_DT,
