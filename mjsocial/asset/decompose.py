@@ -176,8 +176,10 @@ def decompose_pieces(pieces, params: DecompositionParams, preprocess: bool, cach
     if todo:
         if workers > 1 and len(todo) > 1:
             ctx = multiprocessing.get_context("spawn")  # never fork: GL state in the parent hangs children
+            # Largest pieces first, so that no worker is left with a big one at the end.
+            order = sorted(todo, key=lambda i: -len(pieces[i][1]))
             with concurrent.futures.ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx) as pool:
-                futures = {i: pool.submit(_run_coacd, *pieces[i], kwargs) for i in todo}
+                futures = {i: pool.submit(_run_coacd, *pieces[i], kwargs) for i in order}
                 for i, fut in futures.items():
                     results[i] = fut.result()
         else:

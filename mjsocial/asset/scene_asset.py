@@ -35,7 +35,12 @@ FORMAT_VERSION = 1
 class AssetParams:
     """Everything that changes what `build_scene_asset` produces (part of the cache key)."""
 
-    decomposition: decompose.DecompositionParams = decompose.DecompositionParams()
+    decomposition: decompose.DecompositionParams = decompose.DecompositionParams()   # watertight solids
+    # Scans and mesh files: CoACD remeshes each tile first (preprocessing on), so a smaller tree search
+    # suffices; measured on a 50k-triangle scan tile: 25 s and 41 hulls, against 65 s and 46 hulls with
+    # CoACD's defaults (the quality checks still retry finer when a door closes or floor is stolen).
+    scan_decomposition: decompose.DecompositionParams = decompose.DecompositionParams(
+        mcts_iterations=100, mcts_max_depth=2)
     navmap_resolution: float = 0.05          # m per cell (≤ 5 cm)
     robot_radius: float = constants.ROBOT_RADIUS
     step_height: float = constants.STEP_HEIGHT
@@ -210,7 +215,7 @@ def build_scene_asset(scene: SceneMesh, params: AssetParams = AssetParams(), cac
     floor = occupancy.floor_cells(v, f, grid, scene.floor_height, params.floor_tolerance, params.floor_gap_closing)
     reference = original_navmap(scene, params, grid, floor)
 
-    dparams = params.decomposition
+    dparams = params.decomposition if scene.solid_parts is not None else params.scan_decomposition
     attempts = []
     for attempt in range(params.max_retries + 1):
         ta = time.perf_counter()
