@@ -153,7 +153,7 @@ class Physics(_MjPhysics):
 
     def queue_robot_controls(self, controls: np.ndarray) -> None:
         """(n, n_actuators) robot actuator controls for the next ``n`` physics steps."""
-        self._robot_path = (np.asarray(self.scene.robot.actuator_ids), controls)
+        self._robot_path = (_as_index(self.scene.robot.actuator_ids), controls)
 
     # -- stepping --------------------------------------------------------------------------------------
     def queue_human_motion(self, positions: np.ndarray, yaws: np.ndarray) -> None:
@@ -165,28 +165,42 @@ class Physics(_MjPhysics):
         quat = np.zeros((n, count, 4))
         quat[..., 0] = np.cos(0.5 * yaws)
         quat[..., 3] = np.sin(0.5 * yaws)
-        self._human_path = (self.scene.humans.mocap_ids[:count], pos, quat)
+        self._human_path = (_as_index(self.scene.humans.mocap_ids[:count]), pos, quat)
 
     def step(self, nstep: int = 1) -> None:
         data, model = self.data.ptr, self.model.ptr
         kind = self.scene.geom_kind
-        human_contact = static_contact = False
-        path, robot = self._human_path, self._robot_path
+        # OR of the geom kinds of every contact during the control step. People and hulls touch nothing
+        # but the robot (their collision bits, mjsocial.robot.model), so their bit means a robot contact.
+        contacts = 0
+        robot, people = self._robot_path, self._human_path
+        # Plain views and row lists: this loop runs 25 times per control step, per-call overhead counts.
+        ctrl, mocap_pos, mocap_quat = data.ctrl, data.mocap_pos, data.mocap_quat
         with self.check_invalid_state():
             for k in range(nstep):
                 if robot is not None:
-                    data.ctrl[robot[0]] = robot[1][min(k, len(robot[1]) - 1)]
-                if path is not None:
-                    ids, pos, quat = path
+                    ids, rows = robot
+                    ctrl[ids] = rows[min(k, len(rows) - 1)]
+                if people is not None:
+                    ids, pos, quat = people
                     k_path = min(k, len(pos) - 1)
-                    data.mocap_pos[ids] = pos[k_path]
-                    data.mocap_quat[ids] = quat[k_path]
+                    mocap_pos[ids] = pos[k_path]
+                    mocap_quat[ids] = quat[k_path]
                 mujoco.mj_step(model, data)
-                pair = kind[data.contact.geom[:, 0]] | kind[data.contact.geom[:, 1]]
-                human_contact = human_contact or bool((pair == ROBOT_HUMAN).any())
-                static_contact = static_contact or bool((pair == ROBOT_STATIC).any())
-        self.human_contact, self.static_contact = human_contact, static_contact
+                if data.ncon:
+                    geom = data.contact.geom
+                    contacts |= int(np.bitwise_or.reduce(kind[geom[:, 0]] | kind[geom[:, 1]]))
+        self.human_contact = contacts & ROBOT_HUMAN == ROBOT_HUMAN
+        self.static_contact = contacts & ROBOT_STATIC == ROBOT_STATIC
         self._human_path = self._robot_path = None
+
+
+def _as_index(ids) -> slice | np.ndarray:
+    """A slice for consecutive ids (cheaper to assign through than a fancy index), else the array."""
+    ids = np.asarray(ids, dtype=int)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
 
 
 class SocialNav(base.Task):
