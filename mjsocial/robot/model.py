@@ -56,11 +56,12 @@ import mujoco
 import numpy as np
 
 from mjsocial.constants import CAMERA_HFOV_DEG, COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, PHYSICS_DT
+from mjsocial.paths import assets_dir
 
 BASES = ("diffdrive", "planar")
 
-#: Folder of the robot MJCF files (``assets/robot`` at the repository root).
-ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "robot"
+#: Folder of the robot MJCF files (``assets/robot``; see `mjsocial.paths.assets_dir`).
+ASSET_DIR = assets_dir() / "robot"
 
 IMPRATIO = 10.0              # friction-to-normal impedance ratio set by configure_physics
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from mjsocial import constants
 from mjsocial.asset.scene_asset import SceneAsset
+from mjsocial.paths import assets_dir
 from mjsocial.episodes import Episode, read_episode_file, validate_episodes
 from mjsocial.humans.model import Humans, add_humans
 from mjsocial.humans.orca import ObstacleSet
@@ -25,7 +26,7 @@ from mjsocial.humans.walls import wall_polygons
 from mjsocial.robot import Robot, add_robot
 
 #: The prebuilt splits shipped with the repository.
-DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / "assets" / "splits"
+DEFAULT_DATA_DIR = assets_dir() / "splits"
 
 
 # Geom kinds, as bits: a contact's two kinds OR-ed together tell what touched what.
