@@ -12,12 +12,13 @@ Prints JSON (and writes it to DIR/scenes.json with --out) plus a short table.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
+
+from eval.benchmarks import emit
 
 
 def _seed_to_mjcf(seed: int, area_class: str, scan_like: bool, cache_dir: Path, workers: int) -> dict:
@@ -71,12 +72,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args(argv)
     results = run(args.skip_scan, args.cached_repeats, args.workers)
-    text = json.dumps(results, indent=1)
-    print(text)
-    print(table(results))
-    if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "scenes.json").write_text(text)
+    emit(results, table(results), args.out, "scenes.json")
     return 0
 
 

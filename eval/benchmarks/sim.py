@@ -20,6 +20,8 @@ import statistics
 import time
 from pathlib import Path
 
+from eval.benchmarks import emit
+
 
 class _Timer:
     """Accumulates the wall time of calls to one bound method (benchmark instrumentation only)."""
@@ -163,12 +165,7 @@ def _cli(args) -> int:
             print(f"wrote {path}")
         return 0
     results = run(args.steps, args.blocks, args.workers)
-    text = json.dumps(results, indent=1)
-    print(text)
-    print(table(results))
-    if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "sim.json").write_text(text)
+    emit(results, table(results), args.out, "sim.json")
     return 0
 
 
