@@ -31,7 +31,7 @@ from typing import Callable, Mapping, Sequence
 from eval.policy import EpisodeContext, Policy, episode_seed
 
 #: The splits shipped in ``assets/splits``; any other ``--split`` is a directory of `mjsocial scenes build`.
-SHIPPED_SPLITS = ("val", "test")
+SHIPPED_SPLITS = ("train", "val", "test")
 
 #: Checkpoint formats by file suffix: ``loader(path, seed) -> Policy``. Trainers register theirs here.
 CHECKPOINT_LOADERS: dict[str, Callable[[Path, int], Policy]] = {}
