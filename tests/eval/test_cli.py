@@ -80,7 +80,7 @@ def _split_with_empty_episode_file(tmp_path):
 @pytest.mark.parametrize("change, message", [
     ({"--split": _split_without_episodes}, "built: no split folder with episodes"),
     ({"--split": _split_with_empty_episode_file}, "no episodes"),
-    ({"--split": lambda t: str(t / "absent")}, "absent': neither one of val, test nor a directory"),
+    ({"--split": lambda t: str(t / "absent")}, "absent': neither one of train, val, test nor a directory"),
     ({"--policy": "nope"}, "unknown policy 'nope'"),
     ({"--policy": lambda t: str(t)}, "unknown policy"),  # a directory is not a checkpoint
     ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),

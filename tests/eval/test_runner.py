@@ -113,7 +113,7 @@ def test_bad_splits_are_errors(tmp_path):
     (empty / "val").mkdir(parents=True)
     with pytest.raises(ValueError, match="empty: no split folder with episodes"):
         runner.resolve_split(str(empty))
-    with pytest.raises(ValueError, match="neither one of val, test nor a directory"):
+    with pytest.raises(ValueError, match="neither one of train, val, test nor a directory"):
         runner.resolve_split(str(tmp_path / "missing"))
     two = _split_dir(tmp_path / "two", "val", "test")
     with pytest.raises(ValueError, match="several splits with episodes \\(test, val\\); pick one with --split-name"):
