@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from eval.policy import EpisodeContext, Policy
 from mjsocial.asset.navmap import NavMap
@@ -84,23 +83,11 @@ class PathTracker:
         self.path = None    # (K, 2) world m
         self.replans = 0    # plans made after the first
         self._index = 0     # index of the pursuit point in path
-        self._nearest = None
-
-    def _snap(self, position: np.ndarray) -> np.ndarray:
-        """``position`` (m) if navigable, else the centre of the nearest navigable cell."""
-        if self.navmap.is_navigable(position):
-            return position
-        if self._nearest is None:  # (2, H, W) row and column of every cell's nearest navigable cell
-            self._nearest = ndimage.distance_transform_edt(~self.navmap.navigable, return_distances=False,
-                                                           return_indices=True)
-        h, w = self.navmap.shape
-        i, j = np.clip(self.navmap.world_to_cell(position), 0, (h - 1, w - 1))
-        return self.navmap.cell_to_world(self._nearest[:, i, j])
 
     def _plan(self, position: np.ndarray) -> None:
         if self.path is not None:
             self.replans += 1
-        self.path = self.navmap.shortest_path(self._snap(position), self.goal, clearance=self.clearance)
+        self.path = self.navmap.shortest_path(self.navmap.nearest_navigable(position), self.goal, clearance=self.clearance)
         self._index = 0
 
     def target(self, position) -> np.ndarray:

@@ -62,6 +62,7 @@ class NavMap:
             self.free, structure=disk(self.robot_radius / self.resolution), border_value=0)
         self.labels, self.num_components = ndimage.label(self.navigable, structure=np.ones((3, 3)))
         self._clearance_graphs: dict[float, csr_matrix] = {}
+        self._reinflated: dict[float, NavMap] = {}
 
     # ----------------------------------------------------------------------------------------------
     # Frames
@@ -178,6 +179,21 @@ class NavMap:
         if self.num_components == 0:
             raise ValueError("the navigability map has no navigable cell")
         return ndimage.distance_transform_edt(~self.navigable, return_distances=False, return_indices=True)
+
+    def nearest_navigable(self, xy) -> np.ndarray:
+        """World x, y (m) itself if navigable, else the centre of the nearest navigable cell."""
+        xy = np.asarray(xy, dtype=np.float64)
+        if self.is_navigable(xy):
+            return xy
+        i, j = np.clip(self.world_to_cell(xy), 0, np.array(self.shape) - 1)
+        return self.cell_to_world(self._nearest_navigable[:, i, j])
+
+    def with_robot_radius(self, robot_radius: float) -> "NavMap":
+        """The same free space inflated by another radius (e.g. a person's), built once and kept."""
+        key = float(robot_radius)
+        if key not in self._reinflated:
+            self._reinflated[key] = NavMap(self.free, self.origin, self.resolution, key)
+        return self._reinflated[key]
 
     def distance_from_field(self, field: np.ndarray, xy) -> float:
         """A `distance_field` at world x, y (metres).

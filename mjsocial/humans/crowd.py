@@ -38,7 +38,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import ndimage
 
 from mjsocial.asset.navmap import NavMap
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
@@ -86,28 +85,6 @@ class CrowdParams:
                              f"can step into walls), got {self.time_horizon_obst!r}")
 
 
-class _Planner:
-    """Geodesic paths on one NavMap, with endpoints moved to its nearest navigable cell."""
-
-    def __init__(self, navmap: NavMap):
-        self.navmap = navmap
-        # For every cell, the (row, col) of the nearest navigable cell.
-        self._nearest = ndimage.distance_transform_edt(~navmap.navigable, return_distances=False,
-                                                       return_indices=True)
-
-    def snap(self, xy) -> np.ndarray:
-        """World x, y (m) if navigable, else the centre of the nearest navigable cell."""
-        if self.navmap.is_navigable(xy):
-            return np.asarray(xy, dtype=float)
-        h, w = self.navmap.shape
-        i, j = np.clip(self.navmap.world_to_cell(xy), 0, (h - 1, w - 1))
-        return self.navmap.cell_to_world(self._nearest[:, i, j])
-
-    def path(self, a, b) -> np.ndarray:
-        """(M, 2) corners from (near) ``a`` to (near) ``b``; ValueError if not connected."""
-        return self.navmap.shortest_path(self.snap(a), self.snap(b))
-
-
 class Crowd:
     """The people of one episode (see the module docstring for how they behave).
 
@@ -134,9 +111,8 @@ class Crowd:
             raise ValueError("humans must be a sequence of HumanSpec")
         self.params = params
         self._obstacles = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet.from_polygons(obstacles)
-        self._walk = _Planner(NavMap(free=navmap.free, origin=navmap.origin, resolution=navmap.resolution,
-                                     robot_radius=params.radius + navmap.resolution))
-        self._scene = _Planner(navmap)
+        self._walk = navmap.with_robot_radius(params.radius + navmap.resolution)  # kept across episodes
+        self._scene = navmap
 
         n = len(humans)
         self._legs = [self._tour(i, h) for i, h in enumerate(humans)]  # legs[i][l]: (M, 2) corners
@@ -159,7 +135,7 @@ class Crowd:
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
         points = [human.start_position[:2], *human.waypoints[:, :2]]
         for k, point in enumerate(points):
-            if not self._scene.navmap.is_navigable(point):
+            if not self._scene.is_navigable(point):
                 name = "start_position" if k == 0 else f"waypoint {k}"
                 raise ValueError(f"human {index}: {name} {point.tolist()} (m, world x, y) is not on the scene's "
                                  "navigable map")
@@ -175,10 +151,12 @@ class Crowd:
 
     def _plan(self, a, b) -> np.ndarray:
         """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects."""
-        try:
-            return self._walk.path(a, b)
-        except ValueError:
-            return self._scene.path(a, b)
+        for navmap in (self._walk, self._scene):
+            try:
+                return navmap.shortest_path(navmap.nearest_navigable(a), navmap.nearest_navigable(b))
+            except ValueError:
+                if navmap is self._scene:
+                    raise
 
     # --- State ------------------------------------------------------------------------------------------
 

@@ -94,3 +94,14 @@ def test_bad_arrays():
         NavMap(np.zeros(5, bool), (0, 0), 0.05, 0.25)
     with pytest.raises(ValueError, match="resolution"):
         NavMap(np.zeros((5, 5), bool), (0, 0), 0.0, 0.25)
+
+
+def test_nearest_navigable_and_reinflation():
+    nm = corridor_map()
+    assert np.array_equal(nm.nearest_navigable([2.0, 2.0]), [2.0, 2.0])   # navigable: itself
+    snapped = nm.nearest_navigable([0.05, 2.0])                            # inside the 0.25 m margin
+    assert nm.is_navigable(snapped) and snapped[0] == pytest.approx(0.275, abs=0.03)
+    assert nm.is_navigable(nm.nearest_navigable([-3.0, -3.0]))             # off the grid
+    wide = nm.with_robot_radius(0.35)
+    assert wide is nm.with_robot_radius(0.35)                              # built once
+    assert np.array_equal(wide.free, nm.free) and wide.navigable.sum() < nm.navigable.sum()
