@@ -21,16 +21,12 @@ import numpy as np
 
 from eval.policy import EpisodeContext, Policy
 from mjsocial.asset.navmap import NavMap
+from mjsocial.frames import wrap_angle
 from mjsocial.robot import OMEGA_MAX, V_MAX, DiscreteAction
 
 TURN_TOLERANCE = math.radians(12.0)  # rad; a larger heading error turns in place (discrete actions)
 HEADING_GAIN = 3.0                   # 1/s; omega = gain x heading error, saturated at OMEGA_MAX
 DRIVE_CONE = math.radians(45.0)      # rad; a larger heading error turns in place (continuous actions)
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` (rad) wrapped into [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def heading_error(pose: np.ndarray, point: np.ndarray) -> float:

@@ -29,9 +29,10 @@ import math
 
 import numpy as np
 
-from eval.baselines.oracle import OraclePolicy, heading_action, heading_error, heading_twist, wrap_angle
+from eval.baselines.oracle import OraclePolicy, heading_action, heading_error, heading_twist
 from eval.policy import EpisodeContext
 from mjsocial.constants import CONTROL_DT, ROBOT_RADIUS
+from mjsocial.frames import wrap_angle
 from mjsocial.humans.crowd import CrowdParams
 from mjsocial.humans.orca import orca_velocities
 from mjsocial.robot import V_MAX, DiscreteAction

@@ -40,6 +40,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from mjsocial.asset.navmap import NavMap
+from mjsocial.frames import wrap_angle
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans.orca import ObstacleSet, orca_velocities
@@ -302,8 +303,8 @@ class Crowd:
         speed = np.hypot(*self._velocity.T)
         heading = np.arctan2(self._velocity[:, 1], self._velocity[:, 0])
         gain = 1.0 - math.exp(-CONTROL_DT / self.params.yaw_time_constant)
-        turn = np.where(speed > 0.1 * self._speed, _wrap(heading - self._yaw), 0.0)
-        self._yaw = _wrap(self._yaw + gain * turn)
+        turn = np.where(speed > 0.1 * self._speed, wrap_angle(heading - self._yaw), 0.0)
+        self._yaw = wrap_angle(self._yaw + gain * turn)
 
     def poses_at_substeps(self, substeps: int) -> tuple[np.ndarray, np.ndarray]:
         """Poses for the physics substeps of the last control step, interpolated linearly.
@@ -319,7 +320,7 @@ class Crowd:
             raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
         fraction = (np.arange(1, substeps + 1) / substeps)[:, None]
         positions = self._previous + fraction[..., None] * (self._position - self._previous)
-        yaws = _wrap(self._previous_yaw + fraction * _wrap(self._yaw - self._previous_yaw))
+        yaws = wrap_angle(self._previous_yaw + fraction * wrap_angle(self._yaw - self._previous_yaw))
         return positions, yaws
 
     def planned_positions(self, horizon: int = 4) -> np.ndarray:
@@ -378,11 +379,6 @@ def _remaining_length(position: np.ndarray, path: np.ndarray, corner: int) -> fl
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
-
-
-def _wrap(angle):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _vector(name: str, value) -> np.ndarray:

@@ -56,6 +56,7 @@ import mujoco
 import numpy as np
 
 from mjsocial.constants import CAMERA_HFOV_DEG, COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, PHYSICS_DT
+from mjsocial.frames import wrap_angle
 from mjsocial.paths import assets_dir
 
 BASES = ("diffdrive", "planar")
@@ -145,11 +146,6 @@ def yaw_from_quat(quat: np.ndarray) -> float:
     """Heading (rad, CCW from world +x) of a body's x axis projected on the floor, from a (w,x,y,z) quat."""
     w, x, y, z = quat
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def wrap_angle(a: float) -> float:
-    """``a`` (rad) wrapped to (-pi, pi]."""
-    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjsocial.robot.model import Robot, wrap_angle
+from mjsocial.frames import wrap_angle
+from mjsocial.robot.model import Robot
 
 MODES = ("ground_truth", "wheels")
 
