@@ -1,0 +1,52 @@
+"""`mjsocial scenes build` and `mjsocial scenes info` through the command line."""
+
+from pathlib import Path
+
+import pytest
+
+from mjsocial import cli
+from mjsocial.asset.scene_asset import SceneAsset
+from mjsocial.episodes import read_split
+
+SHIPPED = Path(__file__).resolve().parents[1] / "assets" / "splits"
+
+
+def test_info_describes_the_shipped_scenes(capsys):
+    assert cli.main(["scenes", "info", str(SHIPPED)]) == 0
+    out = capsys.readouterr().out
+    header = out.splitlines()[0].split()
+    assert header[:6] == ["scene", "area_m2", "class", "hulls", "stolen_floor_pct", "doorways"]
+    assert "build_s" in header
+    for split in ("train", "val", "test"):
+        for area in ("small", "medium", "large"):
+            assert f"{split}-" in out and area in out
+
+
+@pytest.mark.slow
+def test_build_regenerates_the_shipped_scene_bit_for_bit(tmp_path, capsys, monkeypatch):
+    """From seed to CoACD hulls, navmap and episodes, with an empty cache: the same bytes as the
+    shipped `assets/splits` (regenerate those with the commands in assets/README.md after a change
+    that is meant to alter them)."""
+    monkeypatch.setenv("MJSOCIAL_CACHE", str(tmp_path / "cache"))
+    assert cli.main(["scenes", "build", "--split", "val", "--num-scenes", "1", "--area-classes", "small",
+                     "--episodes-per-scene", "10", "--workers", "1", "--out", str(tmp_path)]) == 0
+    assert "wrote 1 scene(s) and 10 episode(s)" in capsys.readouterr().out
+    scene_dir = tmp_path / "scenes" / "val-000-small"
+    asset = SceneAsset.load(scene_dir)
+    assert asset.quality["ok"] and (scene_dir / "scene.xml").read_text().startswith("<mujoco")
+    episodes = read_split(tmp_path, "val")
+    assert len(episodes) == 10 and {e.scene_id for e in episodes} == {"val-000-small"}
+    for rel in ("val/content/val-000-small.json.gz", "scenes/val-000-small/hulls.npz",
+                "scenes/val-000-small/navmap.npz", "scenes/val-000-small/visual.npz"):
+        assert (tmp_path / rel).read_bytes() == (SHIPPED / rel).read_bytes(), rel
+
+
+def test_bad_input_is_a_one_line_error(tmp_path, capsys):
+    assert cli.main(["scenes", "info", str(tmp_path)]) == 2
+    assert "no scenes/ directory" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["scenes", "build", "--split", "holdout", "--out", str(tmp_path)])
+    assert "invalid choice: 'holdout'" in capsys.readouterr().err
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(tmp_path / "missing.glb"),
+                     "--out", str(tmp_path / "o")]) == 2
+    assert "missing.glb" in capsys.readouterr().err
