@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from mjsocial import constants
+from mjsocial.asset.mjcf import OBSTACLES_BODY
 from mjsocial.asset.scene_asset import SceneAsset
 from mjsocial.paths import assets_dir
 from mjsocial.episodes import Episode, read_episode_file, validate_episodes
@@ -29,39 +30,56 @@ from mjsocial.robot import Robot, add_robot
 DEFAULT_DATA_DIR = assets_dir() / "splits"
 
 
-# Geom kinds, as bits: a contact's two kinds OR-ed together tell what touched what.
-ROBOT, HUMAN, STATIC = 1, 2, 4
-ROBOT_HUMAN, ROBOT_STATIC = ROBOT | HUMAN, ROBOT | STATIC
+# Contact sensors `SceneModel.build` adds: MuJoCo counts, at every physics step, the contacts between the
+# robot (its whole subtree) and the scene's collision hulls, and between the robot and each person.
+STATIC_CONTACT_SENSOR = "contact/static"
+HUMAN_CONTACT_SENSOR = "contact/{}"  # .format(person's body name)
 
 
 @dataclasses.dataclass
 class SceneModel:
-    """One scene compiled with the robot and the people; ids for contacts and accessors."""
+    """One scene compiled with the robot and the people; ids for contacts and accessors.
+
+    ``static_contact_sensor`` and ``human_contact_sensors`` index ``data.sensordata``: each is the number
+    of contacts MuJoCo found at the last step between the robot and the collision hulls (not the floor),
+    and between the robot and person ``i``.
+    """
 
     asset: SceneAsset
     model: mujoco.MjModel
     robot: Robot
     humans: Humans
-    geom_kind: np.ndarray       # (ngeom,) int: ROBOT, HUMAN, STATIC (collision hulls, not the floor) or 0
+    static_contact_sensor: int
+    human_contact_sensors: np.ndarray  # (max_humans,) int
     obstacles: ObstacleSet      # ORCA's static obstacles from the scene's walls
 
     @classmethod
     def build(cls, asset: SceneAsset, base: str, max_humans: int, visual: bool = True) -> "SceneModel":
         spec = asset.spec(visual=visual)
-        add_robot(spec, base=base, floor_height=asset.floor_height)
+        add_robot(spec, base=base, name="robot", floor_height=asset.floor_height)
         add_humans(spec, max_humans)
+        robot_root = "robot/base"  # add_robot's root body under that name
+        _add_contact_sensor(spec, STATIC_CONTACT_SENSOR, robot_root, OBSTACLES_BODY)
+        for i in range(max_humans):
+            _add_contact_sensor(spec, HUMAN_CONTACT_SENSOR.format(f"human_{i}"), robot_root, f"human_{i}")
         model = spec.compile()
         robot = Robot.from_model(model)
-        names = [model.geom(i).name for i in range(model.ngeom)]
-        kind = np.zeros(model.ngeom, np.int64)
-        kind[model.body_rootid[model.geom_bodyid] == model.body_rootid[robot.body_id]] = ROBOT
-        kind[[n.startswith("human_") for n in names]] = HUMAN
-        kind[[n.startswith("hull_") for n in names]] = STATIC
+        adr = {model.sensor(i).name: int(model.sensor_adr[i]) for i in range(model.nsensor)}
         return cls(
             asset=asset, model=model, robot=robot, humans=Humans(model),
-            geom_kind=kind,
+            static_contact_sensor=adr[STATIC_CONTACT_SENSOR],
+            human_contact_sensors=np.array([adr[HUMAN_CONTACT_SENSOR.format(f"human_{i}")]
+                                            for i in range(max_humans)], dtype=int),
             obstacles=ObstacleSet.from_polygons(wall_polygons(asset.navmap)),
         )
+
+
+def _add_contact_sensor(spec: mujoco.MjSpec, name: str, subtree: str, body: str) -> None:
+    """A sensor counting the contacts between the subtree of body ``subtree`` and the geoms of ``body``."""
+    spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT,
+                    objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=subtree,
+                    reftype=mujoco.mjtObj.mjOBJ_BODY, refname=body,
+                    intprm=[1, 0, 1])  # data: "found" (the count); no reduction; one slot
 
 
 class EpisodeSource:

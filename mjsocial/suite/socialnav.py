@@ -28,7 +28,7 @@ from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteActi
                             continuous_twist, discrete_twist, twist_ramp)
 from mjsocial.suite import observations
 from mjsocial.suite.recorder import EpisodeRecorder
-from mjsocial.suite.scenes import ROBOT_HUMAN, ROBOT_STATIC, EpisodeSource, SceneModel
+from mjsocial.suite.scenes import EpisodeSource, SceneModel
 
 SUITE = containers.TaggedTasks()
 
@@ -111,13 +111,22 @@ for _name, (_tags, _config) in VARIANTS.items():
     SUITE.add(*_tags)(_make_factory(_name))
 
 
+_STATE = mujoco.mjtState
+# What `Physics.step` sets at every physics step: the robot's actuator controls and the people's mocap poses.
+_CONTROL_SPEC = int(_STATE.mjSTATE_CTRL | _STATE.mjSTATE_MOCAP_POS | _STATE.mjSTATE_MOCAP_QUAT)
+_FULL_STATE = int(_STATE.mjSTATE_FULLPHYSICS)
+
+
 class Physics(_MjPhysics):
     """dm_control Physics of one scene with the robot and people, stepped with mocap interpolation.
 
-    `step(n)` runs ``n`` MuJoCo steps; before each it moves every person to the next of the positions
-    queued with `queue_human_motion` (so people move smoothly at the physics rate), and after each it
-    records whether the robot touched a person or a static obstacle during the control step.
+    `step(n)` runs ``n`` MuJoCo steps in one `mujoco.rollout` call (a C loop): before each it sets the
+    robot controls queued with `queue_robot_controls` and moves every person to the next of the poses
+    queued with `queue_human_motion` (so people move smoothly at the physics rate), and MuJoCo's contact
+    sensors (`SceneModel`) record whether the robot touched a person or a static obstacle at any step.
     """
+
+    _rollout = None  # one mujoco.rollout.Rollout for the process (it runs on the calling thread)
 
     @classmethod
     def for_scene(cls, scene: SceneModel) -> "Physics":
@@ -130,10 +139,23 @@ class Physics(_MjPhysics):
         if self.model.ptr is not scene.model:
             self._reload_from_model(wrapper.MjModel(scene.model))  # dm_control's own reload path
         self.scene = scene
-        self._human_path = None
-        self._robot_path = None
+        model = scene.model
+        nu, nmocap = model.nu, model.nmocap
+        # Column blocks of a control vector (mj_getState order: ctrl, mocap_pos, mocap_quat).
+        self._ctrl_columns = slice(0, nu)
+        self._mocap_pos_columns = slice(nu, nu + 3 * nmocap)
+        self._mocap_quat_columns = slice(nu + 3 * nmocap, nu + 7 * nmocap)
+        self._robot_controls = self._human_poses = None
         self.human_contact = False
         self.static_contact = False
+        #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
+        #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests.
+        self.substep_sensordata = np.zeros((0, model.nsensordata))
+        self.substep_states = np.zeros((0, mujoco.mj_stateSize(model, _FULL_STATE)))
+        if Physics._rollout is None:
+            from mujoco import rollout
+
+            Physics._rollout = rollout.Rollout(nthread=0)
 
     # -- named accessors -------------------------------------------------------------------------------
     def robot_pose(self) -> np.ndarray:
@@ -151,56 +173,51 @@ class Physics(_MjPhysics):
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v - s * vl, s * v + c * vl])
 
+    # -- stepping --------------------------------------------------------------------------------------
     def queue_robot_controls(self, controls: np.ndarray) -> None:
         """(n, n_actuators) robot actuator controls for the next ``n`` physics steps."""
-        self._robot_path = (_as_index(self.scene.robot.actuator_ids), controls)
+        self._robot_controls = controls
 
-    # -- stepping --------------------------------------------------------------------------------------
     def queue_human_motion(self, positions: np.ndarray, yaws: np.ndarray) -> None:
         """(n, N, 2) positions (m) and (n, N) yaws (rad) of the people for the next ``n`` physics steps."""
-        n, count = yaws.shape
-        pos = np.empty((n, count, 3))
-        pos[..., :2] = positions
-        pos[..., 2] = self.scene.asset.floor_height
-        quat = np.zeros((n, count, 4))
-        quat[..., 0] = np.cos(0.5 * yaws)
-        quat[..., 3] = np.sin(0.5 * yaws)
-        self._human_path = (_as_index(self.scene.humans.mocap_ids[:count]), pos, quat)
+        self._human_poses = (positions, yaws)
 
     def step(self, nstep: int = 1) -> None:
-        data, model = self.data.ptr, self.model.ptr
-        kind = self.scene.geom_kind
-        # OR of the geom kinds of every contact during the control step. People and hulls touch nothing
-        # but the robot (their collision bits, mjsocial.robot.model), so their bit means a robot contact.
-        contacts = 0
-        robot, people = self._robot_path, self._human_path
-        # Plain views and row lists: this loop runs 25 times per control step, per-call overhead counts.
-        ctrl, mocap_pos, mocap_quat = data.ctrl, data.mocap_pos, data.mocap_quat
+        data, model, scene = self.data.ptr, self.model.ptr, self.scene
+        # One control row per physics step; what nothing was queued for keeps its current value. A queue
+        # shorter than nstep holds its last row.
+        controls = np.empty((1, nstep, self._mocap_quat_columns.stop))
+        controls[0, :, self._ctrl_columns] = data.ctrl
+        controls[0, :, self._mocap_pos_columns] = data.mocap_pos.ravel()
+        controls[0, :, self._mocap_quat_columns] = data.mocap_quat.ravel()
+        rows = np.arange(nstep)
+        if self._robot_controls is not None:
+            queued = self._robot_controls
+            ctrl = controls[0, :, self._ctrl_columns]
+            ctrl[:, scene.robot.actuator_ids] = queued[np.minimum(rows, len(queued) - 1)]
+        if self._human_poses is not None:
+            positions, yaws = self._human_poses
+            k = np.minimum(rows, len(yaws) - 1)
+            ids = scene.humans.mocap_ids[: yaws.shape[1]]
+            pos = controls[0, :, self._mocap_pos_columns].reshape(nstep, -1, 3)
+            pos[:, ids, :2] = positions[k]
+            pos[:, ids, 2] = scene.asset.floor_height
+            quat = controls[0, :, self._mocap_quat_columns].reshape(nstep, -1, 4)
+            half = 0.5 * yaws[k]  # a turn about +z
+            quat[:, ids] = 0.0
+            quat[:, ids, 0], quat[:, ids, 3] = np.cos(half), np.sin(half)
+        state0 = np.empty((1, self.substep_states.shape[1]))
+        mujoco.mj_getState(model, data, state0[0], _FULL_STATE)
+        states = np.empty((1, nstep, state0.shape[1]))
+        sensordata = np.empty((1, nstep, model.nsensordata))
         with self.check_invalid_state():
-            for k in range(nstep):
-                if robot is not None:
-                    ids, rows = robot
-                    ctrl[ids] = rows[min(k, len(rows) - 1)]
-                if people is not None:
-                    ids, pos, quat = people
-                    k_path = min(k, len(pos) - 1)
-                    mocap_pos[ids] = pos[k_path]
-                    mocap_quat[ids] = quat[k_path]
-                mujoco.mj_step(model, data)
-                if data.ncon:
-                    geom = data.contact.geom
-                    contacts |= int(np.bitwise_or.reduce(kind[geom[:, 0]] | kind[geom[:, 1]]))
-        self.human_contact = contacts & ROBOT_HUMAN == ROBOT_HUMAN
-        self.static_contact = contacts & ROBOT_STATIC == ROBOT_STATIC
-        self._human_path = self._robot_path = None
-
-
-def _as_index(ids) -> slice | np.ndarray:
-    """A slice for consecutive ids (cheaper to assign through than a fancy index), else the array."""
-    ids = np.asarray(ids, dtype=int)
-    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
-        return slice(int(ids[0]), int(ids[0]) + len(ids))
-    return ids
+            self._rollout.rollout([model], [data], state0, controls, control_spec=_CONTROL_SPEC, skip_checks=True,
+                                  nstep=nstep, initial_warmstart=data.qacc_warmstart[None], state=states,
+                                  sensordata=sensordata)
+        self.substep_states, self.substep_sensordata = states[0], sensordata[0]
+        self.human_contact = bool(sensordata[0, :, scene.human_contact_sensors].any())
+        self.static_contact = bool(sensordata[0, :, scene.static_contact_sensor].any())
+        self._human_poses = self._robot_controls = None
 
 
 class SocialNav(base.Task):

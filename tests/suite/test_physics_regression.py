@@ -28,7 +28,6 @@ from scipy import ndimage
 from mjsocial import suite
 from mjsocial.constants import HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.robot import V_MAX
-from mjsocial.suite.scenes import ROBOT_HUMAN
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("_mjsocial_regenerate_golden", HERE / "regenerate_golden.py")
@@ -220,7 +219,7 @@ def crossing():
 
 
 @pytest.mark.parametrize("offset, touches", [(OFFSETS[0], True), (OFFSETS[1], True), (OFFSETS[2], False)])
-def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touches, monkeypatch):
+def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touches):
     point, normal = crossing
     spot = point + offset * normal
     env = _collision_env()
@@ -231,24 +230,24 @@ def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touc
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
     assert np.linalg.norm(env.task.crowd.positions - spot, axis=1).min() > CONTACT_DISTANCE + 0.2
 
-    # Per physics step: the closest person-robot centre distance the collision pass sees, and its verdict.
-    kind, mocap = physics.scene.geom_kind, physics.scene.humans.mocap_ids[:env.task.crowd.count]
-    substeps, mj_step = [], mujoco.mj_step
+    # Per physics step: the closest person-robot centre distance the collision pass sees (positions before
+    # the step's integration: the robot where the previous step left it, the people at this step's
+    # mocap poses), and the verdict of the robot-person contact sensors.
+    scene, n = physics.scene, env.task.crowd.count
+    qpos_x = 1 + scene.robot.qpos_adr[0]  # the base joint; mjSTATE_FULLPHYSICS is (time, qpos, ...)
 
-    def recording_step(model, data):
-        robot_xy = data.xpos[physics.scene.robot.body_id, :2].copy()
-        mj_step(model, data)  # collisions are found at the positions before integration: robot_xy, mocap
-        d = np.linalg.norm(data.mocap_pos[mocap, :2] - robot_xy, axis=1).min()
-        pair = kind[data.contact.geom[:, 0]] | kind[data.contact.geom[:, 1]]
-        substeps.append((d, bool((pair == ROBOT_HUMAN).any())))
+    def substeps():
+        states = physics.substep_states
+        before = np.vstack([robot_xy, states[:-1, qpos_x:qpos_x + 2]])
+        people, _ = env.task.crowd.poses_at_substeps(len(states))
+        d = np.linalg.norm(people - before[:, None, :], axis=2).min(axis=1)
+        return d, physics.substep_sensordata[:, scene.human_contact_sensors[:n]].any(axis=1)
 
-    monkeypatch.setattr(mujoco, "mj_step", recording_step)
     contact_step = None
     for step in range(30):
-        substeps.clear()
+        robot_xy = physics.robot_pose()[:2]
         ts = env.step(0)  # STOP: under robosense, STOP does not end the episode
-        d, flag = np.array(substeps).T
-        flag = flag.astype(bool)
+        d, flag = substeps()
         assert not flag[d > CONTACT_DISTANCE + 0.005].any(), f"contact reported at {d[flag].min():.4f} m"
         assert flag[d < CONTACT_DISTANCE - 0.005].all(), f"contact missed at {d[~flag].min():.4f} m"
         assert physics.human_contact == flag.any()
