@@ -35,6 +35,24 @@ def disk(radius_cells: float) -> np.ndarray:
     return xx**2 + yy**2 <= radius_cells**2
 
 
+class _LRU:
+    """A small least-recently-used cache (dict order is recency)."""
+
+    def __init__(self, size: int):
+        self.size, self._items = size, {}
+
+    def get(self, key):
+        value = self._items.pop(key, None)
+        if value is not None:
+            self._items[key] = value
+        return value
+
+    def put(self, key, value) -> None:
+        self._items[key] = value
+        while len(self._items) > self.size:
+            del self._items[next(iter(self._items))]
+
+
 @dataclasses.dataclass
 class NavMap:
     """Navigability of one scene at the robot's height.
@@ -63,6 +81,11 @@ class NavMap:
         self.labels, self.num_components = ndimage.label(self.navigable, structure=np.ones((3, 3)))
         self._clearance_graphs: dict[float, csr_matrix] = {}
         self._reinflated: dict[float, NavMap] = {}
+        # Per goal cell, the Dijkstra results recent queries needed (people re-plan toward the same
+        # waypoints, training revisits the same episodes); bounded, least recently used dropped first.
+        self._fields = _LRU(8)          # goal cell -> distance field
+        self._predecessors = _LRU(32)   # (goal cell, clearance) -> shortest-path tree
+        self._paths = _LRU(256)         # (start, goal, clearance) -> path
 
     # ----------------------------------------------------------------------------------------------
     # Frames
@@ -168,10 +191,17 @@ class NavMap:
         return int(ij[0] * self.shape[1] + ij[1])
 
     def distance_field(self, goal_xy) -> np.ndarray:
-        """(H, W) geodesic distance in metres from every cell to ``goal_xy``; inf where unreachable."""
+        """(H, W) geodesic distance in metres from every cell to ``goal_xy``; inf where unreachable.
+
+        Read-only: the recent fields are kept and handed out again.
+        """
         src = self._cell_index(goal_xy, "goal")
-        dist = csgraph.dijkstra(self._graph, directed=False, indices=src)
-        return dist.reshape(self.shape)
+        field = self._fields.get(src)
+        if field is None:
+            field = csgraph.dijkstra(self._graph, directed=False, indices=src).reshape(self.shape)
+            field.flags.writeable = False
+            self._fields.put(src, field)
+        return field
 
     @functools.cached_property
     def _nearest_navigable(self) -> np.ndarray:
@@ -224,11 +254,25 @@ class NavMap:
         ``clearance`` of the map's edge cost more), as the unsmoothed chain of cell centres: what a
         physical robot can follow without grinding on table legs.
         Raises ValueError if either point is off the navigable map or the goal is unreachable.
+        Recent paths and shortest-path trees are kept, so asking again (or for another start toward the
+        same goal) costs no new Dijkstra search.
         """
+        key = (*np.asarray(start_xy, float).tolist(), *np.asarray(goal_xy, float).tolist(), float(clearance))
+        path = self._paths.get(key)
+        if path is None:
+            path = self._shortest_path(start_xy, goal_xy, clearance)
+            path.flags.writeable = False
+            self._paths.put(key, path)
+        return path.copy()
+
+    def _shortest_path(self, start_xy, goal_xy, clearance: float) -> np.ndarray:
         s = self._cell_index(start_xy, "start")
         g = self._cell_index(goal_xy, "goal")
-        graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
-        _, pred = csgraph.dijkstra(graph, directed=False, indices=g, return_predecessors=True)
+        pred = self._predecessors.get((g, clearance))
+        if pred is None:
+            graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
+            _, pred = csgraph.dijkstra(graph, directed=False, indices=g, return_predecessors=True)
+            self._predecessors.put((g, clearance), pred)
         if s != g and pred[s] < 0:
             raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
                              f"start {np.asarray(start_xy).tolist()}")

@@ -8,7 +8,7 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 
 - **Tour.** It walks the closed tour ``start -> w_1 -> ... -> w_K -> start -> w_1 -> ...`` for as long as
   the episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path`, string-pulled corners),
-  computed at construction on the *walk map*: the scene's free space eroded by the person's radius plus a
+  planned when the person (or a look-ahead, `planned_positions`) first needs it, on the *walk map*: the scene's free space eroded by the person's radius plus a
   cell, so that a path clears walls and furniture for a person, not only for the robot. Where a leg has no
   such path (a gap the robot fits through but a person does not) the leg follows the scene navmap's path
   instead, and ORCA and the stuck rule below sort it out. Endpoints off the walk map are moved to its
@@ -116,7 +116,8 @@ class Crowd:
         self._scene = navmap
 
         n = len(humans)
-        self._legs = [self._tour(i, h) for i, h in enumerate(humans)]  # legs[i][l]: (M, 2) corners
+        self._stops = [self._tour(i, h) for i, h in enumerate(humans)]  # stops[i]: start, w_1 .. w_K
+        self._legs: list[dict[int, np.ndarray]] = [{} for _ in range(n)]  # legs[i][l]: (M, 2) corners, planned
         self._speed = robot_speed * rng.uniform(*params.speed_factor, size=n)
         self._rng = rng
         self._position = np.array([h.start_position[:2] for h in humans], dtype=float).reshape(n, 2)
@@ -125,7 +126,7 @@ class Crowd:
         self._yaw = np.array([h.start_yaw for h in humans], dtype=float)
         self._previous_yaw = self._yaw.copy()
         self._leg = np.zeros(n, dtype=int)
-        self._path = [legs[0] for legs in self._legs]   # the path being walked (a leg, or a re-plan of it)
+        self._path = [self._leg_path(i, 0) for i in range(n)]  # the path being walked (a leg, or a re-plan)
         self._corner = np.zeros(n, dtype=int)           # index in _path of the next corner to head for
         self._pause_left = np.zeros(n)                  # s of standing still left
         self._end_pause = rng.uniform(*params.pause, size=n)  # s, the pause at the end of the current leg
@@ -134,21 +135,27 @@ class Crowd:
         self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
 
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
-        points = [human.start_position[:2], *human.waypoints[:, :2]]
+        """The stops of person ``index``'s tour, checked: all navigable, each leg connected."""
+        points = [np.asarray(human.start_position[:2], float), *np.asarray(human.waypoints[:, :2], float)]
         for k, point in enumerate(points):
             if not self._scene.is_navigable(point):
                 name = "start_position" if k == 0 else f"waypoint {k}"
                 raise ValueError(f"human {index}: {name} {point.tolist()} (m, world x, y) is not on the scene's "
                                  "navigable map")
-        legs = []
         for k, (a, b) in enumerate(zip(points, points[1:] + points[:1])):
-            try:
-                legs.append(self._plan(a, b))
-            except ValueError as error:
+            if self._scene.component(a) != self._scene.component(b):
                 name = "the start" if k == len(points) - 1 else f"waypoint {k + 1}"
-                raise ValueError(f"human {index}: no path to {name} {b.tolist()} (m, world x, y) on the "
-                                 f"scene navmap: {error}") from None
-        return legs
+                raise ValueError(f"human {index}: no path to {name} {b.tolist()} (m, world x, y) on the scene "
+                                 f"navmap: it lies in another navigable region than {a.tolist()}")
+        return points
+
+    def _leg_path(self, i: int, leg: int) -> np.ndarray:
+        """Corners of leg ``leg`` (counted round the tour) of person ``i``, planned on first use."""
+        stops = self._stops[i]
+        leg %= len(stops)
+        if leg not in self._legs[i]:
+            self._legs[i][leg] = self._plan(stops[leg], stops[(leg + 1) % len(stops)])
+        return self._legs[i][leg]
 
     def _plan(self, a, b) -> np.ndarray:
         """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects."""
@@ -270,8 +277,7 @@ class Crowd:
             self._corner[i] = corner_after  # the step went as planned: the corners it rounded are behind
         self._corner[i] = _advance(position, path, self._corner[i], tolerance)
         if self._corner[i] == len(path):
-            self._start_leg(i, self._leg[i] + 1, self._legs[i][(self._leg[i] + 1) % len(self._legs[i])],
-                            pause=self._end_pause[i])
+            self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
             return
         remaining = _remaining_length(position, path, self._corner[i])
         if remaining < self._best_remaining[i] - tolerance:
@@ -281,11 +287,11 @@ class Crowd:
         if self._stalled[i] < self.params.stuck_time:
             return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)  # stuck twice: give up this waypoint
-        goal = self._legs[i][leg % len(self._legs[i])][-1]
+        goal = self._leg_path(i, leg)[-1]
         try:
             path = self._plan(position, goal)
         except ValueError:  # pushed somewhere cut off from the goal: keep the old path, try again later
-            path = self._legs[i][leg % len(self._legs[i])]
+            path = self._leg_path(i, leg)
         replanned = leg == self._leg[i]
         self._start_leg(i, leg, path, pause=0.0)
         self._replanned[i] = replanned
@@ -343,7 +349,7 @@ class Crowd:
                     corner = _advance(position, path, corner, self.params.reach_tolerance)
                     if corner == len(path):
                         leg += 1
-                        path, corner = self._legs[i][leg % len(self._legs[i])], 0
+                        path, corner = self._leg_path(i, leg), 0
                         pause_left, end_pause = end_pause, math.inf
                 plan[i, k] = position
         return plan
