@@ -43,6 +43,7 @@ from mjsocial.asset.navmap import NavMap
 from mjsocial.frames import wrap_angle
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
+from mjsocial.humans import path_following
 from mjsocial.humans.orca import ObstacleSet, orca_velocities
 
 __all__ = ["Crowd", "CrowdParams"]
@@ -221,8 +222,8 @@ class Crowd:
         targets = self._position.copy()
         corners_after = self._corner.copy()
         for i in np.flatnonzero(walking):
-            targets[i], corners_after[i] = _walk(self._position[i], self._path[i], self._corner[i],
-                                                 self._speed[i] * CONTROL_DT)
+            targets[i], corners_after[i] = path_following.walk(self._position[i], self._path[i], self._corner[i],
+                                                               self._speed[i] * CONTROL_DT)
         preferred = (targets - self._position) / CONTROL_DT
         # RVO2's examples: perturb a little, or perfectly symmetric encounters (two people head-on on one
         # line) deadlock. Walking people only, so that pauses stay still.
@@ -273,13 +274,13 @@ class Crowd:
     def _follow(self, i: int, target: np.ndarray, corner_after: int) -> None:
         """Update person ``i``'s progress along its path after it moved (its step aimed at ``target``)."""
         tolerance, path, position = self.params.reach_tolerance, self._path[i], self._position[i]
-        if _distance(position, target) <= tolerance:
+        if math.hypot(position[0] - target[0], position[1] - target[1]) <= tolerance:
             self._corner[i] = corner_after  # the step went as planned: the corners it rounded are behind
-        self._corner[i] = _advance(position, path, self._corner[i], tolerance)
+        self._corner[i] = path_following.advance(position, path, self._corner[i], tolerance)
         if self._corner[i] == len(path):
             self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
             return
-        remaining = _remaining_length(position, path, self._corner[i])
+        remaining = path_following.remaining_length(position, path, self._corner[i])
         if remaining < self._best_remaining[i] - tolerance:
             self._best_remaining[i], self._stalled[i] = remaining, 0.0
             return
@@ -341,50 +342,17 @@ class Crowd:
         for i in range(self.count):
             position, path, corner = self._position[i], self._path[i], int(self._corner[i])
             pause_left, end_pause, leg = self._pause_left[i], self._end_pause[i], int(self._leg[i])
-            for k in range(horizon):
-                if pause_left > 0:
-                    pause_left -= CONTROL_DT
-                else:
-                    position, corner = _walk(position, path, corner, self._speed[i] * CONTROL_DT)
-                    corner = _advance(position, path, corner, self.params.reach_tolerance)
-                    if corner == len(path):
-                        leg += 1
-                        path, corner = self._leg_path(i, leg), 0
-                        pause_left, end_pause = end_pause, math.inf
-                plan[i, k] = position
+            k = 0
+            while True:
+                k, position, pause_left = path_following.walk_ahead(
+                    position, path, corner, pause_left, self._speed[i] * CONTROL_DT, self.params.reach_tolerance,
+                    CONTROL_DT, plan[i], k)
+                if k == horizon:
+                    break
+                leg += 1  # the path's end reached on step k - 1: the next leg, after the pause there
+                path, corner = self._leg_path(i, leg), 0
+                pause_left, end_pause = end_pause, math.inf
         return plan
-
-
-def _walk(position: np.ndarray, path: np.ndarray, corner: int, distance: float) -> tuple[np.ndarray, int]:
-    """The point ``distance`` m along ``position -> path[corner] -> ... -> path[-1]``, and the index of the
-    next corner after it (``len(path)`` once at the end, where it stops)."""
-    here = position
-    while corner < len(path):
-        length = _distance(here, path[corner])
-        if length > distance:
-            return here + (path[corner] - here) * (distance / length), corner
-        distance -= length
-        here = path[corner]
-        corner += 1
-    return path[-1].copy(), corner
-
-
-def _advance(position: np.ndarray, path: np.ndarray, corner: int, tolerance: float) -> int:
-    """The next corner to head for from ``position``: corners within ``tolerance`` m are passed, and
-    ``len(path)`` (arrived) once the path's end is within ``tolerance``."""
-    while corner < len(path) - 1 and _distance(position, path[corner]) <= tolerance:
-        corner += 1
-    return len(path) if corner == len(path) or _distance(position, path[-1]) <= tolerance else corner
-
-
-def _remaining_length(position: np.ndarray, path: np.ndarray, corner: int) -> float:
-    """Length in m of ``position -> path[corner] -> ... -> path[-1]``."""
-    rest = np.vstack([position, path[corner:]])
-    return float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
-
-
-def _distance(a: np.ndarray, b: np.ndarray) -> float:
-    return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
 def _vector(name: str, value) -> np.ndarray:
