@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from pathlib import Path
 
+import numba
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csgraph, csr_matrix
@@ -33,6 +35,23 @@ def disk(radius_cells: float) -> np.ndarray:
     r = int(np.ceil(radius_cells))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     return xx**2 + yy**2 <= radius_cells**2
+
+
+@numba.njit(cache=True)
+def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by) -> bool:
+    """`NavMap.line_of_sight`: the points ``a + t (b - a)`` at ``t = k / (n - 1)`` (numpy's linspace), each
+    looked up in its cell as `NavMap.is_navigable` does."""
+    dx, dy = bx - ax, by - ay
+    n = max(2, int(math.ceil(math.sqrt(dx * dx + dy * dy) / (0.25 * resolution))) + 1)
+    step = 1.0 / (n - 1)
+    h, w = navigable.shape
+    for k in range(n):
+        t = k * step if k < n - 1 else 1.0
+        j = math.floor((ax + t * dx - origin_x) / resolution)
+        i = math.floor((ay + t * dy - origin_y) / resolution)
+        if not (0 <= i < h and 0 <= j < w and navigable[int(i), int(j)]):
+            return False
+    return True
 
 
 class _LRU:
@@ -161,6 +180,8 @@ class NavMap:
         return self._clearance_graphs[clearance]
 
     def _build_graph(self, cell_cost: np.ndarray | None) -> csr_matrix:
+        # Symmetric by construction (every move's corner rule checks the same cells both ways, and an
+        # edge's cost is the mean of its two cells'), so Dijkstra may run it as directed: no transpose.
         h, w = self.shape
         flat = np.flatnonzero(self.navigable.ravel())
         ii, jj = np.divmod(flat, w)
@@ -198,7 +219,7 @@ class NavMap:
         src = self._cell_index(goal_xy, "goal")
         field = self._fields.get(src)
         if field is None:
-            field = csgraph.dijkstra(self._graph, directed=False, indices=src).reshape(self.shape)
+            field = csgraph.dijkstra(self._graph, directed=True, indices=src).reshape(self.shape)
             field.flags.writeable = False
             self._fields.put(src, field)
         return field
@@ -240,11 +261,10 @@ class NavMap:
         return float(field[ni, nj] + np.linalg.norm(xy - self.cell_to_world(np.array([ni, nj]))))
 
     def line_of_sight(self, a, b) -> bool:
-        """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * self.resolution))) + 1)
-        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        return bool(np.all(self.is_navigable(pts)))
+        """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells (sampled every
+        quarter cell, both ends included)."""
+        return _segment_navigable(self.navigable, self.origin[0], self.origin[1], float(self.resolution),
+                                  float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
     def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0) -> np.ndarray:
         """(K, 2) waypoints in metres from start to goal (both included).
@@ -271,7 +291,7 @@ class NavMap:
         pred = self._predecessors.get((g, clearance))
         if pred is None:
             graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
-            _, pred = csgraph.dijkstra(graph, directed=False, indices=g, return_predecessors=True)
+            _, pred = csgraph.dijkstra(graph, directed=True, indices=g, return_predecessors=True)
             self._predecessors.put((g, clearance), pred)
         if s != g and pred[s] < 0:
             raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
