@@ -44,7 +44,8 @@ def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool)
 def markdown(results: dict) -> str:
     s = results["simulation"]
     d, st = s["depth"], s["state"]
-    w = next(v for k, v in s.items() if k.endswith("_workers"))
+    w = next(v for k, v in s.items() if k.startswith("depth_") and k.endswith("_workers"))
+    sw = next(v for k, v in s.items() if k.startswith("state_") and k.endswith("_workers"))
     m = results["memory"]
     rows = [
         "| figure | value | target |", "|---|---|---|",
@@ -52,8 +53,11 @@ def markdown(results: dict) -> str:
         f"| step time / depth render alone | {d['step_over_render']:.2f} ({d['step_ms']:.2f} ms / "
         f"{d['render_alone_ms']:.2f} ms) | ≤ 1.5 |",
         "| step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
-        f"| steps/s, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
-        f"| steps/s, state observations, {st['humans']} people | {st['steps_per_s']:.0f} | ≥ 3000 |",
+        f"| steps/s, depth, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
+        f"| steps/s, state observations, {st['humans']} people, one env | {st['steps_per_s']:.0f} | ≥ 3000 |",
+        "| state step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in st["split_ms"].items()) + " | |",
+        f"| steps/s, state observations, {sw['workers']} worker processes (total) | {sw['total_steps_per_s']:.0f} | |",
+        f"| episode reset, state mode (first / later) | {st['first_reset_s']:.2f} s / {st['reset_ms']:.1f} ms | |",
         f"| memory: peak RSS | {m['peak_rss_mib']:.0f} MiB | |",
         f"| memory: growth over {m['steps']} steps | {m['growth_mib']:+.1f} MiB | ~0 |",
     ]

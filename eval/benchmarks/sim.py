@@ -7,7 +7,11 @@ Cases (targets on a 2-core machine, from the simulation issue):
   the split of each step into physics, ORCA (the crowd step), render and the rest, and the step's cost
   relative to the depth render alone (<= 1.5);
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
-- ``state``: state observations (no rendering) with 5 people: steps/s (>= 3,000).
+- ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
+  same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
+- ``state_2_workers``: the state case in 2 spawned worker processes, total steps/s.
+Episode resets happen inside the timed blocks (a random policy bumps into people), after one warm-up block
+(the first episodes plan the people's paths and the goal's distance field; `NavMap` keeps them).
 Medians over repeated blocks of steps; prints JSON and a short table.
 """
 
@@ -64,13 +68,14 @@ def _run_steps(env, steps: int, seed: int = 0):
     return time.perf_counter() - t
 
 
-def bench_depth(steps: int, blocks: int) -> dict:
-    env = _make_env("medium")
-    env.reset()
+def _timed_blocks(env, steps: int, blocks: int, render=None) -> tuple[list[float], dict]:
+    """Steps/s of each block, and the median split of a step's time (ms) into physics, ORCA (the crowd
+    step), render (if ``render`` is the camera) and the rest."""
     task, physics = env.task, env.physics
-    camera, _ = task._sensors(physics.scene)
-    timers = {"physics": _Timer(physics, "step"), "orca": _Timer(task.crowd.__class__, "step"),
-              "render": _Timer(camera, "render")}
+    timers = {"physics": _Timer(physics, "step"), "orca": _Timer(task.crowd.__class__, "step")}
+    if render is not None:
+        timers["render"] = _Timer(render, "render")
+    _run_steps(env, steps, seed=blocks)  # warm up
     rates, splits = [], []
     for b in range(blocks):
         for tm in timers.values():
@@ -80,6 +85,15 @@ def bench_depth(steps: int, blocks: int) -> dict:
         split = {k: tm.total / steps * 1e3 for k, tm in timers.items()}
         split["rest"] = seconds / steps * 1e3 - sum(split.values())
         splits.append(split)
+    return rates, {k: statistics.median(s[k] for s in splits) for k in splits[0]}
+
+
+def bench_depth(steps: int, blocks: int) -> dict:
+    env = _make_env("medium")
+    env.reset()
+    task, physics = env.task, env.physics
+    camera, _ = task._sensors(physics.scene)
+    rates, split = _timed_blocks(env, steps, blocks, render=camera)
     # The depth render alone, same scene, same state, repeated.
     render_ms = []
     for _ in range(200):
@@ -87,8 +101,7 @@ def bench_depth(steps: int, blocks: int) -> dict:
         camera.render(physics.data.ptr)
         render_ms.append((time.perf_counter() - t) * 1e3)
     step_ms = 1e3 / statistics.median(rates)
-    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates,
-            "split_ms": {k: statistics.median(s[k] for s in splits) for k in splits[0]},
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
             "step_ms": step_ms, "render_alone_ms": statistics.median(render_ms),
             "step_over_render": step_ms / statistics.median(render_ms),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
@@ -97,12 +110,15 @@ def bench_depth(steps: int, blocks: int) -> dict:
 
 def _worker(args):
     task, steps = args
-    env = _make_env(task)
-    _run_steps(env, 20)  # warm up: scene model, GL context
+    name, kwargs = (task, {}) if isinstance(task, str) else task
+    env = _make_env(name, **kwargs)
+    _run_steps(env, steps)  # warm up: scene model, GL context, the first episodes' plans
     return steps / _run_steps(env, steps)
 
 
-def bench_workers(task: str, steps: int, workers: int) -> dict:
+def bench_workers(task, steps: int, workers: int) -> dict:
+    """Total steps/s of ``workers`` spawned processes each stepping its own env of ``task`` (a task name, or
+    (name, task kwargs))."""
     ctx = multiprocessing.get_context("spawn")  # never fork after GL use
     with ctx.Pool(workers) as pool:
         t = time.perf_counter()
@@ -112,28 +128,46 @@ def bench_workers(task: str, steps: int, workers: int) -> dict:
             "total_steps_per_s": sum(per_worker), "wall_s_incl_startup": wall}
 
 
+STATE_TASK = ("all_state", {"max_humans": 5, "area_classes": ("large",)})
+
+
 def bench_state(steps: int, blocks: int) -> dict:
-    env = _make_env("all_state", episode_ids=None, max_humans=5, area_classes=("large",))
-    rates = [steps / _run_steps(env, steps, seed=b) for b in range(blocks)]
-    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates,
+    name, kwargs = STATE_TASK
+    t = time.perf_counter()
+    env = _make_env(name, **kwargs)
+    env.reset()
+    first_reset_s = time.perf_counter() - t  # includes building the scene model
+    rates, split = _timed_blocks(env, steps, blocks)
+    reset_ms = []
+    for _ in range(20):
+        t = time.perf_counter()
+        env.reset()
+        reset_ms.append((time.perf_counter() - t) * 1e3)
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
+            "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
             "humans": len(env.task.crowd.positions), "targets": {"steps_per_s": 3000}}
 
 
 def run(steps: int, blocks: int, workers: int) -> dict:
     return {"depth": bench_depth(steps, blocks),
             f"depth_{workers}_workers": bench_workers("medium", steps, workers),
-            "state": bench_state(steps, blocks)}
+            "state": bench_state(steps, blocks),
+            f"state_{workers}_workers": bench_workers(STATE_TASK, steps, workers)}
 
 
 def table(results: dict) -> str:
     d, s = results["depth"], results["state"]
-    w = next(v for k, v in results.items() if k.endswith("_workers"))
+    dw, sw = (next(v for k, v in results.items() if k.startswith(f"{case}_") and k.endswith("_workers"))
+              for case in ("depth", "state"))
     lines = [f"depth 128², {d['humans']} people: {d['steps_per_s']:.0f} steps/s (target 300); "
              f"step {d['step_ms']:.2f} ms = {d['step_over_render']:.2f} x render alone {d['render_alone_ms']:.2f} ms "
              f"(target 1.5)",
              "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in d["split_ms"].items()),
-             f"{w['workers']} workers: {w['total_steps_per_s']:.0f} steps/s in total",
-             f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000)"]
+             f"  {dw['workers']} workers: {dw['total_steps_per_s']:.0f} steps/s in total",
+             f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000); "
+             f"reset {s['reset_ms']:.1f} ms (first {s['first_reset_s']:.2f} s)",
+             "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in s["split_ms"].items()),
+             f"  {sw['workers']} workers: {sw['total_steps_per_s']:.0f} steps/s in total"]
     return "\n".join(lines)
 
 

@@ -42,12 +42,13 @@ def humans_in_robot_frame(pose, positions, velocities, radii, max_humans: int, s
     if len(positions):
         local = to_robot_frame(pose, positions)
         dist = np.hypot(local[:, 0], local[:, 1])
-        order = [i for i in np.argsort(dist, kind="stable") if dist[i] <= sensor_range][:max_humans]
-        for row, i in enumerate(order):
-            out[row, :2] = local[i]
-            out[row, 2:4] = rotate_to_robot_frame(pose[2], velocities[i])
-            out[row, 4] = radii[i]
-            mask[row] = 1.0
+        order = np.argsort(dist, kind="stable")
+        order = order[dist[order] <= sensor_range][:max_humans]
+        n = len(order)
+        out[:n, :2] = local[order]
+        out[:n, 2:4] = rotate_to_robot_frame(pose[2], np.asarray(velocities, float)[order])
+        out[:n, 4] = np.asarray(radii, float)[order]
+        mask[:n] = 1.0
     return out, mask
 
 
