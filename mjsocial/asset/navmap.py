@@ -102,9 +102,9 @@ class NavMap:
         self._reinflated: dict[float, NavMap] = {}
         # Per goal cell, the Dijkstra results recent queries needed (people re-plan toward the same
         # waypoints, training revisits the same episodes); bounded, least recently used dropped first.
-        self._fields = _LRU(8)          # goal cell -> distance field
-        self._predecessors = _LRU(32)   # (goal cell, clearance) -> shortest-path tree
-        self._paths = _LRU(256)         # (start, goal, clearance) -> path
+        self._fields = _LRU(32)         # goal cell -> distance field
+        self._predecessors = _LRU(64)   # (goal cell, clearance) -> shortest-path tree
+        self._paths = _LRU(4096)        # (start, goal, clearance) -> path
 
     # ----------------------------------------------------------------------------------------------
     # Frames
@@ -254,7 +254,9 @@ class NavMap:
         distance stays continuous where the robot's centre leaves the map.
         """
         xy = np.asarray(xy, dtype=np.float64)
-        i, j = np.clip(self.world_to_cell(xy), 0, np.array(self.shape) - 1)
+        h, w = self.shape  # world_to_cell, clipped to the grid, in scalars: this runs every control step
+        i = min(max(math.floor((xy[1] - self.origin[1]) / self.resolution), 0), h - 1)
+        j = min(max(math.floor((xy[0] - self.origin[0]) / self.resolution), 0), w - 1)
         if self.navigable[i, j]:
             return float(field[i, j])
         ni, nj = self._nearest_navigable[:, i, j]

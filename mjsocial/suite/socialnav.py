@@ -344,10 +344,11 @@ class SocialNav(base.Task):
         self.recorder = EpisodeRecorder(pose, self.geodesic, float(np.linalg.norm(self.goal - pose[:2])),
                                         ep.geodesic_distance, self.config.max_steps)
 
-    def _geodesic(self, physics) -> float:
-        """Geodesic distance (m) from the robot's centre to the goal."""
+    def _geodesic(self, physics, position=None) -> float:
+        """Geodesic distance (m) from the robot's centre (or world ``position``) to the goal."""
         navmap = physics.scene.asset.navmap
-        return navmap.distance_from_field(self.distance_field, physics.robot_pose()[:2])
+        return navmap.distance_from_field(self.distance_field,
+                                          physics.robot_pose()[:2] if position is None else position)
 
     def before_step(self, action, physics):
         if self.config.action == "discrete":
@@ -374,8 +375,8 @@ class SocialNav(base.Task):
 
     def after_step(self, physics):
         self.odometry.update(physics.data.ptr)
-        previous, self.geodesic = self.geodesic, self._geodesic(physics)
         pose = physics.robot_pose()
+        previous, self.geodesic = self.geodesic, self._geodesic(physics, pose[:2])
         euclid = float(np.linalg.norm(self.goal - pose[:2]))
         distances = np.linalg.norm(self.crowd.positions - pose[:2], axis=1)
         self.success = self._success(self.geodesic, euclid, physics.human_contact)
