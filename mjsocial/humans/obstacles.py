@@ -6,9 +6,16 @@ directed edge ``v -> next[v]``; the polygon's inside lies to the left of its edg
 
 Like RVO2, building the set also builds RVO2's obstacle k-d tree, which splits edges that straddle a
 splitting line into collinear pieces (new vertices, flagged convex). ORCA works on those pieces, so we keep
-them: they change the ORCA lines a little, and exact equivalence with RVO2 needs them. Neighbour lookup is a
-vectorised distance test over all edges instead of a tree walk; the tree is only used to order neighbours at
-equal distance as RVO2's walk visits them.
+them: they change the ORCA lines a little, and exact equivalence with RVO2 needs them. Every vertex (its
+edge) is one tree node; the tree is kept as flat arrays (``tree_root``, ``tree_left``, ``tree_right``).
+
+Neighbour lookup (:func:`query_obstacle_tree`, compiled with numba) walks the tree as RVO2's
+``queryObstacleTreeRecursive`` does, the agent's side of each splitting line first, and inserts the edges in
+order of distance as ``insertObstacleNeighbor`` does, so that edges at equal distance keep the walk's
+order. RVO2 skips the far side of a splitting line when the line is out of range; but the build put edges
+up to RVO_EPSILON (in ``leftOf`` units) across the line on its far side, so RVO2 can miss one of them at
+the range's edge. We skip the far side only when it is out of range with that margin, and so find exactly
+the edges that a test of every edge finds.
 
 Algorithm and constants from RVO2 2.0.x (J. van den Berg, S. J. Guy, J. Snape, M. C. Lin, D. Manocha;
 Apache-2.0): ``RVOSimulator::addObstacle``, ``KdTree::buildObstacleTreeRecursive``,
@@ -19,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 RVO_EPSILON = 1e-5  # RVO2's tolerance on determinants (m²) and on near-parallel lines
@@ -55,30 +63,26 @@ class ObstacleSet:
     """Linked obstacle vertices plus RVO2's obstacle k-d tree. Build with :meth:`from_polygons`.
 
     Attributes (V vertices, split pieces included; vertex ``v`` starts edge ``v -> next[v]``):
-      points: (V, 2) vertex positions, m.
-      next, previous: (V,) indices of the neighbouring vertices along the polygon.
-      directions: (V, 2) unit direction of edge ``v``.
-      convex: (V,) whether the polygon is convex at vertex ``v`` (always true for segments and split points).
-      tree_path: per vertex, its k-d tree ancestors as ``(ancestor vertex, 0 if in its left subtree else 1)``.
-    The same data is also kept as lists of plain floats (``point_list``, ...), which the per-agent ORCA code
-    reads one vertex at a time, faster than from numpy.
+      points: (V, 2) float64 vertex positions, m.
+      next, previous: (V,) int64 indices of the neighbouring vertices along the polygon.
+      directions: (V, 2) float64 unit direction of edge ``v``.
+      convex: (V,) bool, whether the polygon is convex at vertex ``v`` (always true for segments and split
+        points).
+      tree_root: the vertex whose edge is the k-d tree's root (-1 when there are no obstacles).
+      tree_left, tree_right: (V,) int64, the roots of node ``v``'s left subtree (edges left of the line
+        through edge ``v``, or within RVO_EPSILON of it) and right subtree (the others); -1 where empty.
+    All arrays are C-contiguous, as the compiled ORCA code takes them.
     """
 
-    def __init__(self, points, next, previous, directions, convex, tree_path):
-        self.points = np.asarray(points, dtype=float).reshape(-1, 2)
-        self.next = np.asarray(next, dtype=int)
-        self.previous = np.asarray(previous, dtype=int)
-        self.directions = np.asarray(directions, dtype=float).reshape(-1, 2)
-        self.convex = np.asarray(convex, dtype=bool)
-        self.tree_path = tuple(tree_path)
-        self.point_list = [tuple(p) for p in self.points.tolist()]
-        self.direction_list = [tuple(d) for d in self.directions.tolist()]
-        self.next_list = self.next.tolist()
-        self.previous_list = self.previous.tolist()
-        self.convex_list = self.convex.tolist()
-        self._start, self._end = self.points, self.points[self.next]
-        self._vector = self._end - self._start
-        self._length_sq = np.sum(self._vector**2, axis=1)
+    def __init__(self, points, next, previous, directions, convex, tree_root, tree_left, tree_right):
+        self.points = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        self.next = np.ascontiguousarray(next, dtype=np.int64)
+        self.previous = np.ascontiguousarray(previous, dtype=np.int64)
+        self.directions = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 2))
+        self.convex = np.ascontiguousarray(convex, dtype=np.bool_)
+        self.tree_root = int(tree_root)
+        self.tree_left = np.ascontiguousarray(tree_left, dtype=np.int64)
+        self.tree_right = np.ascontiguousarray(tree_right, dtype=np.int64)
 
     def __len__(self) -> int:
         """Number of edges (= vertices), split pieces included."""
@@ -103,13 +107,15 @@ class ObstacleSet:
                 edge = after - here
                 directions.append((edge / np.sqrt(edge @ edge)).tolist())
                 convex.append(m == 2 or bool(_left_of(before, here, after) >= 0.0))
-        ids = list(range(len(points)))
-        paths: dict[int, tuple] = {}
-        _build_tree(points, nxt, prev, directions, convex, ids, (), paths)
-        return cls(points, nxt, prev, directions, convex, [paths[v] for v in range(len(points))])
+        left: dict[int, int] = {}
+        right: dict[int, int] = {}
+        root = _build_tree(points, nxt, prev, directions, convex, list(range(len(points))), left, right)
+        count = len(points)
+        return cls(points, nxt, prev, directions, convex, root,
+                   [left[v] for v in range(count)], [right[v] for v in range(count)])
 
     def neighbours(self, positions: np.ndarray, range_sq: np.ndarray) -> list[list[int]]:
-        """Edges near each agent, in RVO2's order.
+        """Edges near each agent, in RVO2's order (:func:`query_obstacle_tree` for each agent).
 
         Args:
           positions: (N, 2) agent positions, m.
@@ -120,48 +126,94 @@ class ObstacleSet:
           Per agent, the edges (their start vertex) that the agent sees from outside (strictly right of the
           edge's line) at squared distance ``< range_sq``, sorted by distance; ties in RVO2's tree order.
         """
-        (sx, sy), (ex, ey), (dx, dy) = self._start.T, self._end.T, self._vector.T  # (E,) each
-        px, py = positions[:, :1], positions[:, 1:]  # (N, 1)
-        side = (sx - px) * dy - (sy - py) * dx  # RVO2's leftOf(start, end, position), (N, E)
-        ps_x, ps_y, pe_x, pe_y = px - sx, py - sy, px - ex, py - ey
-        r = (ps_x * dx + ps_y * dy) / self._length_sq
-        dist_sq = np.where(
-            r < 0.0,
-            ps_x**2 + ps_y**2,
-            np.where(r > 1.0, pe_x**2 + pe_y**2, (ps_x - r * dx) ** 2 + (ps_y - r * dy) ** 2),
-        )
-        agent, edge = np.nonzero((side < 0.0) & (dist_sq < range_sq[:, None]))
-        distance = dist_sq[agent, edge]
-        order = np.lexsort((distance, agent))  # stable: by agent, then distance
-        agent, edge, distance = agent[order], edge[order], distance[order]
-        bounds = np.cumsum(np.bincount(agent, minlength=len(positions))).tolist()
-        result = [edge[a:b].tolist() for a, b in zip([0, *bounds[:-1]], bounds)]
-        # Edges at exactly the same distance (those meeting at the nearest vertex): RVO2 keeps them in the
-        # order its tree walk meets them, near side of each splitting line first.
-        for i in np.unique(agent[1:][(distance[1:] == distance[:-1]) & (agent[1:] == agent[:-1])]).tolist():
-            near_is_left = (side[i] >= 0.0).tolist()
-            edges, d = result[i], dist_sq[i, result[i]].tolist()
-            first = 0
-            for last in range(1, len(d) + 1):
-                if last < len(d) and d[last] == d[first]:
-                    continue
-                if last - first > 1:
-                    edges[first:last] = sorted(edges[first:last], key=lambda v: self._visit_key(v, near_is_left))
-                first = last
+        positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        range_sq = np.asarray(range_sq, dtype=np.float64).reshape(len(positions))
+        edges, dist_sq = np.empty(len(self), np.int64), np.empty(len(self))
+        stack = np.empty(len(self), np.int64)
+        result = []
+        for (x, y), reach_sq in zip(positions.tolist(), range_sq.tolist()):
+            count = query_obstacle_tree(x, y, reach_sq, self.points, self.next, self.tree_root,
+                                        self.tree_left, self.tree_right, edges, dist_sq, stack)
+            result.append(edges[:count].tolist())
         return result
 
-    def _visit_key(self, vertex: int, near_is_left: list[bool]) -> tuple[int, ...]:
-        """Sort key of ``vertex`` in RVO2's tree walk: near subtree (0), the node (1), far subtree (2)."""
-        key = [0 if (side == 0) == near_is_left[ancestor] else 2 for ancestor, side in self.tree_path[vertex]]
-        return (*key, 1)
+
+@numba.njit(cache=True)
+def query_obstacle_tree(x, y, range_sq, points, next_vertex, tree_root, tree_left, tree_right, edges, dist_sqs,
+                        stack):
+    """The obstacle edges near an agent at (x, y) (m) in RVO2's order: RVO2's ``queryObstacleTreeRecursive``
+    with ``insertObstacleNeighbor`` (see the module docstring for which subtrees it skips).
+
+    Finds the edges whose line has the agent strictly on its right (outside) at squared distance from the
+    segment ``< range_sq`` (m²), sorted by that distance, ties in the order of the tree walk. Writes their
+    start vertices to ``edges[:count]`` and squared distances to ``dist_sqs[:count]``; returns ``count``.
+    ``edges``, ``dist_sqs`` and ``stack`` are scratch arrays of at least V entries (int64, float64, int64);
+    ``points``, ``next_vertex`` (:attr:`ObstacleSet.next`) and ``tree_*`` as in :class:`ObstacleSet`.
+    """
+    count = 0
+    top = 0  # stack[:top]: nodes whose near subtree is being walked, each still to visit itself
+    node = tree_root
+    while True:
+        # Go down the agent's side of each splitting line, remembering the nodes on the way.
+        while node >= 0:
+            stack[top] = node
+            top += 1
+            node = tree_left[node] if _agent_left_of(x, y, points, next_vertex, node) >= 0.0 else tree_right[node]
+        if top == 0:
+            return count
+        top -= 1
+        node = stack[top]
+        start_x, start_y = points[node, 0], points[node, 1]
+        end_x, end_y = points[next_vertex[node], 0], points[next_vertex[node], 1]
+        edge_x, edge_y = end_x - start_x, end_y - start_y
+        length_sq = edge_x * edge_x + edge_y * edge_y
+        side = (start_x - x) * edge_y - (start_y - y) * edge_x  # = _agent_left_of
+
+        # The node's edge, if the agent sees it from outside and in range: inserted by distance, after those
+        # at the same distance.
+        if side < 0.0:
+            # RVO2's distSqPointLineSegment.
+            from_start_x, from_start_y = x - start_x, y - start_y
+            r = (from_start_x * edge_x + from_start_y * edge_y) / length_sq
+            if r < 0.0:
+                dist_sq = from_start_x * from_start_x + from_start_y * from_start_y
+            elif r > 1.0:
+                dist_sq = (x - end_x) * (x - end_x) + (y - end_y) * (y - end_y)
+            else:
+                foot_x, foot_y = from_start_x - r * edge_x, from_start_y - r * edge_y
+                dist_sq = foot_x * foot_x + foot_y * foot_y
+            if dist_sq < range_sq:
+                k = count
+                count += 1
+                while k > 0 and dist_sq < dist_sqs[k - 1]:
+                    edges[k], dist_sqs[k] = edges[k - 1], dist_sqs[k - 1]
+                    k -= 1
+                edges[k], dist_sqs[k] = node, dist_sq
+
+        # The far side, unless even edges RVO_EPSILON (leftOf units, m²) across the line are out of range
+        # (with twice that margin, for rounding).
+        gap = abs(side) - 2.0 * RVO_EPSILON
+        if gap > 0.0 and gap * gap >= range_sq * length_sq:
+            node = -1
+        else:
+            node = tree_right[node] if side >= 0.0 else tree_left[node]
 
 
-def _build_tree(points, nxt, prev, directions, convex, ids, path, paths) -> None:
+@numba.njit(cache=True)
+def _agent_left_of(x, y, points, next_vertex, vertex):
+    """RVO2's ``leftOf(start, end, agent)`` for edge ``vertex``: > 0 where the agent at (x, y) lies left of
+    the edge's line (m², |edge| times the signed distance)."""
+    start_x, start_y = points[vertex, 0], points[vertex, 1]
+    edge_x, edge_y = points[next_vertex[vertex], 0] - start_x, points[next_vertex[vertex], 1] - start_y
+    return (start_x - x) * edge_y - (start_y - y) * edge_x
+
+
+def _build_tree(points, nxt, prev, directions, convex, ids, left, right) -> int:
     """RVO2's ``buildObstacleTreeRecursive``: pick the edge whose line splits ``ids`` most evenly, split the
-    edges that straddle it (appending the new vertices to the lists), recurse left then right. Records each
-    vertex's ancestor path in ``paths``."""
+    edges that straddle it (appending the new vertices to the lists), recurse left then right. Returns the
+    subtree's root vertex (-1 for no ``ids``) and records each node's children in ``left`` and ``right``."""
     if not ids:
-        return
+        return -1
     start = np.array([points[i] for i in ids])
     end = np.array([points[nxt[i]] for i in ids])
     # [i, j]: where edge j's endpoints lie relative to edge i's line.
@@ -203,6 +255,6 @@ def _build_tree(points, nxt, prev, directions, convex, ids, path, paths) -> None
             else:
                 right_ids.append(other)
                 left_ids.append(piece)
-    paths[node] = path
-    _build_tree(points, nxt, prev, directions, convex, left_ids, (*path, (node, 0)), paths)
-    _build_tree(points, nxt, prev, directions, convex, right_ids, (*path, (node, 1)), paths)
+    left[node] = _build_tree(points, nxt, prev, directions, convex, left_ids, left, right)
+    right[node] = _build_tree(points, nxt, prev, directions, convex, right_ids, left, right)
+    return node

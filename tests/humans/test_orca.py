@@ -6,13 +6,14 @@ ORCA lines through one point, a nearly infeasible linear program). There RVO2's 
 inputs move by a few float32 ulps, and we accept a difference up to that jump (see ``_check_agreement``).
 """
 
+import contextlib
 from unittest import mock
 
 import numpy as np
 import pytest
 
 from mjsocial.humans import orca
-from mjsocial.humans.orca import ObstacleSet, orca_velocities
+from mjsocial.humans.orca import ObstacleSet, orca_step, orca_velocities
 
 TOLERANCE = 1e-4  # m/s
 NUDGES = 8  # ulp-nudged copies of a scene used to measure how well-conditioned it is
@@ -173,6 +174,34 @@ def _check_agreement(pyrvo, scene, seed):
     return error, suspect
 
 
+@contextlib.contextmanager
+def _counting_linear_program3():
+    """Counts the agents whose velocity ``linear_program3`` gave (inside the compiled solver, so counted
+    from the solver's ``infeasible`` output): yields a one-element list, the count so far."""
+    count, solve = [0], orca._solve
+
+    def counting_solve(*args):
+        velocities, infeasible = solve(*args)
+        count[0] += int(infeasible.sum())
+        return velocities, infeasible
+
+    with mock.patch.object(orca, "_solve", counting_solve):
+        yield count
+
+
+def _agent_neighbour_lists(positions, neighbor_dist, max_neighbors):
+    """Per agent, its neighbours' indices as the solver selects them (``orca._agent_neighbours``)."""
+    positions = np.ascontiguousarray(positions, dtype=float)
+    n = len(positions)
+    neighbours, dist_sq = np.empty(n, np.int64), np.empty(n)
+    result = []
+    for i in range(n):
+        count = orca._agent_neighbours(i, positions, float(neighbor_dist[i]), int(max_neighbors[i]), neighbours,
+                                       dist_sq)
+        result.append(neighbours[:count].tolist())
+    return result
+
+
 # --- Against RVO2 ------------------------------------------------------------------------------------------
 
 FAMILIES = {"free": 200, "obstacles": 400, "crowded": 300, "contact": 400, "lattice": 400}  # scenes per family
@@ -182,8 +211,7 @@ FAMILIES = {"free": 200, "obstacles": 400, "crowded": 300, "contact": 400, "latt
 def test_matches_rvo2_one_step(family):
     pyrvo = pytest.importorskip("pyrvo")
     exact_errors, allowed, agents = [], 0, 0
-    lp3 = mock.patch.object(orca, "_linear_program3", wraps=orca._linear_program3)
-    with lp3 as lp3_calls:
+    with _counting_linear_program3() as lp3_calls:
         for index in range(FAMILIES[family]):
             seed = 1000 * list(FAMILIES).index(family) + index
             scene = random_scene(np.random.default_rng(seed), family)
@@ -195,7 +223,7 @@ def test_matches_rvo2_one_step(family):
     assert allowed <= 0.01 * agents, f"{allowed} of {agents} agents needed the rounding allowance"
     assert np.median(exact_errors) < 1e-6
     if family == "crowded":
-        assert lp3_calls.call_count >= 50  # the infeasible case is exercised
+        assert lp3_calls[0] >= 50  # the infeasible case is exercised
     print(
         f"{family}: {FAMILIES[family]} scenes, {agents} agents, max |error| {max(exact_errors):.1e} m/s, "
         f"{allowed} agents within the rounding allowance"
@@ -227,7 +255,7 @@ def test_neighbour_lists_match_rvo2():
         obstacles = ObstacleSet.from_polygons(scene["obstacles"])
         reach = scene["time_horizon_obst"] * scene["max_speeds"] + scene["radii"]
         ours = obstacles.neighbours(scene["positions"], reach**2)
-        agents = orca._agent_neighbours(scene["positions"], scene["neighbor_dist"], scene["max_neighbors"].tolist())
+        agents = _agent_neighbour_lists(scene["positions"], scene["neighbor_dist"], scene["max_neighbors"])
         for i in range(len(ours)):
             assert ours[i] == [sim.get_agent_obstacle_neighbor(i, k) for k in range(sim.get_agent_num_obstacle_neighbors(i))]
             assert agents[i] == [sim.get_agent_agent_neighbor(i, k) for k in range(sim.get_agent_num_agent_neighbors(i))]
@@ -350,3 +378,34 @@ def test_an_agent_takes_all_the_avoidance_against_one_that_does_not_reciprocate(
     assert change_alone == pytest.approx(2 * change_shared, rel=0.05)
     with pytest.raises(ValueError, match="reciprocates"):
         orca_velocities(positions, velocities, velocities, radii, speeds, [], reciprocates=[1, 0], **kwargs)
+
+
+# --- The unchecked fast entry -------------------------------------------------------------------------------
+
+
+def test_orca_step_equals_orca_velocities():
+    """Same velocities, bit for bit, from the fast entry on inputs built as its callers build them."""
+    families = ["free", "obstacles", "crowded", "contact", "lattice"]
+    for seed in range(200):
+        rng = np.random.default_rng(seed)
+        scene = random_scene(rng, families[seed % 5])
+        n = len(scene["positions"])
+        scene.update(time_horizon=float(rng.uniform(0.5, 5)), time_horizon_obst=float(rng.uniform(0.25, 2)),
+                     neighbor_dist=float(rng.uniform(1, 10)), max_neighbors=int(rng.integers(0, 11)))
+        reciprocates = rng.uniform(size=n) < 0.7
+        obstacles = ObstacleSet.from_polygons(scene["obstacles"])
+        expected = orca_velocities(**{**scene, "obstacles": obstacles}, reciprocates=reciprocates)
+        fast = orca_step(
+            scene["positions"], scene["velocities"], scene["pref_velocities"], scene["radii"], scene["max_speeds"],
+            np.where(reciprocates, 0.5, 1.0), obstacles, scene["time_horizon"], scene["time_horizon_obst"],
+            scene["neighbor_dist"], scene["max_neighbors"], scene["dt"])
+        np.testing.assert_array_equal(fast, expected)
+
+
+@pytest.mark.parametrize("obstacles", [[], [np.array([[1.0, -2.0], [1.2, -2.0], [1.2, 2.0], [1.0, 2.0]])]])
+def test_no_agents(obstacles):
+    obstacles = ObstacleSet.from_polygons(obstacles)
+    empty, none = np.zeros((0, 2)), np.zeros(0)
+    fast = orca_step(empty, empty, empty, none, none, none, obstacles, 2.0, 0.5, 5.0, 10, 0.25)
+    checked = orca_velocities(empty, empty, empty, none, none, obstacles, **PARAMS)
+    assert fast.shape == checked.shape == (0, 2)
