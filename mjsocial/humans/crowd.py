@@ -20,10 +20,11 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 - **Preferred velocity.** Toward the point ``speed * CONTROL_DT`` further along its path (so it rounds a
   corner within the step and arrives at a waypoint exactly), plus a random nudge of ``perturbation`` m/s
   (RVO2's examples do this to break symmetric deadlocks); zero while pausing.
-- **Avoidance.** One ORCA step (`orca_velocities`, ``dt = CONTROL_DT``) over all people, the walls
-  (`walls.wall_polygons`) and, if ``robot_visible``, the robot as one more agent at its measured position
-  and velocity. Its ORCA velocity is discarded: the policy drives it. ORCA is reciprocal, so people take
-  half of the effort of avoiding the robot and count on it for the other half.
+- **Avoidance.** One ORCA step (`orca_step`: `orca_velocities` unchecked, ``dt = CONTROL_DT``) over all
+  people, the walls (`walls.wall_polygons`) and, if ``robot_visible``, the robot as one more agent at its
+  measured position and velocity. Its ORCA velocity is discarded: the policy drives it. People share the
+  avoidance of each other half and half (RVO2), but take all of the avoidance of the robot, which does not
+  reciprocate.
 - **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
   seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
   same leg, it gives up that waypoint and heads for the next one.
@@ -44,7 +45,7 @@ from mjsocial.frames import wrap_angle
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import path_following
-from mjsocial.humans.orca import ObstacleSet, orca_velocities
+from mjsocial.humans.orca import ObstacleSet, orca_step
 
 __all__ = ["Crowd", "CrowdParams"]
 
@@ -231,20 +232,20 @@ class Crowd:
         preferred[walking] += (p.perturbation * np.stack([np.cos(angle), np.sin(angle)], axis=1))[walking]
 
         positions, velocities, radii, max_speeds = self._position, self._velocity, self.radii, self._speed
-        reciprocates = np.ones(n, dtype=bool)
+        share = np.full(n, 0.5)  # people reciprocate: each takes half of the avoidance of another person
         if p.robot_visible:
             # The robot is an ORCA agent people see, but it is driven by its policy and does not do its
             # half of the avoidance: people take all of it.
-            reciprocates = np.append(reciprocates, False)
+            share = np.append(share, 1.0)
             positions = np.vstack([positions, robot_position])
             velocities = np.vstack([velocities, robot_velocity])
             preferred = np.vstack([preferred, robot_velocity])
             radii = np.append(radii, p.robot_radius)
-            max_speeds = np.append(max_speeds, np.hypot(*robot_velocity))
-        new_velocities = orca_velocities(
-            positions, velocities, preferred, radii, max_speeds, self._obstacles,
-            time_horizon=p.time_horizon, time_horizon_obst=p.time_horizon_obst, neighbor_dist=p.neighbor_dist,
-            max_neighbors=p.max_neighbors, dt=CONTROL_DT, reciprocates=reciprocates)[:n]
+            max_speeds = np.append(max_speeds, math.hypot(*robot_velocity))
+        # Inputs built and checked here (finite, shapes), so the unchecked compiled entry.
+        new_velocities = orca_step(
+            positions, velocities, preferred, radii, max_speeds, share, self._obstacles,
+            p.time_horizon, p.time_horizon_obst, p.neighbor_dist, p.max_neighbors, CONTROL_DT)[:n]
         if p.robot_visible:
             new_velocities = self._yield_to_robot(new_velocities, robot_position)
 
