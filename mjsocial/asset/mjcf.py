@@ -2,9 +2,9 @@
 
 Geoms (groups from `mjsocial.constants`):
 - ``floor``: a box whose top is the floor height, covering the navigability map (a box, not a plane:
-  planes render as a fine grid of quads and cost milliseconds per depth frame in software);
-- ``hull_{i}``: convex mesh geoms, group 3 (never rendered), contype = conaffinity = `COLLISION_BIT_SCENE`,
-  in the static body ``obstacles`` (`OBSTACLES_BODY`);
+  planes render as a fine grid of quads and cost milliseconds per depth frame in software), in the static
+  body ``floor`` (`FLOOR_BODY`), so that the world body holds only the collision hulls;
+- ``hull_{i}``: convex mesh geoms, group 3 (never rendered), contype = conaffinity = `COLLISION_BIT_SCENE`;
 - ``scene_visual``: the full mesh, group 0, contype = conaffinity = 0 (rendered, never collided with).
 The robot and the humans are attached afterwards by `mjsocial.robot` and `mjsocial.humans`, to the
 spec this module returns (its ``worldbody``); nothing here knows about them.
@@ -18,7 +18,7 @@ import numpy as np
 from mjsocial import constants
 
 SCENE_BITS = constants.COLLISION_BIT_SCENE
-OBSTACLES_BODY = "obstacles"  # the static body holding the collision hulls
+FLOOR_BODY = "floor"  # the static body holding the floor box
 
 
 def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = True,
@@ -38,19 +38,20 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     lo = nm.origin
     hi = nm.origin + np.array([nm.shape[1], nm.shape[0]]) * nm.resolution
     thickness = 0.1
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX,
+    # The floor in a body of its own (static, welded to the world), so that contacts with the world body
+    # are contacts with the hulls, e.g. for a MuJoCo contact sensor (mjsocial.suite.scenes). (Hulls in a
+    # body of their own instead would double the collision pass's time.)
+    floor = world.add_body(name=FLOOR_BODY)
+    floor.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX,
                    pos=[*(0.5 * (lo + hi)), asset.floor_height - thickness / 2],
                    size=[*(0.5 * (hi - lo)), thickness / 2], rgba=[0.55, 0.5, 0.45, 1],
                    friction=list(floor_friction), group=constants.GROUP_SCENE_VISUAL,
                    contype=SCENE_BITS, conaffinity=SCENE_BITS)
 
-    # The hulls in a body of their own (static, welded to the world) so that contacts with them can be
-    # told from floor contacts by body, e.g. by a MuJoCo contact sensor (mjsocial.suite.scenes).
-    obstacles = world.add_body(name=OBSTACLES_BODY)
     for i, (v, f) in enumerate(asset.hulls):
         spec.add_mesh(name=f"hull_{i}", uservert=np.asarray(v, np.float32).ravel().tolist(),
                       userface=np.asarray(f, np.int32).ravel().tolist())
-        obstacles.add_geom(name=f"hull_{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{i}",
+        world.add_geom(name=f"hull_{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{i}",
                        group=constants.GROUP_COLLISION, rgba=[0.3, 0.6, 0.9, 0.5],
                        contype=SCENE_BITS, conaffinity=SCENE_BITS)
 

@@ -17,7 +17,6 @@ import mujoco
 import numpy as np
 
 from mjsocial import constants
-from mjsocial.asset.mjcf import OBSTACLES_BODY
 from mjsocial.asset.scene_asset import SceneAsset
 from mjsocial.paths import assets_dir
 from mjsocial.episodes import Episode, read_episode_file, validate_episodes
@@ -59,7 +58,7 @@ class SceneModel:
         add_robot(spec, base=base, name="robot", floor_height=asset.floor_height)
         add_humans(spec, max_humans)
         robot_root = "robot/base"  # add_robot's root body under that name
-        _add_contact_sensor(spec, STATIC_CONTACT_SENSOR, robot_root, OBSTACLES_BODY)
+        _add_contact_sensor(spec, STATIC_CONTACT_SENSOR, robot_root, "world")  # the hulls (mjsocial.asset.mjcf)
         for i in range(max_humans):
             _add_contact_sensor(spec, HUMAN_CONTACT_SENSOR.format(f"human_{i}"), robot_root, f"human_{i}")
         model = spec.compile()
