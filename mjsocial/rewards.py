@@ -1,7 +1,8 @@
 """Falcon's social-navigation reward, one named function per term.
 
-Every term is a pure function of plain numbers and arrays; the task calls `step_reward` once per control
-step and reports each term by name. Coefficients live in `RewardConfig`, whose defaults are the values
+Every term is a pure function of plain numbers and arrays; `step_reward` checks its inputs and sums them
+(the task, which builds the inputs itself, calls the unchecked `reward_terms` once per control step) and
+reports each term by name. Coefficients live in `RewardConfig`, whose defaults are the values
 Falcon actually trained with (the YAML, not the dataclass defaults next to the measure):
 
 - coefficients: Falcon, ``habitat-lab/habitat/config/habitat/task/falcon_task_detail.yaml``
@@ -178,6 +179,18 @@ def step_reward(
     if not np.isfinite(robot).all():
         raise ValueError(f"robot_position must be finite, got {robot}")
 
+    return reward_terms(cfg, prev_geodesic=prev_geodesic, geodesic=geodesic, success=success,
+                        static_collision=static_collision, human_collision=human_collision,
+                        human_distances=distances, human_future_positions=futures, robot_position=robot,
+                        goal_distance=goal_distance)
+
+
+def reward_terms(cfg: RewardConfig, *, prev_geodesic: float, geodesic: float, success: bool,
+                 static_collision: bool, human_collision: bool, human_distances: np.ndarray,
+                 human_future_positions: np.ndarray, robot_position: np.ndarray,
+                 goal_distance: float) -> dict[str, float]:
+    """`step_reward` without its input checks, for a caller that builds the arrays itself (the task, every
+    control step): float arrays of the documented shapes, no NaN."""
     social = goal_distance > cfg.social_goal_distance
     terms = {
         "progress": progress_reward(cfg, prev_geodesic, geodesic),
@@ -185,8 +198,8 @@ def step_reward(
         "success": success_reward(cfg, success),
         "static_collision": static_collision_reward(cfg, static_collision),
         "human_collision": human_collision_reward(cfg, human_collision),
-        "proximity": proximity_reward(cfg, distances) if social else 0.0,
-        "path_blocking": path_blocking_reward(cfg, robot, futures) if social else 0.0,
+        "proximity": proximity_reward(cfg, human_distances) if social else 0.0,
+        "path_blocking": path_blocking_reward(cfg, robot_position, human_future_positions) if social else 0.0,
     }
     terms["total"] = sum(terms.values())
     return terms

@@ -129,6 +129,7 @@ class Crowd:
         self._previous_yaw = self._yaw.copy()
         self._leg = np.zeros(n, dtype=int)
         self._path = [self._leg_path(i, 0) for i in range(n)]  # the path being walked (a leg, or a re-plan)
+        self._corners, self._offsets = path_following.pack(self._path)  # the same, packed for the kernels
         self._corner = np.zeros(n, dtype=int)           # index in _path of the next corner to head for
         self._pause_left = np.zeros(n)                  # s of standing still left
         self._end_pause = rng.uniform(*params.pause, size=n)  # s, the pause at the end of the current leg
@@ -220,11 +221,9 @@ class Crowd:
         if n == 0:
             return
         walking = self._pause_left <= 0
-        targets = self._position.copy()
-        corners_after = self._corner.copy()
-        for i in np.flatnonzero(walking):
-            targets[i], corners_after[i] = path_following.walk(self._position[i], self._path[i], self._corner[i],
-                                                               self._speed[i] * CONTROL_DT)
+        steps = self._speed * CONTROL_DT
+        targets, corners_after = path_following.walk_all(self._position, self._corners, self._offsets, self._corner,
+                                                         steps, walking)
         preferred = (targets - self._position) / CONTROL_DT
         # RVO2's examples: perturb a little, or perfectly symmetric encounters (two people head-on on one
         # line) deadlock. Walking people only, so that pauses stay still.
@@ -253,8 +252,14 @@ class Crowd:
         self._position = self._position + new_velocities * CONTROL_DT
         self._velocity = new_velocities
         self._pause_left[~walking] -= CONTROL_DT
-        for i in np.flatnonzero(walking):
-            self._follow(i, targets[i], corners_after[i])
+        events = path_following.follow_all(
+            self._position, targets, corners_after, self._corners, self._offsets, self._corner,
+            self._best_remaining, self._stalled, walking, p.reach_tolerance, CONTROL_DT, p.stuck_time)
+        for i in np.flatnonzero(events):
+            if events[i] == path_following.ARRIVED:
+                self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
+            else:
+                self._replan(i)
         self._turn()
 
     def _yield_to_robot(self, velocities: np.ndarray, robot_position: np.ndarray) -> np.ndarray:
@@ -272,23 +277,11 @@ class Crowd:
         velocities[squeezed] = 0.0
         return velocities
 
-    def _follow(self, i: int, target: np.ndarray, corner_after: int) -> None:
-        """Update person ``i``'s progress along its path after it moved (its step aimed at ``target``)."""
-        tolerance, path, position = self.params.reach_tolerance, self._path[i], self._position[i]
-        if math.hypot(position[0] - target[0], position[1] - target[1]) <= tolerance:
-            self._corner[i] = corner_after  # the step went as planned: the corners it rounded are behind
-        self._corner[i] = path_following.advance(position, path, self._corner[i], tolerance)
-        if self._corner[i] == len(path):
-            self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
-            return
-        remaining = path_following.remaining_length(position, path, self._corner[i])
-        if remaining < self._best_remaining[i] - tolerance:
-            self._best_remaining[i], self._stalled[i] = remaining, 0.0
-            return
-        self._stalled[i] += CONTROL_DT
-        if self._stalled[i] < self.params.stuck_time:
-            return
-        leg = self._leg[i] + (1 if self._replanned[i] else 0)  # stuck twice: give up this waypoint
+    def _replan(self, i: int) -> None:
+        """Person ``i`` is stuck (`path_following.follow_all`): plan its leg again from where it stands, or,
+        stuck again on the same leg, give up that waypoint and head for the next one."""
+        position = self._position[i]
+        leg = self._leg[i] + (1 if self._replanned[i] else 0)
         goal = self._leg_path(i, leg)[-1]
         try:
             path = self._plan(position, goal)
@@ -303,6 +296,7 @@ class Crowd:
         if leg != self._leg[i]:
             self._end_pause[i] = self._rng.uniform(*self.params.pause)
         self._leg[i], self._path[i], self._corner[i] = leg, path, 0
+        self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause
         self._best_remaining[i], self._stalled[i], self._replanned[i] = np.inf, 0.0, False
 
@@ -340,19 +334,17 @@ class Crowd:
         if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
             raise ValueError(f"horizon must be a whole number >= 1, got {horizon!r}")
         plan = np.empty((self.count, horizon, 2))
-        for i in range(self.count):
-            position, path, corner = self._position[i], self._path[i], int(self._corner[i])
-            pause_left, end_pause, leg = self._pause_left[i], self._end_pause[i], int(self._leg[i])
-            k = 0
-            while True:
-                k, position, pause_left = path_following.walk_ahead(
-                    position, path, corner, pause_left, self._speed[i] * CONTROL_DT, self.params.reach_tolerance,
-                    CONTROL_DT, plan[i], k)
-                if k == horizon:
-                    break
-                leg += 1  # the path's end reached on step k - 1: the next leg, after the pause there
-                path, corner = self._leg_path(i, leg), 0
-                pause_left, end_pause = end_pause, math.inf
+        filled = path_following.walk_ahead_all(self._position, self._corners, self._offsets, self._corner,
+                                               self._pause_left, self._speed * CONTROL_DT,
+                                               self.params.reach_tolerance, CONTROL_DT, plan)
+        for i in np.flatnonzero(filled < horizon):  # the path ends within the horizon: go on along the next legs
+            k, leg, end_pause = int(filled[i]), int(self._leg[i]), self._end_pause[i]
+            position = plan[i, k - 1]
+            while k < horizon:
+                leg += 1  # after the pause at the end of the last one
+                path, pause_left, end_pause = self._leg_path(i, leg), end_pause, math.inf
+                k, position, _ = path_following.walk_ahead(position, path, 0, pause_left, self._speed[i] * CONTROL_DT,
+                                                           self.params.reach_tolerance, CONTROL_DT, plan[i], k)
         return plan
 
 

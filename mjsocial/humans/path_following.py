@@ -74,3 +74,68 @@ def walk_ahead(position: np.ndarray, path: np.ndarray, corner: int, pause_left: 
         if corner == len(path):
             return k + 1, position, pause_left
     return len(out), position, pause_left
+
+
+# --- Everyone at once: paths packed as corners (sum M_i, 2) with person i's at offsets[i]:offsets[i + 1] ---
+
+ARRIVED, STUCK = 1, 2  # `follow_all` events
+
+
+def pack(paths) -> tuple[np.ndarray, np.ndarray]:
+    """``(corners, offsets)``: the (M_i, 2) paths one after another, and (N + 1,) where each starts."""
+    offsets = np.zeros(len(paths) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([len(p) for p in paths])
+    corners = np.concatenate(paths) if len(paths) else np.zeros((0, 2))
+    return np.ascontiguousarray(corners, dtype=np.float64), offsets
+
+
+@_jit
+def walk_all(positions, corners, offsets, corner, steps, walking):
+    """`walk` for every walking person (``steps`` m each); others stay. Returns (targets (N, 2), corner
+    after each target (N,))."""
+    targets, corner_after = positions.copy(), corner.copy()
+    for i in range(len(positions)):
+        if walking[i]:
+            target, c = walk(positions[i], corners[offsets[i]:offsets[i + 1]], corner[i], steps[i])
+            targets[i, 0], targets[i, 1], corner_after[i] = target[0], target[1], c
+    return targets, corner_after
+
+
+@_jit
+def follow_all(positions, targets, corner_after, corners, offsets, corner, best_remaining, stalled, walking,
+               tolerance, dt, stuck_time):
+    """Progress of every walking person along its path after it moved (its step aimed at ``targets``):
+    updates ``corner``, ``best_remaining`` (m) and ``stalled`` (s) in place and returns per person 0,
+    ``ARRIVED`` (its path's end reached) or ``STUCK`` (its remaining path has not shrunk by ``tolerance``
+    for ``stuck_time`` s); the caller starts the next leg or re-plans for those."""
+    events = np.zeros(len(positions), dtype=np.int64)
+    for i in range(len(positions)):
+        if not walking[i]:
+            continue
+        path, position = corners[offsets[i]:offsets[i + 1]], positions[i]
+        if math.hypot(position[0] - targets[i, 0], position[1] - targets[i, 1]) <= tolerance:
+            corner[i] = corner_after[i]  # the step went as planned: the corners it rounded are behind
+        corner[i] = advance(position, path, corner[i], tolerance)
+        if corner[i] == len(path):
+            events[i] = ARRIVED
+            continue
+        remaining = remaining_length(position, path, corner[i])
+        if remaining < best_remaining[i] - tolerance:
+            best_remaining[i], stalled[i] = remaining, 0.0
+            continue
+        stalled[i] += dt
+        if stalled[i] >= stuck_time:
+            events[i] = STUCK
+    return events
+
+
+
+@_jit
+def walk_ahead_all(positions, corners, offsets, corner, pause_left, steps, tolerance, dt, out):
+    """`walk_ahead` for everyone from row 0 of ``out`` ((N, H, 2), m); returns per person the first row
+    not filled (H unless its path ends within the horizon: the caller goes on along its next leg)."""
+    filled = np.empty(len(positions), dtype=np.int64)
+    for i in range(len(positions)):
+        filled[i], _, _ = walk_ahead(positions[i], corners[offsets[i]:offsets[i + 1]], corner[i], pause_left[i],
+                                     steps[i], tolerance, dt, out[i], 0)
+    return filled

@@ -10,6 +10,7 @@ episode. Reward: Falcon's terms (`mjsocial.rewards`); metrics: the seed paper's,
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import mujoco
 import numpy as np
@@ -139,23 +140,35 @@ class Physics(_MjPhysics):
         if self.model.ptr is not scene.model:
             self._reload_from_model(wrapper.MjModel(scene.model))  # dm_control's own reload path
         self.scene = scene
-        model = scene.model
-        nu, nmocap = model.nu, model.nmocap
-        # Column blocks of a control vector (mj_getState order: ctrl, mocap_pos, mocap_quat).
-        self._ctrl_columns = slice(0, nu)
-        self._mocap_pos_columns = slice(nu, nu + 3 * nmocap)
-        self._mocap_quat_columns = slice(nu + 3 * nmocap, nu + 7 * nmocap)
         self._robot_controls = self._human_poses = None
+        self._buffers = {}  # nstep -> rollout arrays and views into them
         self.human_contact = False
         self.static_contact = False
         #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
-        #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests.
-        self.substep_sensordata = np.zeros((0, model.nsensordata))
-        self.substep_states = np.zeros((0, mujoco.mj_stateSize(model, _FULL_STATE)))
+        #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests (overwritten by
+        #: the next `step`).
+        self.substep_sensordata = np.zeros((0, scene.model.nsensordata))
+        self.substep_states = np.zeros((0, mujoco.mj_stateSize(scene.model, _FULL_STATE)))
         if Physics._rollout is None:
             from mujoco import rollout
 
             Physics._rollout = rollout.Rollout(nthread=0)
+
+    def _rollout_buffers(self, nstep: int) -> dict:
+        """Arrays for a rollout of ``nstep`` steps; control rows are (ctrl, mocap_pos, mocap_quat), the
+        order of mj_getState, with views ``ctrl`` (n, nu), ``mocap_pos`` (n, nmocap, 3), ``mocap_quat``."""
+        if nstep not in self._buffers:
+            model = self.scene.model
+            nu, nmocap, nstate = model.nu, model.nmocap, mujoco.mj_stateSize(model, _FULL_STATE)
+            controls = np.zeros((1, nstep, mujoco.mj_stateSize(model, _CONTROL_SPEC)))
+            rows = controls[0]
+            buffers = dict(controls=controls, state0=np.zeros((1, nstate)), states=np.zeros((1, nstep, nstate)),
+                           sensordata=np.zeros((1, nstep, model.nsensordata)), ctrl=rows[:, :nu],
+                           mocap_pos=rows[:, nu:nu + 3 * nmocap].reshape(nstep, nmocap, 3),
+                           mocap_quat=rows[:, nu + 3 * nmocap:].reshape(nstep, nmocap, 4))
+            assert np.shares_memory(buffers["mocap_quat"], controls), "the views must write into the controls"
+            self._buffers[nstep] = buffers
+        return self._buffers[nstep]
 
     # -- named accessors -------------------------------------------------------------------------------
     def robot_pose(self) -> np.ndarray:
@@ -184,40 +197,47 @@ class Physics(_MjPhysics):
 
     def step(self, nstep: int = 1) -> None:
         data, model, scene = self.data.ptr, self.model.ptr, self.scene
+        b = self._rollout_buffers(nstep)
         # One control row per physics step; what nothing was queued for keeps its current value. A queue
         # shorter than nstep holds its last row.
-        controls = np.empty((1, nstep, self._mocap_quat_columns.stop))
-        controls[0, :, self._ctrl_columns] = data.ctrl
-        controls[0, :, self._mocap_pos_columns] = data.mocap_pos.ravel()
-        controls[0, :, self._mocap_quat_columns] = data.mocap_quat.ravel()
-        rows = np.arange(nstep)
+        b["ctrl"][:] = data.ctrl
+        b["mocap_pos"][:] = data.mocap_pos
+        b["mocap_quat"][:] = data.mocap_quat
         if self._robot_controls is not None:
             queued = self._robot_controls
-            ctrl = controls[0, :, self._ctrl_columns]
-            ctrl[:, scene.robot.actuator_ids] = queued[np.minimum(rows, len(queued) - 1)]
+            rows = queued if len(queued) == nstep else queued[np.minimum(np.arange(nstep), len(queued) - 1)]
+            b["ctrl"][:, scene.robot.actuator_ids] = rows
         if self._human_poses is not None:
             positions, yaws = self._human_poses
-            k = np.minimum(rows, len(yaws) - 1)
+            if len(yaws) != nstep:
+                k = np.minimum(np.arange(nstep), len(yaws) - 1)
+                positions, yaws = positions[k], yaws[k]
             ids = scene.humans.mocap_ids[: yaws.shape[1]]
-            pos = controls[0, :, self._mocap_pos_columns].reshape(nstep, -1, 3)
-            pos[:, ids, :2] = positions[k]
-            pos[:, ids, 2] = scene.asset.floor_height
-            quat = controls[0, :, self._mocap_quat_columns].reshape(nstep, -1, 4)
-            half = 0.5 * yaws[k]  # a turn about +z
-            quat[:, ids] = 0.0
-            quat[:, ids, 0], quat[:, ids, 3] = np.cos(half), np.sin(half)
-        state0 = np.empty((1, self.substep_states.shape[1]))
-        mujoco.mj_getState(model, data, state0[0], _FULL_STATE)
-        states = np.empty((1, nstep, state0.shape[1]))
-        sensordata = np.empty((1, nstep, model.nsensordata))
+            b["mocap_pos"][:, ids, :2] = positions
+            b["mocap_pos"][:, ids, 2] = scene.asset.floor_height
+            half = 0.5 * yaws  # a turn about +z
+            b["mocap_quat"][:, ids, 0] = np.cos(half)
+            b["mocap_quat"][:, ids, 1:3] = 0.0
+            b["mocap_quat"][:, ids, 3] = np.sin(half)
+        mujoco.mj_getState(model, data, b["state0"][0], _FULL_STATE)
         with self.check_invalid_state():
-            self._rollout.rollout([model], [data], state0, controls, control_spec=_CONTROL_SPEC, skip_checks=True,
-                                  nstep=nstep, initial_warmstart=data.qacc_warmstart[None], state=states,
-                                  sensordata=sensordata)
-        self.substep_states, self.substep_sensordata = states[0], sensordata[0]
-        self.human_contact = bool(sensordata[0, :, scene.human_contact_sensors].any())
-        self.static_contact = bool(sensordata[0, :, scene.static_contact_sensor].any())
+            self._rollout.rollout([model], [data], b["state0"], b["controls"], control_spec=_CONTROL_SPEC,
+                                  skip_checks=True, nstep=nstep, initial_warmstart=data.qacc_warmstart[None],
+                                  state=b["states"], sensordata=b["sensordata"])
+        self.substep_states, self.substep_sensordata = b["states"][0], b["sensordata"][0]
+        contacts = self.substep_sensordata.any(axis=0)
+        self.human_contact = bool(contacts[scene.human_contact_sensors].any())
+        self.static_contact = bool(contacts[scene.static_contact_sensor])
         self._human_poses = self._robot_controls = None
+
+
+@functools.lru_cache(maxsize=256)
+def _ramp_controls(robot, previous: tuple, target: tuple, substeps: int, dt: float) -> np.ndarray:
+    """(substeps, n_actuators) controls ramping the robot from twist ``previous`` to ``target`` (`twist_ramp`).
+    Kept: discrete actions give 16 (previous, target) pairs. Read-only."""
+    controls = robot.controls(twist_ramp(previous, target, substeps, dt, robot.wheel_track))
+    controls.flags.writeable = False
+    return controls
 
 
 class SocialNav(base.Task):
@@ -357,16 +377,16 @@ class SocialNav(base.Task):
         else:
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
         self._action = action
-        twists = twist_ramp(self._twist, (v, omega), self.substeps(physics), physics.timestep(),
-                            physics.scene.robot.wheel_track)
-        physics.queue_robot_controls(physics.scene.robot.controls(twists))
+        substeps = self.substeps(physics)
+        physics.queue_robot_controls(_ramp_controls(physics.scene.robot, self._twist, (v, omega), substeps,
+                                                    physics.timestep()))
         self._twist = (v, omega)
         self.crowd.step(physics.robot_pose()[:2], physics.robot_world_velocity())
-        physics.queue_human_motion(*self.crowd.poses_at_substeps(self.substeps(physics)))
+        physics.queue_human_motion(*self.crowd.poses_at_substeps(substeps))
 
     @staticmethod
     def substeps(physics) -> int:
-        return int(round(constants.CONTROL_DT / physics.timestep()))
+        return int(round(constants.CONTROL_DT / physics.model.opt.timestep))
 
     def _success(self, geodesic: float, euclidean: float, human_contact: bool) -> bool:
         p = self.protocol
@@ -380,11 +400,16 @@ class SocialNav(base.Task):
         euclid = float(np.linalg.norm(self.goal - pose[:2]))
         distances = np.linalg.norm(self.crowd.positions - pose[:2], axis=1)
         self.success = self._success(self.geodesic, euclid, physics.human_contact)
-        self.reward_terms = rewards.step_reward(
-            self.reward_config, prev_geodesic=previous, geodesic=self.geodesic, success=self.success,
+        cfg = self.reward_config
+        if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and self.crowd.count:
+            futures = self.crowd.planned_positions(cfg.path_blocking_horizon)
+        else:  # the term is off: no look-ahead (inf = no one there)
+            futures = np.full((self.crowd.count, cfg.path_blocking_horizon, 2), np.inf)
+        self.reward_terms = rewards.reward_terms(
+            cfg, prev_geodesic=previous, geodesic=self.geodesic, success=self.success,
             static_collision=physics.static_contact, human_collision=physics.human_contact,
-            human_distances=distances, human_future_positions=self.crowd.planned_positions(5),
-            robot_position=pose[:2], goal_distance=self.geodesic)
+            human_distances=distances, human_future_positions=futures, robot_position=pose[:2],
+            goal_distance=self.geodesic)
         self.recorder.add_step(pose=pose, action=self._action, human_distances=distances,
                                human_collision=physics.human_contact, static_collision=physics.static_contact,
                                geodesic=self.geodesic, euclidean=euclid, stop_called=self.stop_called)
