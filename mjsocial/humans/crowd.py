@@ -38,6 +38,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 from mjsocial.asset.navmap import NavMap
@@ -45,7 +46,7 @@ from mjsocial.frames import wrap_angle
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import path_following
-from mjsocial.humans.orca import ObstacleSet, orca_step
+from mjsocial.humans.orca import ObstacleSet, obstacle_arrays, solve_uniform
 
 __all__ = ["Crowd", "CrowdParams"]
 
@@ -220,62 +221,21 @@ class Crowd:
         n, p = self.count, self.params
         if n == 0:
             return
-        walking = self._pause_left <= 0
-        steps = self._speed * CONTROL_DT
-        targets, corners_after = path_following.walk_all(self._position, self._corners, self._offsets, self._corner,
-                                                         steps, walking)
-        preferred = (targets - self._position) / CONTROL_DT
-        # RVO2's examples: perturb a little, or perfectly symmetric encounters (two people head-on on one
-        # line) deadlock. Walking people only, so that pauses stay still.
-        angle = self._rng.uniform(0.0, 2.0 * np.pi, size=n)
-        preferred[walking] += (p.perturbation * np.stack([np.cos(angle), np.sin(angle)], axis=1))[walking]
-
-        positions, velocities, radii, max_speeds = self._position, self._velocity, self.radii, self._speed
-        share = np.full(n, 0.5)  # people reciprocate: each takes half of the avoidance of another person
-        if p.robot_visible:
-            # The robot is an ORCA agent people see, but it is driven by its policy and does not do its
-            # half of the avoidance: people take all of it.
-            share = np.append(share, 1.0)
-            positions = np.vstack([positions, robot_position])
-            velocities = np.vstack([velocities, robot_velocity])
-            preferred = np.vstack([preferred, robot_velocity])
-            radii = np.append(radii, p.robot_radius)
-            max_speeds = np.append(max_speeds, math.hypot(*robot_velocity))
-        # Inputs built and checked here (finite, shapes), so the unchecked compiled entry.
-        new_velocities = orca_step(
-            positions, velocities, preferred, radii, max_speeds, share, self._obstacles,
-            p.time_horizon, p.time_horizon_obst, p.neighbor_dist, p.max_neighbors, CONTROL_DT)[:n]
-        if p.robot_visible:
-            new_velocities = self._yield_to_robot(new_velocities, robot_position)
-
-        self._previous, self._previous_yaw = self._position, self._yaw.copy()
-        self._position = self._position + new_velocities * CONTROL_DT
-        self._velocity = new_velocities
-        self._pause_left[~walking] -= CONTROL_DT
-        events = path_following.follow_all(
-            self._position, targets, corners_after, self._corners, self._offsets, self._corner,
-            self._best_remaining, self._stalled, walking, p.reach_tolerance, CONTROL_DT, p.stuck_time)
+        # RVO2's examples: perturb the preferred velocities a little, or perfectly symmetric encounters (two
+        # people head-on on one line) deadlock.
+        nudge_angle = self._rng.uniform(0.0, 2.0 * np.pi, size=n)
+        self._previous, self._previous_yaw = self._position, self._yaw
+        self._position, self._velocity, self._yaw, events = _advance_crowd(
+            self._position, self._velocity, self._yaw, self._speed, self._pause_left, self._corners, self._offsets,
+            self._corner, self._best_remaining, self._stalled, nudge_angle, p.perturbation, robot_position,
+            robot_velocity, p.robot_visible, p.radius, p.robot_radius, p.time_horizon, p.time_horizon_obst,
+            p.neighbor_dist, p.max_neighbors, p.reach_tolerance, p.stuck_time,
+            1.0 - math.exp(-CONTROL_DT / p.yaw_time_constant), CONTROL_DT, *obstacle_arrays(self._obstacles))
         for i in np.flatnonzero(events):
             if events[i] == path_following.ARRIVED:
                 self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
             else:
                 self._replan(i)
-        self._turn()
-
-    def _yield_to_robot(self, velocities: np.ndarray, robot_position: np.ndarray) -> np.ndarray:
-        """People do not walk into the robot: where ORCA's fallback (a person squeezed between the robot
-        and a wall, its program infeasible) would bring someone into contact with it, that person stands
-        still for the step (standing still enters neither the robot nor a wall) and waits for room."""
-        offset = robot_position - self._position
-        distance = np.linalg.norm(offset, axis=1)
-        after = np.linalg.norm(robot_position - (self._position + velocities * CONTROL_DT), axis=1)
-        contact = self.radii + self.params.robot_radius
-        squeezed = (after < contact) & (after < distance) & (distance > 0)
-        if not squeezed.any():
-            return velocities
-        velocities = velocities.copy()
-        velocities[squeezed] = 0.0
-        return velocities
 
     def _replan(self, i: int) -> None:
         """Person ``i`` is stuck (`path_following.follow_all`): plan its leg again from where it stands, or,
@@ -299,14 +259,6 @@ class Crowd:
         self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause
         self._best_remaining[i], self._stalled[i], self._replanned[i] = np.inf, 0.0, False
-
-    def _turn(self) -> None:
-        """Relax the yaws toward the walking directions (people standing still keep theirs)."""
-        speed = np.hypot(*self._velocity.T)
-        heading = np.arctan2(self._velocity[:, 1], self._velocity[:, 0])
-        gain = 1.0 - math.exp(-CONTROL_DT / self.params.yaw_time_constant)
-        turn = np.where(speed > 0.1 * self._speed, wrap_angle(heading - self._yaw), 0.0)
-        self._yaw = wrap_angle(self._yaw + gain * turn)
 
     def poses_at_substeps(self, substeps: int) -> tuple[np.ndarray, np.ndarray]:
         """Poses for the physics substeps of the last control step, interpolated linearly.
@@ -346,6 +298,69 @@ class Crowd:
                 k, position, _ = path_following.walk_ahead(position, path, 0, pause_left, self._speed[i] * CONTROL_DT,
                                                            self.params.reach_tolerance, CONTROL_DT, plan[i], k)
         return plan
+
+
+@numba.njit(cache=True)
+def _advance_crowd(position, velocity, yaw, speed, pause_left, corners, offsets, corner, best_remaining, stalled,
+                   nudge_angle, perturbation, robot_position, robot_velocity, robot_visible, radius, robot_radius,
+                   time_horizon, time_horizon_obst, neighbor_dist, max_neighbors, tolerance, stuck_time, yaw_gain,
+                   dt, *obstacles):
+    """One control step of ``dt`` s for everyone (the behaviour in the module docstring).
+
+    Returns the new ``(position, velocity, yaw)`` arrays and the `path_following.follow_all` events;
+    updates ``pause_left``, ``corner``, ``best_remaining`` and ``stalled`` in place. ``obstacles``: the
+    ORCA obstacle arrays (`orca.obstacle_arrays`).
+    """
+    n = len(position)
+    walking = pause_left <= 0
+    targets, corner_after = path_following.walk_all(position, corners, offsets, corner, speed * dt, walking)
+    m = n + 1 if robot_visible else n
+    agents, agent_velocity, preferred = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
+    radii, max_speeds, share = np.full(m, radius), np.empty(m), np.full(m, 0.5)
+    agents[:n], agent_velocity[:n], max_speeds[:n] = position, velocity, speed
+    preferred[:n] = (targets - position) / dt
+    for i in range(n):
+        if walking[i]:  # pausing people stay still
+            preferred[i, 0] += perturbation * math.cos(nudge_angle[i])
+            preferred[i, 1] += perturbation * math.sin(nudge_angle[i])
+    if robot_visible:
+        # The robot is an ORCA agent people see, driven by its policy: it does not do its half of the
+        # avoidance, so people take all of it (share 1).
+        agents[n], agent_velocity[n], preferred[n] = robot_position, robot_velocity, robot_velocity
+        radii[n], max_speeds[n], share[n] = robot_radius, math.hypot(robot_velocity[0], robot_velocity[1]), 1.0
+    new_velocity = solve_uniform(agents, agent_velocity, preferred, radii, max_speeds, share, time_horizon,
+                                 time_horizon_obst, neighbor_dist, max_neighbors, dt, *obstacles)[:n].copy()
+    if robot_visible:
+        # People do not walk into the robot: where ORCA's fallback (a person squeezed between the robot and
+        # a wall, its program infeasible) would bring someone into contact with it, that person stands
+        # still for the step (which enters neither the robot nor a wall) and waits for room.
+        for i in range(n):
+            dx, dy = robot_position[0] - position[i, 0], robot_position[1] - position[i, 1]
+            distance = math.sqrt(dx * dx + dy * dy)
+            ax, ay = dx - new_velocity[i, 0] * dt, dy - new_velocity[i, 1] * dt
+            after = math.sqrt(ax * ax + ay * ay)
+            if after < radius + robot_radius and after < distance and distance > 0:
+                new_velocity[i] = 0.0
+    new_position = position + new_velocity * dt
+    for i in range(n):
+        if not walking[i]:
+            pause_left[i] -= dt
+    events = path_following.follow_all(new_position, targets, corner_after, corners, offsets, corner,
+                                       best_remaining, stalled, walking, tolerance, dt, stuck_time)
+    # Yaw relaxes toward the walking direction; people standing still keep theirs.
+    new_yaw = np.empty(n)
+    for i in range(n):
+        turn = 0.0
+        if math.hypot(new_velocity[i, 0], new_velocity[i, 1]) > 0.1 * speed[i]:
+            turn = _wrap(math.atan2(new_velocity[i, 1], new_velocity[i, 0]) - yaw[i])
+        new_yaw[i] = _wrap(yaw[i] + yaw_gain * turn)
+    return new_position, new_velocity, new_yaw, events
+
+
+@numba.njit(cache=True)
+def _wrap(angle: float) -> float:
+    """`mjsocial.frames.wrap_angle` of one angle: radians in (-pi, pi]."""
+    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
 
 
 def _vector(name: str, value) -> np.ndarray:

@@ -101,7 +101,7 @@ def orca_velocities(
         share = np.where(reciprocates, 0.5, 1.0)
     # The same compiled solver as orca_step, with per-agent parameters.
     return _solve(positions, velocities, pref_velocities, radii, max_speeds, share, time_horizon,
-                  time_horizon_obst, neighbor_dist, max_neighbors, float(dt), *_obstacle_arrays(obstacles))[0]
+                  time_horizon_obst, neighbor_dist, max_neighbors, float(dt), *obstacle_arrays(obstacles))[0]
 
 
 def orca_step(positions, velocities, pref_velocities, radii, max_speeds, share, obstacles, time_horizon,
@@ -122,13 +122,13 @@ def orca_step(positions, velocities, pref_velocities, radii, max_speeds, share, 
     Returns:
       (N, 2) new velocities, m/s.
     """
-    return _solve_uniform(positions, velocities, pref_velocities, radii, max_speeds, share, float(time_horizon),
-                          float(time_horizon_obst), float(neighbor_dist), int(max_neighbors), float(dt),
-                          *_obstacle_arrays(obstacles))
+    return solve_uniform(positions, velocities, pref_velocities, radii, max_speeds, share, float(time_horizon),
+                         float(time_horizon_obst), float(neighbor_dist), int(max_neighbors), float(dt),
+                         *obstacle_arrays(obstacles))
 
 
-def _obstacle_arrays(obstacles: ObstacleSet) -> tuple:
-    """The arrays of ``obstacles`` as the compiled solver takes them."""
+def obstacle_arrays(obstacles: ObstacleSet) -> tuple:
+    """The arrays of ``obstacles`` as the compiled solver (`solve_uniform`) takes them."""
     return (obstacles.points, obstacles.next, obstacles.previous, obstacles.directions, obstacles.convex,
             obstacles.tree_root, obstacles.tree_left, obstacles.tree_right)
 
@@ -176,10 +176,11 @@ def _max_neighbors(value, n) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _solve_uniform(positions, velocities, pref_velocities, radii, max_speeds, share, time_horizon,
-                   time_horizon_obst, neighbor_dist, max_neighbors, dt, points, next_vertex, previous, directions,
-                   convex, tree_root, tree_left, tree_right):
-    """:func:`_solve`'s velocities with scalar parameters, the same for every agent (:func:`orca_step`)."""
+def solve_uniform(positions, velocities, pref_velocities, radii, max_speeds, share, time_horizon,
+                  time_horizon_obst, neighbor_dist, max_neighbors, dt, points, next_vertex, previous, directions,
+                  convex, tree_root, tree_left, tree_right):
+    """:func:`_solve`'s velocities with scalar parameters, the same for every agent: :func:`orca_step`
+    compiled, for compiled callers (the crowd step), with the obstacles as `obstacle_arrays`."""
     n = len(positions)
     return _solve(positions, velocities, pref_velocities, radii, max_speeds, share, np.full(n, time_horizon),
                   np.full(n, time_horizon_obst), np.full(n, neighbor_dist), np.full(n, max_neighbors, np.int64),
