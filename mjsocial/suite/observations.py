@@ -6,6 +6,9 @@ the world frame.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 
@@ -28,8 +31,11 @@ def pointgoal(pose_estimate: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
 
     phi is counter-clockwise from the robot's forward axis, in (-pi, pi].
     """
-    local = to_robot_frame(pose_estimate, goal_xy)
-    return np.array([np.hypot(local[0], local[1]), np.arctan2(local[1], local[0])], np.float32)
+    x, y, yaw = pose_estimate
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = goal_xy[0] - x, goal_xy[1] - y
+    forward, left = c * dx + s * dy, -s * dx + c * dy
+    return np.array([math.hypot(forward, left), math.atan2(left, forward)], np.float32)
 
 
 def humans_in_robot_frame(pose, positions, velocities, radii, max_humans: int, sensor_range: float):
@@ -37,18 +43,32 @@ def humans_in_robot_frame(pose, positions, velocities, radii, max_humans: int, s
 
     People beyond ``sensor_range`` metres are left out; rows are sorted nearest first, padded with zeros.
     """
+    return _humans_in_robot_frame(np.asarray(pose, float), np.asarray(positions, float).reshape(-1, 2),
+                                  np.asarray(velocities, float).reshape(-1, 2), np.asarray(radii, float).reshape(-1),
+                                  int(max_humans), float(sensor_range))
+
+
+@numba.njit(cache=True)
+def _humans_in_robot_frame(pose, positions, velocities, radii, max_humans, sensor_range):
     out = np.zeros((max_humans, 5), np.float32)
     mask = np.zeros(max_humans, np.float32)
-    if len(positions):
-        local = to_robot_frame(pose, positions)
-        dist = np.hypot(local[:, 0], local[:, 1])
-        order = np.argsort(dist, kind="stable")
-        order = order[dist[order] <= sensor_range][:max_humans]
-        n = len(order)
-        out[:n, :2] = local[order]
-        out[:n, 2:4] = rotate_to_robot_frame(pose[2], np.asarray(velocities, float)[order])
-        out[:n, 4] = np.asarray(radii, float)[order]
-        mask[:n] = 1.0
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    n = len(positions)
+    local = np.empty((n, 2))
+    dist = np.empty(n)
+    for i in range(n):
+        dx, dy = positions[i, 0] - pose[0], positions[i, 1] - pose[1]
+        local[i, 0], local[i, 1] = c * dx + s * dy, -s * dx + c * dy
+        dist[i] = math.hypot(local[i, 0], local[i, 1])
+    row = 0
+    for i in np.argsort(dist, kind="mergesort"):  # stable: ties keep the people's order
+        if row == max_humans or dist[i] > sensor_range:
+            break
+        vx, vy = velocities[i, 0], velocities[i, 1]
+        out[row, 0], out[row, 1] = local[i, 0], local[i, 1]
+        out[row, 2], out[row, 3], out[row, 4] = c * vx + s * vy, -s * vx + c * vy, radii[i]
+        mask[row] = 1.0
+        row += 1
     return out, mask
 
 
