@@ -54,6 +54,83 @@ def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by
     return True
 
 
+@numba.njit(cache=True)
+def _astar(indptr, indices, weights, width, resolution, source, target):
+    """Cells (flat indices) of a shortest path source -> target over the CSR graph of a `NavMap` grid
+    ``width`` cells wide, by A* with the straight-line distance (m) as its heuristic (admissible and
+    consistent: every edge costs at least its length). Empty if target is unreachable."""
+    n = len(indptr) - 1
+    cost = np.full(n, np.inf)
+    pred = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    keys, nodes, size = np.empty(256), np.empty(256, np.int64), 0
+    ti, tj = target // width, target % width
+    cost[source] = 0.0
+    keys, nodes, size = _heap_push(keys, nodes, size, 0.0, source)
+    while size:
+        _, u, size = _heap_pop(keys, nodes, size)
+        if done[u]:
+            continue  # a stale entry: u was reached more cheaply since
+        done[u] = True
+        if u == target:
+            break
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            c = cost[u] + weights[e]
+            if c < cost[v]:
+                cost[v], pred[v] = c, u
+                di, dj = v // width - ti, v % width - tj
+                keys, nodes, size = _heap_push(keys, nodes, size, c + resolution * math.sqrt(di * di + dj * dj), v)
+    if not done[target]:
+        return np.empty(0, np.int64)
+    length, v = 1, target
+    while v != source:
+        v, length = pred[v], length + 1
+    cells = np.empty(length, np.int64)
+    v = target
+    for k in range(length - 1, -1, -1):
+        cells[k], v = v, pred[v]
+    return cells
+
+
+@numba.njit(cache=True)
+def _heap_push(keys, nodes, size, key, node):
+    """Push onto the binary min-heap ``keys[:size]`` (growing the arrays when full)."""
+    if size == len(keys):
+        keys, nodes = np.concatenate((keys, np.empty(size))), np.concatenate((nodes, np.empty(size, np.int64)))
+    k = size
+    while k > 0:
+        parent = (k - 1) // 2
+        if keys[parent] <= key:
+            break
+        keys[k], nodes[k] = keys[parent], nodes[parent]
+        k = parent
+    keys[k], nodes[k] = key, node
+    return keys, nodes, size + 1
+
+
+@numba.njit(cache=True)
+def _heap_pop(keys, nodes, size):
+    """Pop the smallest key of the heap: (key, node, new size)."""
+    key, node = keys[0], nodes[0]
+    size -= 1
+    last_key, last_node = keys[size], nodes[size]
+    k = 0
+    while True:
+        child = 2 * k + 1
+        if child >= size:
+            break
+        if child + 1 < size and keys[child + 1] < keys[child]:
+            child += 1
+        if last_key <= keys[child]:
+            break
+        keys[k], nodes[k] = keys[child], nodes[child]
+        k = child
+    if size > 0:
+        keys[k], nodes[k] = last_key, last_node
+    return key, node, size
+
+
 class _LRU:
     """A small least-recently-used cache (dict order is recency)."""
 
@@ -268,40 +345,49 @@ class NavMap:
         return _segment_navigable(self.navigable, self.origin[0], self.origin[1], float(self.resolution),
                                   float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
-    def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0) -> np.ndarray:
+    def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0, search: str = "dijkstra") -> np.ndarray:
         """(K, 2) waypoints in metres from start to goal (both included).
 
         With ``clearance`` = 0 the geodesic shortest path, string-pulled (it grazes corners). With
         ``clearance`` > 0 m, a path that keeps away from obstacles where it can (edges within
         ``clearance`` of the map's edge cost more), as the unsmoothed chain of cell centres: what a
         physical robot can follow without grinding on table legs.
+        ``search``: ``"dijkstra"`` grows the goal's whole shortest-path tree (kept: another start toward the
+        same goal then costs no search; the dataset sampler's choice), ``"astar"`` searches from this
+        start only, several times faster (people planning their legs). Both find a shortest grid path;
+        where several are equally short they may pick different ones.
         Raises ValueError if either point is off the navigable map or the goal is unreachable.
-        Recent paths and shortest-path trees are kept, so asking again (or for another start toward the
-        same goal) costs no new Dijkstra search.
+        Recent paths are kept, so asking again costs no search.
         """
-        key = (*np.asarray(start_xy, float).tolist(), *np.asarray(goal_xy, float).tolist(), float(clearance))
+        if search not in ("dijkstra", "astar"):
+            raise ValueError(f"search must be 'dijkstra' or 'astar', got {search!r}")
+        key = (*np.asarray(start_xy, float).tolist(), *np.asarray(goal_xy, float).tolist(), float(clearance), search)
         path = self._paths.get(key)
         if path is None:
-            path = self._shortest_path(start_xy, goal_xy, clearance)
+            path = self._shortest_path(start_xy, goal_xy, clearance, search)
             path.flags.writeable = False
             self._paths.put(key, path)
         return path.copy()
 
-    def _shortest_path(self, start_xy, goal_xy, clearance: float) -> np.ndarray:
+    def _shortest_path(self, start_xy, goal_xy, clearance: float, search: str) -> np.ndarray:
         s = self._cell_index(start_xy, "start")
         g = self._cell_index(goal_xy, "goal")
-        pred = self._predecessors.get((g, clearance))
-        if pred is None:
-            graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
-            _, pred = csgraph.dijkstra(graph, directed=True, indices=g, return_predecessors=True)
-            self._predecessors.put((g, clearance), pred)
-        if s != g and pred[s] < 0:
+        graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
+        if search == "astar":
+            cells = _astar(graph.indptr, graph.indices, graph.data, self.shape[1], float(self.resolution), s, g)
+        else:
+            pred = self._predecessors.get((g, clearance))
+            if pred is None:
+                _, pred = csgraph.dijkstra(graph, directed=True, indices=g, return_predecessors=True)
+                self._predecessors.put((g, clearance), pred)
+            cells = [s]
+            while pred[cells[-1]] >= 0:
+                cells.append(int(pred[cells[-1]]))
+            cells = np.array(cells) if cells[-1] == g else np.empty(0, np.int64)
+        if not len(cells):
             raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
                              f"start {np.asarray(start_xy).tolist()}")
-        cells = [s]
-        while cells[-1] != g:
-            cells.append(int(pred[cells[-1]]))
-        ij = np.stack(np.divmod(np.array(cells), self.shape[1]), axis=-1)
+        ij = np.stack(np.divmod(cells, self.shape[1]), axis=-1)
         grid_path = self.cell_to_world(ij)
         grid_path[0] = np.asarray(start_xy, float)
         grid_path[-1] = np.asarray(goal_xy, float)

@@ -7,7 +7,7 @@ mocap bodies at the physics rate with `Crowd.poses_at_substeps`. No MuJoCo insid
 Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 
 - **Tour.** It walks the closed tour ``start -> w_1 -> ... -> w_K -> start -> w_1 -> ...`` for as long as
-  the episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path`, string-pulled corners),
+  the episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path` by A*, string-pulled corners),
   planned when the person (or a look-ahead, `planned_positions`) first needs it, on the *walk map*: the scene's free space eroded by the person's radius plus a
   cell, so that a path clears walls and furniture for a person, not only for the robot. Where a leg has no
   such path (a gap the robot fits through but a person does not) the leg follows the scene navmap's path
@@ -165,7 +165,8 @@ class Crowd:
         """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects."""
         for navmap in (self._walk, self._scene):
             try:
-                return navmap.shortest_path(navmap.nearest_navigable(a), navmap.nearest_navigable(b))
+                return navmap.shortest_path(navmap.nearest_navigable(a), navmap.nearest_navigable(b),
+                                            search="astar")
             except ValueError:
                 if navmap is self._scene:
                     raise

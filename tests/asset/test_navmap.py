@@ -105,3 +105,64 @@ def test_nearest_navigable_and_reinflation():
     wide = nm.with_robot_radius(0.35)
     assert wide is nm.with_robot_radius(0.35)                              # built once
     assert np.array_equal(wide.free, nm.free) and wide.navigable.sum() < nm.navigable.sum()
+
+
+def _path_length(path):
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def _grid_cost(nm, cells):
+    """Cost of a chain of flat cell indices along the navmap's grid graph (m)."""
+    return sum(nm._graph[a, b] for a, b in zip(cells[:-1], cells[1:]))
+
+
+def test_astar_finds_a_path_as_short_as_dijkstra():
+    from scipy.sparse import csgraph
+
+    from mjsocial.asset.navmap import _astar
+
+    nm = corridor_map()
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a, b = nm.sample_navigable(rng), nm.sample_navigable(rng)
+        s, g = nm._cell_index(a, "start"), nm._cell_index(b, "goal")
+        cells = _astar(nm._graph.indptr, nm._graph.indices, nm._graph.data, nm.shape[1], nm.resolution, s, g)
+        assert cells[0] == s and cells[-1] == g
+        assert _grid_cost(nm, cells) == pytest.approx(csgraph.dijkstra(nm._graph, indices=g)[s], abs=1e-9)
+        by_astar = nm.shortest_path(a, b, search="astar")
+        assert np.allclose(by_astar[[0, -1]], [a, b])
+        assert _path_length(by_astar) == pytest.approx(_path_length(nm.shortest_path(a, b)), rel=0.03)
+
+
+def test_astar_unreachable_and_bad_search():
+    free = np.zeros((40, 100), bool)
+    free[:, :40] = True
+    free[:, 60:] = True
+    nm = NavMap(free, (0, 0), 0.05, 0.25)
+    with pytest.raises(ValueError, match="not reachable"):
+        nm.shortest_path([1.0, 1.0], [4.0, 1.0], search="astar")
+    with pytest.raises(ValueError, match="search must be"):
+        nm.shortest_path([1.0, 1.0], [1.5, 1.0], search="bfs")
+
+
+def test_kept_paths_and_fields_are_not_shared_mutable_state():
+    nm = corridor_map()
+    a, b = [1.0, 1.0], [7.0, 3.0]
+    first = nm.shortest_path(a, b)
+    first[:] = 0.0                                   # the caller's copy
+    assert np.allclose(nm.shortest_path(a, b)[[0, -1]], [a, b])
+    field = nm.distance_field(b)
+    assert nm.distance_field(b) is field             # kept
+    with pytest.raises(ValueError):
+        field[0, 0] = 1.0                            # read-only
+
+
+def test_line_of_sight_matches_sampling_the_segment():
+    nm = corridor_map()
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        a = nm.sample_navigable(rng)
+        b = a + rng.normal(0.0, 2.0, size=2)
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * nm.resolution))) + 1)
+        samples = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        assert nm.line_of_sight(a, b) == bool(nm.is_navigable(samples).all())
