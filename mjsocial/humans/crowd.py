@@ -42,7 +42,6 @@ import numba
 import numpy as np
 
 from mjsocial.asset.navmap import NavMap
-from mjsocial.frames import wrap_angle
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import path_following
@@ -273,10 +272,7 @@ class Crowd:
         """
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
-        fraction = (np.arange(1, substeps + 1) / substeps)[:, None]
-        positions = self._previous + fraction[..., None] * (self._position - self._previous)
-        yaws = wrap_angle(self._previous_yaw + fraction * wrap_angle(self._yaw - self._previous_yaw))
-        return positions, yaws
+        return _interpolate_poses(self._previous, self._position, self._previous_yaw, self._yaw, int(substeps))
 
     def planned_positions(self, horizon: int = 4) -> np.ndarray:
         """(N, horizon, 2) where each person plans to be after each of the next ``horizon`` control steps.
@@ -356,6 +352,20 @@ def _advance_crowd(position, velocity, yaw, speed, pause_left, corners, offsets,
             turn = _wrap(math.atan2(new_velocity[i, 1], new_velocity[i, 0]) - yaw[i])
         new_yaw[i] = _wrap(yaw[i] + yaw_gain * turn)
     return new_position, new_velocity, new_yaw, events
+
+
+@numba.njit(cache=True)
+def _interpolate_poses(position0, position1, yaw0, yaw1, substeps):
+    """`Crowd.poses_at_substeps`: ((substeps, N, 2) positions, (substeps, N) yaws)."""
+    n = len(position0)
+    positions, yaws = np.empty((substeps, n, 2)), np.empty((substeps, n))
+    for k in range(substeps):
+        fraction = (k + 1) / substeps
+        for i in range(n):
+            positions[k, i, 0] = position0[i, 0] + fraction * (position1[i, 0] - position0[i, 0])
+            positions[k, i, 1] = position0[i, 1] + fraction * (position1[i, 1] - position0[i, 1])
+            yaws[k, i] = _wrap(yaw0[i] + fraction * _wrap(yaw1[i] - yaw0[i]))
+    return positions, yaws
 
 
 @numba.njit(cache=True)

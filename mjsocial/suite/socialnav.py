@@ -10,7 +10,7 @@ episode. Reward: Falcon's terms (`mjsocial.rewards`); metrics: the seed paper's,
 from __future__ import annotations
 
 import dataclasses
-import functools
+import math
 
 import mujoco
 import numpy as np
@@ -231,15 +231,6 @@ class Physics(_MjPhysics):
         self._human_poses = self._robot_controls = None
 
 
-@functools.lru_cache(maxsize=256)
-def _ramp_controls(robot, previous: tuple, target: tuple, substeps: int, dt: float) -> np.ndarray:
-    """(substeps, n_actuators) controls ramping the robot from twist ``previous`` to ``target`` (`twist_ramp`).
-    Kept: discrete actions give 16 (previous, target) pairs. Read-only."""
-    controls = robot.controls(twist_ramp(previous, target, substeps, dt, robot.wheel_track))
-    controls.flags.writeable = False
-    return controls
-
-
 class SocialNav(base.Task):
     """Point-goal navigation among people; see the module docstring.
 
@@ -261,6 +252,7 @@ class SocialNav(base.Task):
         self.reward_config = rewards.PRESETS[config.reward]
         self._scene_models: dict[str, SceneModel] = {}
         self._cameras = {}
+        self._controls = {}  # kept ramps, see _ramp_controls
         self._next_index = 0
         self.episode = None
         self.reward_terms: dict[str, float] = {}
@@ -378,11 +370,25 @@ class SocialNav(base.Task):
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
         self._action = action
         substeps = self.substeps(physics)
-        physics.queue_robot_controls(_ramp_controls(physics.scene.robot, self._twist, (v, omega), substeps,
-                                                    physics.timestep()))
+        physics.queue_robot_controls(self._ramp_controls(physics, (v, omega), substeps))
         self._twist = (v, omega)
         self.crowd.step(physics.robot_pose()[:2], physics.robot_world_velocity())
         physics.queue_human_motion(*self.crowd.poses_at_substeps(substeps))
+
+    def _ramp_controls(self, physics, target: tuple, substeps: int) -> np.ndarray:
+        """(substeps, n_actuators) controls ramping the robot from the last twist to ``target``
+        (`twist_ramp`). Kept per scene: discrete actions give 16 (previous, target) pairs."""
+        key = (id(physics.scene), self._twist, target, substeps)
+        controls = self._controls.get(key)
+        if controls is None:
+            robot = physics.scene.robot
+            controls = robot.controls(twist_ramp(self._twist, target, substeps, physics.model.opt.timestep,
+                                                 robot.wheel_track))
+            controls.flags.writeable = False
+            if len(self._controls) >= 1024:  # continuous actions: rarely the same twice
+                self._controls.clear()
+            self._controls[key] = controls
+        return controls
 
     @staticmethod
     def substeps(physics) -> int:
@@ -397,8 +403,9 @@ class SocialNav(base.Task):
         self.odometry.update(physics.data.ptr)
         pose = physics.robot_pose()
         previous, self.geodesic = self.geodesic, self._geodesic(physics, pose[:2])
-        euclid = float(np.linalg.norm(self.goal - pose[:2]))
-        distances = np.linalg.norm(self.crowd.positions - pose[:2], axis=1)
+        euclid = math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1])
+        offsets = self.crowd.positions - pose[:2]
+        distances = np.sqrt(offsets[:, 0] ** 2 + offsets[:, 1] ** 2)
         self.success = self._success(self.geodesic, euclid, physics.human_contact)
         cfg = self.reward_config
         if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and self.crowd.count:
