@@ -259,3 +259,50 @@ def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touc
             break
         assert not ts.last()
     assert (contact_step is not None) == touches, f"offset {offset} m: contact at step {contact_step}"
+
+
+# ---------------------------------------------------------------------------------------------------------
+# 5. One control step in one rollout call is MuJoCo stepped by hand
+
+def test_rollout_step_equals_stepping_mujoco_by_hand():
+    """`Physics.step` (mujoco.rollout, contact sensors) against the plain loop it replaces: set the queued
+    controls and mocap poses, mj_step, scan data.contact. Same state bit for bit, same contact flags."""
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0, "observation": "state"})
+    env.reset()
+    physics, task = env.physics, env.task
+    scene = physics.scene
+    model, data = physics.model.ptr, physics.data.ptr
+    by_hand = mujoco.MjData(model)
+    robot_geoms = set(np.flatnonzero(model.body_rootid[model.geom_bodyid] == scene.robot.body_id))
+    human_geoms, hull_geoms = set(scene.humans.geom_ids), {i for i in range(model.ngeom)
+                                                            if model.geom(i).name.startswith("hull_")}
+    rng = np.random.default_rng(0)
+    contacts_seen = set()
+    for step in range(60):
+        mujoco.mj_copyData(by_hand, model, data)
+        action = int(rng.integers(1, 4))
+        task.before_step(action, physics)
+        controls, (positions, yaws) = physics._robot_controls, physics._human_poses
+        n = yaws.shape[1]
+        human, static = False, False
+        for k in range(task.substeps(physics)):
+            by_hand.ctrl[list(scene.robot.actuator_ids)] = controls[k]
+            by_hand.mocap_pos[scene.humans.mocap_ids[:n], :2] = positions[k]
+            by_hand.mocap_pos[scene.humans.mocap_ids[:n], 2] = scene.asset.floor_height
+            by_hand.mocap_quat[scene.humans.mocap_ids[:n]] = np.stack(
+                [np.cos(yaws[k] / 2), np.zeros(n), np.zeros(n), np.sin(yaws[k] / 2)], axis=1)
+            mujoco.mj_step(model, by_hand)
+            for g1, g2 in by_hand.contact.geom[:by_hand.ncon]:
+                pair = {int(g1), int(g2)}
+                if pair & robot_geoms:
+                    human |= bool(pair & human_geoms)
+                    static |= bool(pair & hull_geoms)
+        physics.step(task.substeps(physics))
+        for name in ("qpos", "qvel", "qacc_warmstart", "mocap_pos", "mocap_quat", "time"):
+            assert np.array_equal(getattr(data, name), getattr(by_hand, name)), f"step {step}: {name} differs"
+        assert (physics.human_contact, physics.static_contact) == (human, static), f"step {step}"
+        contacts_seen |= {("human", human), ("static", static)}
+        task.after_step(physics)
+        if task.terminal:
+            env.reset()
+    assert ("static", True) in contacts_seen  # a random walk bumps into the furniture
