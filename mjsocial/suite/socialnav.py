@@ -142,6 +142,9 @@ class Physics(_MjPhysics):
         self.scene = scene
         self._robot_controls = self._human_poses = None
         self._buffers = {}  # nstep -> rollout arrays and views into them
+        # Slices where the ids run consecutively (they do: add_robot, add_humans): cheaper than fancy indexing.
+        self._actuators = _as_index(scene.robot.actuator_ids)
+        self._people = [_as_index(scene.humans.mocap_ids[:n]) for n in range(scene.humans.count + 1)]
         self.human_contact = False
         self.static_contact = False
         #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
@@ -206,19 +209,19 @@ class Physics(_MjPhysics):
         if self._robot_controls is not None:
             queued = self._robot_controls
             rows = queued if len(queued) == nstep else queued[np.minimum(np.arange(nstep), len(queued) - 1)]
-            b["ctrl"][:, scene.robot.actuator_ids] = rows
+            b["ctrl"][:, self._actuators] = rows
         if self._human_poses is not None:
             positions, yaws = self._human_poses
             if len(yaws) != nstep:
                 k = np.minimum(np.arange(nstep), len(yaws) - 1)
                 positions, yaws = positions[k], yaws[k]
-            ids = scene.humans.mocap_ids[: yaws.shape[1]]
-            b["mocap_pos"][:, ids, :2] = positions
-            b["mocap_pos"][:, ids, 2] = scene.asset.floor_height
+            people = self._people[yaws.shape[1]]
+            b["mocap_pos"][:, people, :2] = positions
+            b["mocap_pos"][:, people, 2] = scene.asset.floor_height
             half = 0.5 * yaws  # a turn about +z
-            b["mocap_quat"][:, ids, 0] = np.cos(half)
-            b["mocap_quat"][:, ids, 1:3] = 0.0
-            b["mocap_quat"][:, ids, 3] = np.sin(half)
+            quat = np.zeros(yaws.shape + (4,))
+            quat[..., 0], quat[..., 3] = np.cos(half), np.sin(half)
+            b["mocap_quat"][:, people] = quat
         mujoco.mj_getState(model, data, b["state0"][0], _FULL_STATE)
         with self.check_invalid_state():
             self._rollout.rollout([model], [data], b["state0"], b["controls"], control_spec=_CONTROL_SPEC,
@@ -229,6 +232,14 @@ class Physics(_MjPhysics):
         self.human_contact = bool(contacts[scene.human_contact_sensors].any())
         self.static_contact = bool(contacts[scene.static_contact_sensor])
         self._human_poses = self._robot_controls = None
+
+
+def _as_index(ids) -> slice | np.ndarray:
+    """A slice for consecutive ids (cheaper to assign through than a fancy index), else the array."""
+    ids = np.asarray(ids, dtype=int)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
 
 
 class SocialNav(base.Task):
