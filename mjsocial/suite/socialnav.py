@@ -419,9 +419,13 @@ class SocialNav(base.Task):
         distances = np.sqrt(offsets[:, 0] ** 2 + offsets[:, 1] ** 2)
         self.success = self._success(self.geodesic, euclid, physics.human_contact)
         cfg = self.reward_config
-        if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and self.crowd.count:
+        # The look-ahead only where the path-blocking term can be nonzero: it is on, and someone walking
+        # straight at the robot could reach it within the horizon (a planned point lies at most the walked
+        # distance away); elsewhere no one's points count (inf = no one there).
+        reach = (cfg.path_blocking_horizon * constants.CONTROL_DT) * self.crowd.speeds + cfg.path_blocking_radius + 1e-6
+        if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and np.any(distances <= reach):
             futures = self.crowd.planned_positions(cfg.path_blocking_horizon)
-        else:  # the term is off: no look-ahead (inf = no one there)
+        else:
             futures = np.full((self.crowd.count, cfg.path_blocking_horizon, 2), np.inf)
         self.reward_terms = rewards.reward_terms(
             cfg, prev_geodesic=previous, geodesic=self.geodesic, success=self.success,

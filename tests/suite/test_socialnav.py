@@ -127,6 +127,33 @@ def test_reward_terms_are_reported_and_add_up():
         assert timestep.reward == terms["total"]
 
 
+def test_path_blocking_term_equals_the_full_look_ahead():
+    """The task skips the people's look-ahead when no one can reach the robot within the horizon: the term
+    it reports is still the one computed from everyone's planned positions."""
+    from mjsocial.rewards import path_blocking_reward
+
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0, "observation": "state", "robot_visible": False})
+    env.reset()
+    task, physics = env.task, env.physics
+    cfg = task.reward_config
+    blocked = 0
+    for step in range(40):
+        walking = np.flatnonzero(~task.crowd.paused)
+        if step % 10 == 5 and len(walking):  # stand where a walking person plans to be in 5 control steps
+            spot = task.crowd.planned_positions(cfg.path_blocking_horizon)[walking[0], -1]
+            if physics.scene.asset.navmap.is_navigable(spot):
+                physics.scene.robot.set_pose(physics.data.ptr, spot[0], spot[1], 0.0)
+        ts = env.step(int(DiscreteAction.STOP))
+        pose = physics.robot_pose()
+        full = (path_blocking_reward(cfg, pose[:2], task.crowd.planned_positions(cfg.path_blocking_horizon))
+                if task.geodesic > cfg.social_goal_distance else 0.0)
+        assert task.reward_terms["path_blocking"] == full, f"step {step}"
+        blocked += full != 0.0
+        if ts.last():
+            env.reset()
+    assert blocked >= 1
+
+
 @pytest.mark.parametrize("action, message", [
     (float("nan"), "action"), (7, "action"), (np.array([1, 2]), "action"), (-1, "action")])
 def test_bad_discrete_actions_are_errors(action, message):
