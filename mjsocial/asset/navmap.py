@@ -55,16 +55,22 @@ def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by
 
 
 @numba.njit(cache=True)
-def _astar(indptr, indices, weights, width, resolution, source, target):
+def _astar(indptr, indices, weights, width, resolution, landmarks, source, target):
     """Cells (flat indices) of a shortest path source -> target over the CSR graph of a `NavMap` grid
-    ``width`` cells wide, by A* with the straight-line distance (m) as its heuristic (admissible and
-    consistent: every edge costs at least its length). Empty if target is unreachable."""
+    ``width`` cells wide, by A*; empty if target is unreachable.
+
+    The heuristic is the larger of the straight-line distance (m; every edge costs at least its length)
+    and the landmark bound max_k |d(k, target) - d(k, v)| (ALT: Goldberg & Harrelson, SODA 2005) over the
+    rows of ``landmarks`` ((K, cells) geodesic distances from K landmark cells, inf where unreachable).
+    Both are consistent, so the first path to reach the target is a shortest one.
+    """
     n = len(indptr) - 1
     cost = np.full(n, np.inf)
     pred = np.full(n, -1, np.int64)
     done = np.zeros(n, np.bool_)
     keys, nodes, size = np.empty(256), np.empty(256, np.int64), 0
     ti, tj = target // width, target % width
+    to_target = landmarks[:, target]
     cost[source] = 0.0
     keys, nodes, size = _heap_push(keys, nodes, size, 0.0, source)
     while size:
@@ -80,7 +86,12 @@ def _astar(indptr, indices, weights, width, resolution, source, target):
             if c < cost[v]:
                 cost[v], pred[v] = c, u
                 di, dj = v // width - ti, v % width - tj
-                keys, nodes, size = _heap_push(keys, nodes, size, c + resolution * math.sqrt(di * di + dj * dj), v)
+                h = resolution * math.sqrt(di * di + dj * dj)
+                for k in range(len(to_target)):
+                    bound = abs(to_target[k] - landmarks[k, v])
+                    if bound > h and bound < np.inf:  # inf (or nan): the landmark sees only one of them
+                        h = bound
+                keys, nodes, size = _heap_push(keys, nodes, size, c + h, v)
     if not done[target]:
         return np.empty(0, np.int64)
     length, v = 1, target
@@ -129,6 +140,9 @@ def _heap_pop(keys, nodes, size):
     if size > 0:
         keys[k], nodes[k] = last_key, last_node
     return key, node, size
+
+
+_NUM_LANDMARKS = 8  # A*'s landmarks per map: 8 Dijkstra searches once, then much tighter bounds than straight lines
 
 
 class _LRU:
@@ -182,6 +196,7 @@ class NavMap:
         self._fields = _LRU(32)         # goal cell -> distance field
         self._predecessors = _LRU(64)   # (goal cell, clearance) -> shortest-path tree
         self._paths = _LRU(4096)        # (start, goal, clearance) -> path
+        self._landmark_fields: dict[float, np.ndarray] = {}  # clearance -> A*'s landmark distances
 
     # ----------------------------------------------------------------------------------------------
     # Frames
@@ -374,7 +389,8 @@ class NavMap:
         g = self._cell_index(goal_xy, "goal")
         graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
         if search == "astar":
-            cells = _astar(graph.indptr, graph.indices, graph.data, self.shape[1], float(self.resolution), s, g)
+            cells = _astar(graph.indptr, graph.indices, graph.data, self.shape[1], float(self.resolution),
+                           self._landmarks(clearance), s, g)
         else:
             pred = self._predecessors.get((g, clearance))
             if pred is None:
@@ -392,6 +408,22 @@ class NavMap:
         grid_path[0] = np.asarray(start_xy, float)
         grid_path[-1] = np.asarray(goal_xy, float)
         return self._string_pull(grid_path) if clearance <= 0 else grid_path
+
+    def _landmarks(self, clearance: float) -> np.ndarray:
+        """(K, cells) geodesic distances from `_NUM_LANDMARKS` cells of the largest navigable region, spread
+        by farthest-point selection from its first cell (A*'s landmark heuristic); built once per map."""
+        if clearance not in self._landmark_fields:
+            graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
+            region = np.flatnonzero((self.labels == self.largest_component()).ravel())
+            fields, nearest = [], np.full(len(region), np.inf)
+            landmark = region[0]
+            for _ in range(min(_NUM_LANDMARKS, len(region))):
+                field = csgraph.dijkstra(graph, directed=True, indices=int(landmark))
+                fields.append(field)
+                nearest = np.minimum(nearest, field[region])
+                landmark = region[int(np.argmax(nearest))]
+            self._landmark_fields[clearance] = np.array(fields)
+        return self._landmark_fields[clearance]
 
     def _string_pull(self, path: np.ndarray) -> np.ndarray:
         out = [path[0]]

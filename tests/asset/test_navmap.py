@@ -126,7 +126,8 @@ def test_astar_finds_a_path_as_short_as_dijkstra():
     for _ in range(30):
         a, b = nm.sample_navigable(rng), nm.sample_navigable(rng)
         s, g = nm._cell_index(a, "start"), nm._cell_index(b, "goal")
-        cells = _astar(nm._graph.indptr, nm._graph.indices, nm._graph.data, nm.shape[1], nm.resolution, s, g)
+        cells = _astar(nm._graph.indptr, nm._graph.indices, nm._graph.data, nm.shape[1], nm.resolution,
+                       nm._landmarks(0.0), s, g)
         assert cells[0] == s and cells[-1] == g
         assert _grid_cost(nm, cells) == pytest.approx(csgraph.dijkstra(nm._graph, indices=g)[s], abs=1e-9)
         by_astar = nm.shortest_path(a, b, search="astar")
