@@ -4,8 +4,8 @@
 
 Cases (targets on a 2-core machine, from the simulation issue):
 - ``depth``: one env, a medium scene with 4 people, 128² depth, a fixed random policy: steps/s (>= 300),
-  the split of each step into physics, ORCA (the crowd step), render and the rest, and the step's cost
-  relative to the depth render alone (<= 1.5);
+  the split of each step into physics, crowd (the people's step: ORCA, walking, planning their legs),
+  render and the rest, and the step's cost relative to the depth render alone (<= 1.5);
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
@@ -69,10 +69,10 @@ def _run_steps(env, steps: int, seed: int = 0):
 
 
 def _timed_blocks(env, steps: int, blocks: int, render=None) -> tuple[list[float], dict]:
-    """Steps/s of each block, and the median split of a step's time (ms) into physics, ORCA (the crowd
-    step), render (if ``render`` is the camera) and the rest."""
+    """Steps/s of each block, and the median split of a step's time (ms) into physics, crowd (the people's
+    step: ORCA, walking, planning their legs), render (if ``render`` is the camera) and the rest."""
     task, physics = env.task, env.physics
-    timers = {"physics": _Timer(physics, "step"), "orca": _Timer(task.crowd.__class__, "step")}
+    timers = {"physics": _Timer(physics, "step"), "crowd": _Timer(task.crowd.__class__, "step")}
     if render is not None:
         timers["render"] = _Timer(render, "render")
     _run_steps(env, steps, seed=blocks)  # warm up
