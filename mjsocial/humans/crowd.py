@@ -6,13 +6,13 @@ mocap bodies at the physics rate with `Crowd.poses_at_substeps`. No MuJoCo insid
 
 Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 
-- **Tour.** It walks the closed tour ``start -> w_1 -> ... -> w_K -> start -> w_1 -> ...`` for as long as
-  the episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path` by A*, string-pulled corners),
-  planned when the person (or a look-ahead, `planned_positions`) first needs it, on the *walk map*: the scene's free space eroded by the person's radius plus a
-  cell, so that a path clears walls and furniture for a person, not only for the robot. Where a leg has no
-  such path (a gap the robot fits through but a person does not) the leg follows the scene navmap's path
-  instead, and ORCA and the stuck rule below sort it out. Endpoints off the walk map are moved to its
-  nearest cell.
+- **Tour.** It walks the closed tour ``start -> w_1 -> ... -> w_K -> start -> w_1 -> ...`` for as long as the
+  episode lasts. Each leg follows a geodesic path (`NavMap.shortest_path` by A*, string-pulled corners),
+  planned when the person (or a look-ahead, `planned_positions`) first needs it, on the *walk map*: the
+  scene's free space eroded by the person's radius plus a cell, so that a path clears walls and furniture for
+  a person, not only for the robot. Where a leg has no such path (a gap the robot fits through but a person
+  does not) the leg follows the scene navmap's path instead, and ORCA and the stuck rule below sort it out.
+  Endpoints off the walk map are moved to its nearest cell.
 - **Speed.** ``robot_speed * U(speed_factor)``, drawn once per person per episode.
 - **Pauses.** On reaching a waypoint (the start included, on later laps) it stands still for
   ``U(pause)`` seconds, rounded up to whole control steps. The pause at the end of a leg is drawn when the
@@ -292,8 +292,9 @@ class Crowd:
             while k < horizon:
                 leg += 1  # after the pause at the end of the last one
                 path, pause_left, end_pause = self._leg_path(i, leg), end_pause, math.inf
-                k, position, _ = path_following.walk_ahead(position, path, 0, pause_left, self._speed[i] * CONTROL_DT,
-                                                           self.params.reach_tolerance, CONTROL_DT, plan[i], k)
+                k, position, _ = path_following.walk_ahead(
+                    position, path, 0, pause_left, self._speed[i] * CONTROL_DT, self.params.reach_tolerance,
+                    CONTROL_DT, plan[i], k)
         return plan
 
 

@@ -26,7 +26,8 @@ def walk(position: np.ndarray, path: np.ndarray, corner: int, distance: float):
         length = math.hypot(here_x - path[corner, 0], here_y - path[corner, 1])
         if length > distance:
             f = distance / length
-            return np.array([here_x + (path[corner, 0] - here_x) * f, here_y + (path[corner, 1] - here_y) * f]), corner
+            point = np.array([here_x + (path[corner, 0] - here_x) * f, here_y + (path[corner, 1] - here_y) * f])
+            return point, corner
         distance -= length
         here_x, here_y = path[corner, 0], path[corner, 1]
         corner += 1

@@ -422,7 +422,8 @@ class SocialNav(base.Task):
         # The look-ahead only where the path-blocking term can be nonzero: it is on, and someone walking
         # straight at the robot could reach it within the horizon (a planned point lies at most the walked
         # distance away); elsewhere no one's points count (inf = no one there).
-        reach = (cfg.path_blocking_horizon * constants.CONTROL_DT) * self.crowd.speeds + cfg.path_blocking_radius + 1e-6
+        reach = (cfg.path_blocking_horizon * constants.CONTROL_DT * self.crowd.speeds
+                 + cfg.path_blocking_radius + 1e-6)
         if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and np.any(distances <= reach):
             futures = self.crowd.planned_positions(cfg.path_blocking_horizon)
         else:
