@@ -55,9 +55,10 @@ class SceneModel:
     @classmethod
     def build(cls, asset: SceneAsset, base: str, max_humans: int, visual: bool = True) -> "SceneModel":
         spec = asset.spec(visual=visual)
-        add_robot(spec, base=base, name="robot", floor_height=asset.floor_height)
+        robot_name = "robot"
+        add_robot(spec, base=base, name=robot_name, floor_height=asset.floor_height)
         add_humans(spec, max_humans)
-        robot_root = "robot/base"  # add_robot's root body under that name
+        robot_root = f"{robot_name}/base"  # add_robot's root body (mjsocial.robot.model)
         _add_contact_sensor(spec, STATIC_CONTACT_SENSOR, robot_root, "world")  # the hulls (mjsocial.asset.mjcf)
         for i in range(max_humans):
             _add_contact_sensor(spec, HUMAN_CONTACT_SENSOR.format(f"human_{i}"), robot_root, f"human_{i}")
