@@ -33,7 +33,7 @@ def area_class(area_m2: float) -> str:
     raise ValueError(f"floor area must be a non-negative number of m², got {area_m2!r}")
 
 CONTROL_DT = 0.25            # s, one control step (FORWARD 0.25 m => robot speed 1 m/s)
-PHYSICS_DT = 0.01            # s, MuJoCo timestep (implicitfast); CONTROL_DT / PHYSICS_DT substeps
+PHYSICS_DT = CONTROL_DT / 15  # s (1/60), MuJoCo timestep (implicitfast): 15 physics steps per control step
 
 # Geom groups (MuJoCo hides groups 3-5 in the default MjvOption).
 GROUP_SCENE_VISUAL = 0       # the scene's visual mesh and the floor

@@ -11,10 +11,13 @@
     wheels, casters      contype=1 conaffinity=1  (collide with the floor and the scene only)
   All geoms are in group 2 (GROUP_ROBOT), hidden from the robot's own depth camera.
 
-  Calibration (tests/robot): 29 kg, centre of mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m,
-  track 0.3 m, friction 1; velocity servos kv = 20 N m s with a 7 N m torque limit (about 4 m/s^2: more
-  makes the wheels spin out as the load shifts onto a caster). The frictionless casters sit 2 mm above
-  the floor (the robot rests on its wheels and tips onto a caster when it brakes or accelerates).
+  Calibration (tests/robot), for a 1/60 s timestep (15 steps per 0.25 s control step): 29 kg, centre of
+  mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m, track 0.3 m, friction 1, with stiff contacts
+  (solimp 0.99 0.999: at this timestep MuJoCo's default impedance lets the wheels creep, and a 10 s
+  arc at 1 m/s and 1.5 rad/s falls 4.7 deg behind); velocity servos kv = 10 N m s with a 7 N m torque
+  limit (about 4 m/s^2: more makes the wheels spin out as the load shifts onto a caster; kv = 20, right
+  for a 10 ms step, lags the same arc by 4.7 deg here). The frictionless casters sit 2 mm above the
+  floor (the robot rests on its wheels and tips onto a caster when it brakes or accelerates).
 
   Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
   fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set
@@ -22,14 +25,14 @@
 -->
 <mujoco model="mjsocial_diffdrive">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.01" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.016666666666666666" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <default>
     <default class="robot">
       <geom group="2" contype="1" conaffinity="3" friction="0.6 0.005 0.0001"/>
       <default class="wheel">
         <geom type="sphere" size="0.1" mass="1.5" contype="1" conaffinity="1"
-              friction="1.0 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
+              friction="1.0 0.005 0.0001" solimp="0.99 0.999 0.001" rgba="0.1 0.1 0.1 1"/>
         <joint type="hinge" axis="0 1 0" damping="0" armature="0.02"/>
       </default>
       <default class="caster">
@@ -65,7 +68,7 @@
 
   <actuator>
     <!-- ctrl: wheel angular velocity [rad/s]; positive rolls the robot forward -->
-    <velocity name="left_wheel" joint="left_wheel" kv="20" ctrlrange="-15 15" forcerange="-7 7"/>
-    <velocity name="right_wheel" joint="right_wheel" kv="20" ctrlrange="-15 15" forcerange="-7 7"/>
+    <velocity name="left_wheel" joint="left_wheel" kv="10" ctrlrange="-15 15" forcerange="-7 7"/>
+    <velocity name="right_wheel" joint="right_wheel" kv="10" ctrlrange="-15 15" forcerange="-7 7"/>
   </actuator>
 </mujoco>

@@ -12,7 +12,7 @@
 -->
 <mujoco model="mjsocial_planar">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.01" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.016666666666666666" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <default>
     <default class="robot">
@@ -42,8 +42,8 @@
 
   <actuator>
     <!-- ctrl: forward / lateral speed [m/s] in the robot frame, yaw rate [rad/s] -->
-    <velocity name="forward" site="centre" gear="1 0 0 0 0 0" kv="5000" ctrlrange="-2 2" forcerange="-600 600"/>
-    <velocity name="lateral" site="centre" gear="0 1 0 0 0 0" kv="5000" ctrlrange="-2 2" forcerange="-600 600"/>
+    <velocity name="forward" site="centre" gear="1 0 0 0 0 0" kv="2000" ctrlrange="-2 2" forcerange="-600 600"/>
+    <velocity name="lateral" site="centre" gear="0 1 0 0 0 0" kv="2000" ctrlrange="-2 2" forcerange="-600 600"/>
     <velocity name="yaw" joint="yaw" kv="50" ctrlrange="-3 3" forcerange="-40 40"/>
   </actuator>
 </mujoco>

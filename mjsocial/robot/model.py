@@ -41,9 +41,11 @@ Camera field of view. MJCF ``fovy`` is the vertical field of view; the camera is
 fovy = 90 deg, i.e. hfov = 90 deg for a square image. For a W x H image set
 ``model.cam_fovy[cam] = camera_fovy_deg(W, H)`` (hfov stays ``CAMERA_HFOV_DEG``).
 
-Physics. The robot is calibrated with the ``implicitfast`` integrator at ``PHYSICS_DT`` = 0.01 s (explicit
-Euler with velocity actuators diverges), elliptic friction cones and ``impratio`` 10; `add_robot` sets
-these on the scene spec (`configure_physics`) unless told not to.
+Physics. The robot is calibrated with the ``implicitfast`` integrator at ``PHYSICS_DT`` = 1/60 s, 15 steps
+per control step (explicit Euler with velocity actuators diverges), elliptic friction cones and
+``impratio`` 10; `add_robot` sets these on the scene spec (`configure_physics`) unless told not to. The
+wheel servo gain and contact stiffness in ``diffdrive.xml`` are tuned for that timestep: with another one,
+rerun ``tests/robot``.
 """
 
 from __future__ import annotations
@@ -285,26 +287,32 @@ class Robot:
             data.ctrl[list(self.actuator_ids)] = (v, 0.0, omega)
 
 
-#: m/s², the most a wheel rim's speed changes per second under `twist_ramp`: below the ~4 m/s² the
-#: servos' 7 N m torque limit allows, so neither wheel saturates (measured: TURN then FORWARD turns
-#: 11.0°, FORWARD then STOP travels 0.253 m; at 4 m/s² 11.3° and 0.243 m, unramped 18.7°).
+#: m/s², how fast `twist_ramp` changes the forward speed ``v`` (each wheel rim's share of it): below the
+#: ~4 m/s² the servos' 7 N m torque limit allows, so neither wheel saturates.
 WHEEL_ACCELERATION = 3.0
+#: m/s², how fast `twist_ramp` changes the turning share of the rim speeds (``omega * track / 2``). Gentler
+#: than `WHEEL_ACCELERATION`: stopping a turn abruptly lets the chassis swing on. Measured at the 1/60 s
+#: timestep, rest to rest: TURN 9.85°, TURN then FORWARD 10.86°, FORWARD then TURN 10.17°, FORWARD 0.248 m;
+#: with 3 m/s² here too, TURN then FORWARD turns 11.56°, and unramped 23.8°.
+TURN_ACCELERATION = 2.0
 
 
 def twist_ramp(previous, target, substeps: int, dt: float, wheel_track: float,
-               acceleration: float = WHEEL_ACCELERATION) -> np.ndarray:
+               acceleration: float = WHEEL_ACCELERATION,
+               turn_acceleration: float = TURN_ACCELERATION) -> np.ndarray:
     """(substeps, 2) twists (v m/s, omega rad/s) for the physics steps of one control step.
 
-    ``v`` and ``omega`` each ramp straight from ``previous`` to ``target`` (both (v, omega)) as fast as
-    ``acceleration`` allows on the wheel rims (omega's share of a rim's speed is omega * track / 2),
-    then hold. Commanding new wheel speeds at once saturates the servos' torque unevenly: a TURN
-    followed by a FORWARD would keep turning by as much again during the FORWARD.
+    ``v`` and ``omega`` each ramp straight from ``previous`` to ``target`` (both (v, omega)), then hold:
+    ``v`` at ``acceleration`` and omega's share of a rim's speed (omega * track / 2) at
+    ``turn_acceleration`` (both m/s²). Commanding new wheel speeds at once saturates the servos' torque
+    unevenly: a TURN followed by a FORWARD would keep turning by as much again during the FORWARD.
     """
     previous, target = np.asarray(previous, float), np.asarray(target, float)
     rim_change = np.abs(target - previous) * (1.0, wheel_track / 2.0)
+    rate = np.array([acceleration, turn_acceleration])
     t = np.arange(1, substeps + 1)[:, None] * dt
     with np.errstate(divide="ignore", invalid="ignore"):
-        fraction = np.where(rim_change > 0, np.minimum(t * acceleration / rim_change, 1.0), 1.0)
+        fraction = np.where(rim_change > 0, np.minimum(t * rate / rim_change, 1.0), 1.0)
     return previous + fraction * (target - previous)
 
 

@@ -116,6 +116,7 @@ _STATE = mujoco.mjtState
 # What `Physics.step` sets at every physics step: the robot's actuator controls and the people's mocap poses.
 _CONTROL_SPEC = int(_STATE.mjSTATE_CTRL | _STATE.mjSTATE_MOCAP_POS | _STATE.mjSTATE_MOCAP_QUAT)
 _FULL_STATE = int(_STATE.mjSTATE_FULLPHYSICS)
+SETTLE_STEPS = 6  # MuJoCo steps (0.1 s) the robot rests on its wheels before an episode starts (`Physics.settle`)
 
 
 class Physics(_MjPhysics):
@@ -190,6 +191,20 @@ class Physics(_MjPhysics):
         return np.array([c * v - s * vl, s * v + c * vl])
 
     # -- stepping --------------------------------------------------------------------------------------
+    def settle(self, nstep: int) -> None:
+        """Let the robot, just put down at rest, sink onto its wheels: ``nstep`` MuJoCo steps with the
+        controls and people where they are, then the clock back at 0 and derived quantities recomputed.
+
+        A robot placed with its wheels exactly touching the floor has no contact force yet; acting at once
+        turns a TURN into 11.5° at the 1/60 s timestep instead of 10.2°.
+        """
+        model, data = self.model.ptr, self.data.ptr
+        mujoco.mj_forward(model, data)
+        for _ in range(nstep):
+            mujoco.mj_step(model, data)
+        data.time = 0.0
+        mujoco.mj_forward(model, data)
+
     def queue_robot_controls(self, controls: np.ndarray) -> None:
         """(n, n_actuators) robot actuator controls for the next ``n`` physics steps."""
         self._robot_controls = controls
@@ -349,7 +364,7 @@ class SocialNav(base.Task):
                            params=CrowdParams(robot_visible=self.config.robot_visible),
                            obstacles=scene.obstacles)
         scene.humans.set_poses(physics.data.ptr, self.crowd.positions, self.crowd.yaws, scene.asset.floor_height)
-        mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+        physics.settle(SETTLE_STEPS)
         noise = OdometryNoise(*self.config.odometry_noise)
         self.odometry = Odometry(scene.robot, mode=self.config.odometry, noise=None if noise.is_zero else noise,
                                  rng=rng if not noise.is_zero else None)

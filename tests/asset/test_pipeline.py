@@ -130,13 +130,13 @@ def test_mjcf_collides_with_hulls_and_renders_the_mesh(two_rooms_asset):
     for name, pos in (("on_wall", [4.0, 4.0, 2.3]), ("in_room", [2.0, 1.0, 0.5])):
         body = spec.worldbody.add_body(name=name, pos=pos)
         body.add_freejoint()
-        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.04, 0, 0], mass=1.0)
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0], mass=1.0)
     model = spec.compile()
     data = mujoco.MjData(model)
-    for _ in range(300):
+    for _ in range(round(3.0 / model.opt.timestep)):                           # 3 s
         mujoco.mj_step(model, data)
-    assert data.body("on_wall").xpos[2] == pytest.approx(2.0 + 0.04, abs=0.01)   # collision_top crops at 2 m
-    assert data.body("in_room").xpos[2] == pytest.approx(0.04, abs=0.01)
+    assert data.body("on_wall").xpos[2] == pytest.approx(2.0 + 0.1, abs=0.01)    # collision_top crops at 2 m
+    assert data.body("in_room").xpos[2] == pytest.approx(0.1, abs=0.01)
 
 
 def test_save_load_round_trip(two_rooms_asset, tmp_path):

@@ -21,7 +21,7 @@ def test_robot_rests_and_drives_on_a_raised_floor(base):
     mujoco.mj_forward(model, data)
     start_z = data.xpos[robot.body_id][2]
     robot.set_twist(data, 0.5, 0.0)
-    for _ in range(100):
+    for _ in range(round(1.0 / model.opt.timestep)):             # 1 s
         mujoco.mj_step(model, data)
     x, y, yaw = robot.pose(data)
     assert data.xpos[robot.body_id][2] == pytest.approx(start_z, abs=0.01)

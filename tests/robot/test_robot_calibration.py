@@ -88,7 +88,7 @@ def test_full_speed_into_wall_stops(base):
     model, data, robot = flat_world(base, wall_x=wall_x)
     robot.set_twist(data, V_MAX, 0.0)
     front = []
-    for _ in range(600):                                          # 6 s, pushing on the wall for ~4 s
+    for _ in range(round(6.0 / model.opt.timestep)):              # 6 s, pushing on the wall for ~4 s
         mujoco.mj_step(model, data)
         front.append(robot.pose(data)[0] + ROBOT_RADIUS)
     assert max(front) < wall_x + 0.02                             # never through: < 2 cm penetration
@@ -103,7 +103,7 @@ def test_person_stops_robot_with_contact():
     human = model.geom("human").id
     robot.set_twist(data, V_MAX, 0.0)
     touched = False
-    for _ in range(400):
+    for _ in range(round(4.0 / model.opt.timestep)):              # 4 s
         mujoco.mj_step(model, data)
         touched |= any(human in (c.geom1, c.geom2) for c in data.contact[:data.ncon])
     assert touched

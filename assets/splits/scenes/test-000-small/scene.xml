@@ -1,7 +1,7 @@
 <mujoco model="test-000-small">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -93,7 +93,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="3.475 2.85 0.05" pos="3.075 2.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-7.54952e-15 5.27356e-16 -5.32907e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="-1.77636e-15 -5.55112e-16 -8.88178e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="3.05311e-16 -3.77476e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -176,5 +175,8 @@
     <geom name="hull_79" pos="-2.93099e-14 -2.30926e-14 -2.55351e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_79"/>
     <geom name="scene_visual" pos="-2.62013e-14 -1.9984e-14 -6.99441e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="3.075 2.45 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="3.475 2.85 0.05" pos="3.075 2.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="test-001-medium">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -138,7 +138,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="5.075 3.475 0.05" pos="4.675 3.075 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-9.54792e-15 5.41234e-16 -6.21725e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="3.05311e-16 -4.44089e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="-8.21565e-15 -3.64153e-14 -5.77316e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -266,5 +265,8 @@
     <geom name="hull_124" pos="-4.9738e-14 -2.66454e-14 -2.27596e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_124"/>
     <geom name="scene_visual" pos="-3.81917e-14 -2.44249e-14 -6.21725e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="4.675 3.075 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="5.075 3.475 0.05" pos="4.675 3.075 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="test-002-large">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -212,7 +212,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="6.425 5.025 0.05" pos="6.025 4.625 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-9.10383e-15 6.245e-16 -6.21725e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="3.60822e-16 -5.10703e-15 -3.55271e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="3.60822e-16 -1.68754e-14 -3.55271e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -414,5 +413,8 @@
     <geom name="hull_198" pos="-3.01981e-14 -2.66454e-14 -1.38778e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_198"/>
     <geom name="scene_visual" pos="-4.26326e-14 -3.19744e-14 -5.44009e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="6.025 4.625 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="6.425 5.025 0.05" pos="6.025 4.625 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="train-000-small">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -79,7 +79,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="3.65 3.15 0.05" pos="3.25 2.75 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-8.43769e-15 -3.77476e-15 -2.66454e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="-9.76996e-15 2.22045e-16 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="2.63678e-16 -3.77476e-15 -2.66454e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -148,5 +147,8 @@
     <geom name="hull_65" pos="-1.68754e-14 -1.24345e-14 -4.996e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_65"/>
     <geom name="scene_visual" pos="-3.24185e-14 -2.66454e-14 -7.66054e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="3.25 2.75 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="3.65 3.15 0.05" pos="3.25 2.75 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="train-001-medium">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -120,7 +120,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="4.6 4.2 0.05" pos="4.2 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-3.55271e-15 -6.10623e-16 -1.33227e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="-8.65974e-15 6.245e-16 -6.21725e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="3.05311e-16 -3.77476e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -230,5 +229,8 @@
     <geom name="hull_106" pos="-4.79616e-14 -3.01981e-14 -4.55191e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_106"/>
     <geom name="scene_visual" pos="-3.4639e-14 -2.9754e-14 -6.43929e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="4.2 3.8 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="4.6 4.2 0.05" pos="4.2 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="train-002-large">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -254,7 +254,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="6.175 5.725 0.05" pos="5.775 5.325 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-9.54792e-15 5.27356e-16 -5.32907e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="-7.99361e-15 -6.21725e-15 -3.55271e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="3.60822e-16 -6.21725e-15 -3.55271e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -498,5 +497,8 @@
     <geom name="hull_240" pos="-6.57252e-14 -3.64153e-14 -9.54792e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_240"/>
     <geom name="scene_visual" pos="-4.44089e-14 -4.17444e-14 -6.21725e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="5.775 5.325 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="6.175 5.725 0.05" pos="5.775 5.325 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="val-000-small">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -77,7 +77,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="3.725 2.8 0.05" pos="3.325 2.4 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="3.60822e-16 -4.21885e-15 -3.55271e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="-9.54792e-15 6.245e-16 -6.21725e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="-8.21565e-15 -2.57572e-14 -5.32907e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -144,5 +143,8 @@
     <geom name="hull_63" pos="-4.44089e-15 -4.44089e-15 -2.22045e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_63"/>
     <geom name="scene_visual" pos="-2.79776e-14 -2.08722e-14 -6.66134e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="3.325 2.4 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="3.725 2.8 0.05" pos="3.325 2.4 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

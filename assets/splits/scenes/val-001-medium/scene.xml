@@ -1,7 +1,7 @@
 <mujoco model="val-001-medium">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -148,7 +148,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="4.5 4.2 0.05" pos="4.1 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-3.9968e-15 2.22045e-16 -2.22045e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="3.05311e-16 -5.55112e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="-7.99361e-15 -4.21885e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -286,5 +285,8 @@
     <geom name="hull_134" pos="-2.84217e-14 -1.59872e-14 -4.44089e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_134"/>
     <geom name="scene_visual" pos="-3.64153e-14 -3.4639e-14 -7.32747e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="4.1 3.8 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="4.5 4.2 0.05" pos="4.1 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,7 @@
 <mujoco model="val-002-large">
   <compiler angle="radian"/>
 
-  <option timestep="0.01" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast"/>
 
   <visual>
     <quality shadowsize="0"/>
@@ -180,7 +180,6 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="6.525 4.85 0.05" pos="6.125 4.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     <geom name="hull_0" pos="-1.44329e-15 -7.10543e-15 -2.66454e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_0"/>
     <geom name="hull_1" pos="3.05311e-16 -4.66294e-15 -3.10862e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_1"/>
     <geom name="hull_2" pos="-9.76996e-15 7.49401e-16 -6.66134e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_2"/>
@@ -350,5 +349,8 @@
     <geom name="hull_166" pos="-9.23706e-14 -7.10543e-14 -3.44169e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_166"/>
     <geom name="scene_visual" pos="-5.59552e-14 -3.90799e-14 -6.99441e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
     <light name="sun" castshadow="false" pos="6.125 4.45 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <body name="floor">
+      <geom name="floor" size="6.525 4.85 0.05" pos="6.125 4.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
+    </body>
   </worldbody>
 </mujoco>
