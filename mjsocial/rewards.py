@@ -187,10 +187,12 @@ def step_reward(
 
 def reward_terms(cfg: RewardConfig, *, prev_geodesic: float, geodesic: float, success: bool,
                  static_collision: bool, human_collision: bool, human_distances: np.ndarray,
-                 human_future_positions: np.ndarray, robot_position: np.ndarray,
+                 human_future_positions: np.ndarray | None, robot_position: np.ndarray,
                  goal_distance: float) -> dict[str, float]:
     """`step_reward` without its input checks, for a caller that builds the arrays itself (the task, every
-    control step): float arrays of the documented shapes, no NaN."""
+    control step): float arrays of the documented shapes, no NaN. ``human_future_positions`` may also be
+    None where the caller knows that no one's predicted points come within ``path_blocking_radius`` (the
+    path-blocking term is then 0 without looking)."""
     social = goal_distance > cfg.social_goal_distance
     terms = {
         "progress": progress_reward(cfg, prev_geodesic, geodesic),
@@ -199,7 +201,8 @@ def reward_terms(cfg: RewardConfig, *, prev_geodesic: float, geodesic: float, su
         "static_collision": static_collision_reward(cfg, static_collision),
         "human_collision": human_collision_reward(cfg, human_collision),
         "proximity": proximity_reward(cfg, human_distances) if social else 0.0,
-        "path_blocking": path_blocking_reward(cfg, robot_position, human_future_positions) if social else 0.0,
+        "path_blocking": (path_blocking_reward(cfg, robot_position, human_future_positions)
+                          if social and human_future_positions is not None else 0.0),
     }
     terms["total"] = sum(terms.values())
     return terms

@@ -345,14 +345,16 @@ class NavMap:
         field at the nearest navigable cell plus the straight distance to that cell's centre, so the
         distance stays continuous where the robot's centre leaves the map.
         """
-        xy = np.asarray(xy, dtype=np.float64)
-        h, w = self.shape  # world_to_cell, clipped to the grid, in scalars: this runs every control step
-        i = min(max(math.floor((xy[1] - self.origin[1]) / self.resolution), 0), h - 1)
-        j = min(max(math.floor((xy[0] - self.origin[0]) / self.resolution), 0), w - 1)
+        # world_to_cell, clipped to the grid, and cell_to_world, in scalars: this runs every control step
+        x, y = float(xy[0]), float(xy[1])
+        (h, w), (x0, y0), res = self.shape, self.origin, self.resolution
+        i = min(max(math.floor((y - y0) / res), 0), h - 1)
+        j = min(max(math.floor((x - x0) / res), 0), w - 1)
         if self.navigable[i, j]:
             return float(field[i, j])
-        ni, nj = self._nearest_navigable[:, i, j]
-        return float(field[ni, nj] + np.linalg.norm(xy - self.cell_to_world(np.array([ni, nj]))))
+        nearest = self._nearest_navigable
+        ni, nj = int(nearest[0, i, j]), int(nearest[1, i, j])
+        return float(field[ni, nj]) + math.hypot(x - (x0 + (nj + 0.5) * res), y - (y0 + (ni + 0.5) * res))
 
     def line_of_sight(self, a, b) -> bool:
         """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells (sampled every

@@ -258,6 +258,13 @@ class Robot:
         c, s = math.cos(yaw), math.sin(yaw)
         return np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1], yaw_rate])
 
+    def world_velocity(self, data: mujoco.MjData) -> np.ndarray:
+        """``(vx, vy)`` [m/s] of the robot's origin in the world frame, from qvel."""
+        if self.base == "diffdrive":
+            d = self.dof_adr[0]
+            return data.qvel[d:d + 2].copy()             # free joint: world-frame linear velocity
+        return np.array([data.qvel[self.dof_adr[0]], data.qvel[self.dof_adr[1]]])
+
     def wheel_angles(self, data: mujoco.MjData) -> np.ndarray:
         """Wheel joint angles ``(left, right)`` [rad] (diffdrive only; positive rolls forward)."""
         if self.base != "diffdrive":

@@ -185,10 +185,7 @@ class Physics(_MjPhysics):
 
     def robot_world_velocity(self) -> np.ndarray:
         """(vx, vy) of the robot in the world frame, m/s."""
-        v, vl, _ = self.robot_velocity()
-        yaw = self.robot_pose()[2]
-        c, s = np.cos(yaw), np.sin(yaw)
-        return np.array([c * v - s * vl, s * v + c * vl])
+        return self.scene.robot.world_velocity(self.data.ptr)
 
     # -- stepping --------------------------------------------------------------------------------------
     def settle(self, nstep: int) -> None:
@@ -442,7 +439,7 @@ class SocialNav(base.Task):
         if cfg.path_blocking and self.geodesic > cfg.social_goal_distance and np.any(distances <= reach):
             futures = self.crowd.planned_positions(cfg.path_blocking_horizon)
         else:
-            futures = np.full((self.crowd.count, cfg.path_blocking_horizon, 2), np.inf)
+            futures = None  # `reward_terms`: no one's planned points can be within reach, the term is 0
         self.reward_terms = rewards.reward_terms(
             cfg, prev_geodesic=previous, geodesic=self.geodesic, success=self.success,
             static_collision=physics.static_contact, human_collision=physics.human_contact,

@@ -139,3 +139,4 @@ def test_velocity_is_in_robot_frame(base):
     assert v == pytest.approx(0.5, abs=0.01) and lateral == pytest.approx(0.0, abs=0.01)
     assert yaw_rate == pytest.approx(0.0, abs=0.01)
     assert robot.pose(data)[1] > 0.3
+    assert robot.world_velocity(data) == pytest.approx([0.0, 0.5], abs=0.01)   # facing +y: world +y
