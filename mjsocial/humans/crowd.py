@@ -377,6 +377,7 @@ def _wrap(angle: float) -> float:
 
 def _vector(name: str, value) -> np.ndarray:
     array = np.asarray(value, dtype=float)
-    if array.shape != (2,) or not np.all(np.isfinite(array)):
+    # math.isfinite on the two scalars: a tenth of np.isfinite's cost, and this runs twice a control step
+    if array.shape != (2,) or not (math.isfinite(array[0]) and math.isfinite(array[1])):
         raise ValueError(f"{name} must be 2 finite numbers (world x, y), got {value!r}")
     return array
