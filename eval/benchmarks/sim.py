@@ -5,7 +5,8 @@
 Cases (targets on a 2-core machine, from the simulation issue):
 - ``depth``: one env, a medium scene with 4 people, 128² depth, a fixed random policy: steps/s (>= 300),
   the split of each step into physics, crowd (the people's step: ORCA, walking, planning their legs),
-  render and the rest, and the step's cost relative to the depth render alone (<= 1.5);
+  render and the rest, and the step's cost relative to the depth render alone (<= 1.5), timed on 50
+  states the same policy reaches;
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
@@ -88,24 +89,38 @@ def _timed_blocks(env, steps: int, blocks: int, render=None) -> tuple[list[float
     return rates, {k: statistics.median(s[k] for s in splits) for k in splits[0]}
 
 
-def bench_depth(steps: int, blocks: int) -> dict:
+def bench_depth(steps: int, blocks: int, views: int = 50) -> dict:
     env = _make_env("medium")
     env.reset()
     task, physics = env.task, env.physics
     camera, _ = task._sensors(physics.scene)
     rates, split = _timed_blocks(env, steps, blocks, render=camera)
-    # The depth render alone, same scene, same state, repeated.
-    render_ms = []
-    for _ in range(200):
-        t = time.perf_counter()
-        camera.render(physics.data.ptr)
-        render_ms.append((time.perf_counter() - t) * 1e3)
+    render_ms = _render_alone_ms(env, camera, views=views)
     step_ms = 1e3 / statistics.median(rates)
     return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
             "step_ms": step_ms, "render_alone_ms": statistics.median(render_ms),
             "step_over_render": step_ms / statistics.median(render_ms),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
             "scene": task.episode.scene_id, "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
+
+
+def _render_alone_ms(env, camera, views: int, repeats: int = 4) -> list[float]:
+    """Times of the depth render alone (ms): ``repeats`` renders of each of ``views`` states that the same
+    random policy reaches, 10 control steps apart. The cost depends on what is in view (0.37 to 1.34 ms
+    across 50 views of the medium scene, median 0.68 ms), so one state rendered over and over says little."""
+    import numpy as np
+
+    rng = np.random.default_rng(1)
+    times = []
+    for _ in range(views):
+        for _ in range(10):
+            if env.step(int(rng.integers(1, env.action_spec().num_values))).last():
+                env.reset()
+        for _ in range(repeats):
+            t = time.perf_counter()
+            camera.render(env.physics.data.ptr)
+            times.append((time.perf_counter() - t) * 1e3)
+    return times
 
 
 def _worker(args):

@@ -1,0 +1,26 @@
+"""The simulation benchmark runs its cases and derives its figures as documented (a smoke test: no
+timing is asserted)."""
+
+import math
+
+from eval.benchmarks import sim
+
+
+def test_depth_and_state_cases_report_their_figures():
+    depth = sim.bench_depth(steps=15, blocks=2, views=3)
+    assert depth["humans"] == 4 and depth["depth_size"] == 128
+    assert len(depth["blocks_steps_per_s"]) == 2
+    assert set(depth["split_ms"]) == {"physics", "crowd", "render", "rest"}
+    assert all(math.isfinite(v) and v > 0 for k, v in depth["split_ms"].items() if k != "rest")
+    assert depth["step_ms"] == 1e3 / depth["steps_per_s"]
+    assert depth["step_over_render"] == depth["step_ms"] / depth["render_alone_ms"] > 0
+
+    state = sim.bench_state(steps=15, blocks=2)
+    assert state["humans"] == 5
+    assert set(state["split_ms"]) == {"physics", "crowd", "rest"}   # nothing rendered
+    assert state["reset_ms"] > 0 and state["first_reset_s"] > 0
+
+    workers = {"workers": 2, "total_steps_per_s": 1234.0}
+    table = sim.table({"depth": depth, "depth_2_workers": workers, "state": state, "state_2_workers": workers})
+    assert f"{depth['steps_per_s']:.0f} steps/s" in table and f"{state['steps_per_s']:.0f} steps/s" in table
+    assert "2 workers: 1234 steps/s in total" in table
