@@ -11,7 +11,8 @@ Print the sha256 of one case's trajectory bytes (used by the cross-process deter
 A case is (task, task_kwargs, open-loop action sequence). The actions were produced once by a simple
 path follower and are stored here literally, so that replaying them never depends on a planner. Each case
 was chosen so that the robot touches no wall and no person over its steps (the people pass as close as
-0.6 m in ``medium_continuous``), since contact events are where small numerical differences grow.
+0.66 m, centre to centre, in ``medium_continuous``), since contact events are where small numerical
+differences grow.
 """
 
 from __future__ import annotations
