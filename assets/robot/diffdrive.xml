@@ -13,11 +13,12 @@
 
   Calibration (tests/robot), for a 1/60 s timestep (15 steps per 0.25 s control step): 29 kg, centre of
   mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m, track 0.3 m, friction 1, with stiff contacts
-  (solimp 0.99 0.999: at this timestep MuJoCo's default impedance lets the wheels creep, and a 10 s
-  arc at 1 m/s and 1.5 rad/s falls 4.7 deg behind); velocity servos kv = 10 N m s with a 7 N m torque
-  limit (about 4 m/s^2: more makes the wheels spin out as the load shifts onto a caster; kv = 20, right
-  for a 10 ms step, lags the same arc by 4.7 deg here). The frictionless casters sit 2 mm above the
-  floor (the robot rests on its wheels and tips onto a caster when it brakes or accelerates).
+  (solimp 0.99 0.999, averaged with the floor's); velocity servos kv = 10 N m s with a 7 N m torque
+  limit (about 4 m/s^2: more makes the wheels spin out as the load shifts onto a caster). With the
+  values tuned for a 10 ms step (kv = 20, MuJoCo's default solimp) a 10 s arc at 1 m/s and -1.5 rad/s
+  ends 4.7 deg off the ideal unicycle at this timestep; 3.8 deg with either change alone, 2.8 deg with
+  both. The frictionless casters sit 2 mm above the floor (the robot rests on its wheels and tips onto a
+  caster when it brakes or accelerates).
 
   Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
   fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set

@@ -192,8 +192,8 @@ class Physics(_MjPhysics):
         """Let the robot, just put down at rest, sink onto its wheels: ``nstep`` MuJoCo steps with the
         controls and people where they are, then the clock back at 0 and derived quantities recomputed.
 
-        A robot placed with its wheels exactly touching the floor has no contact force yet; acting at once
-        turns a TURN into 11.5° at the 1/60 s timestep instead of 10.2°.
+        A robot placed with its wheels exactly touching the floor has no contact force yet; acting at once,
+        a TURN on the first step turns 10.6° (rest to rest, 1/60 s timestep) instead of 9.85°.
         """
         model, data = self.model.ptr, self.data.ptr
         mujoco.mj_forward(model, data)
