@@ -111,10 +111,11 @@ def _render_alone_ms(env, camera, views: int, repeats: int = 4) -> list[float]:
     import numpy as np
 
     rng = np.random.default_rng(1)
+    num_actions = env.action_spec().num_values
     times = []
     for _ in range(views):
         for _ in range(10):
-            if env.step(int(rng.integers(1, env.action_spec().num_values))).last():
+            if env.step(int(rng.integers(1, num_actions))).last():
                 env.reset()
         for _ in range(repeats):
             t = time.perf_counter()

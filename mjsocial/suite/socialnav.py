@@ -196,7 +196,6 @@ class Physics(_MjPhysics):
         a TURN on the first step turns 10.6° (rest to rest, 1/60 s timestep) instead of 9.85°.
         """
         model, data = self.model.ptr, self.data.ptr
-        mujoco.mj_forward(model, data)
         for _ in range(nstep):
             mujoco.mj_step(model, data)
         data.time = 0.0
