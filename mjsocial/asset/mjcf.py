@@ -29,6 +29,10 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     spec.modelname = asset.name
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # MuJoCo's sleep feature also computes the poses of static geoms (the hulls, the floor, the visual mesh)
+    # once instead of at every step. Nothing here can fall asleep: the robot is actuated (MuJoCo's default
+    # policy keeps actuated trees awake) and the people are mocap bodies, which count as awake.
+    spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.quality.shadowsize = 0
