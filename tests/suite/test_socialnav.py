@@ -215,3 +215,32 @@ def test_discrete_actions_move_by_their_step_whatever_came_before(base):
         end = env.physics.robot_pose()
         assert np.hypot(*(end[:2] - start[:2])) == pytest.approx(distance, rel=0.1, abs=0.01), actions
         assert np.degrees(end[2] - start[2]) == pytest.approx(turn, rel=0.1, abs=0.5), actions
+
+
+@pytest.mark.parametrize("base", ["diffdrive", "planar"])
+def test_sleep_flag_skips_static_geoms_but_nothing_falls_asleep(base):
+    """Scene models enable MuJoCo's sleep flag for its caching of static geom poses. The robot must never
+    fall asleep, even after standing still far longer than MuJoCo's sleep delay (a sleeping robot would
+    ignore its wheel commands), and the static hulls must hold the poses MuJoCo computes with sleep off."""
+    import mujoco
+
+    env = suite.load("socialnav", "small", task_kwargs={
+        "seed": 0, "episode_ids": ["val-000-small_0000"], "humans": False, "base": base})
+    env.reset()
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    assert model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP
+    reference = mujoco.MjData(model)
+    model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    mujoco.mj_forward(model, reference)  # every geom pose computed, sleep off
+    model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    hulls = [i for i in range(model.ngeom) if model.geom(i).name.startswith("hull_")]
+    assert hulls
+    for _ in range(40):  # 600 MuJoCo steps at rest; a tree allowed to sleep sleeps after 10 (mjMINAWAKE)
+        env.step(int(DiscreteAction.STOP))
+    np.testing.assert_array_equal(data.geom_xpos[hulls], reference.geom_xpos[hulls])
+    np.testing.assert_array_equal(data.geom_xmat[hulls], reference.geom_xmat[hulls])
+    assert (data.tree_asleep < 0).all(), "the robot fell asleep"
+    start = env.physics.robot_pose()
+    for action in (DiscreteAction.MOVE_FORWARD, DiscreteAction.STOP, DiscreteAction.STOP):
+        env.step(int(action))
+    assert np.hypot(*(env.physics.robot_pose()[:2] - start[:2])) == pytest.approx(0.25, rel=0.1)

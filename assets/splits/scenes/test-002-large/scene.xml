@@ -1,7 +1,9 @@
 <mujoco model="test-002-large">
   <compiler angle="radian"/>
 
-  <option timestep="0.0166667" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast">
+    <flag sleep="enable"/>
+  </option>
 
   <visual>
     <quality shadowsize="0"/>

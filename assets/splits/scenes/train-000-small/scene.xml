@@ -1,7 +1,9 @@
 <mujoco model="train-000-small">
   <compiler angle="radian"/>
 
-  <option timestep="0.0166667" integrator="implicitfast"/>
+  <option timestep="0.0166667" integrator="implicitfast">
+    <flag sleep="enable"/>
+  </option>
 
   <visual>
     <quality shadowsize="0"/>
