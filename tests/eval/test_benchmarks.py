@@ -24,3 +24,16 @@ def test_depth_and_state_cases_report_their_figures():
     table = sim.table({"depth": depth, "depth_2_workers": workers, "state": state, "state_2_workers": workers})
     assert f"{depth['steps_per_s']:.0f} steps/s" in table and f"{state['steps_per_s']:.0f} steps/s" in table
     assert "2 workers: 1234 steps/s in total" in table
+
+
+def test_render_benchmark_compares_the_procedural_and_scan_like_meshes():
+    from eval.benchmarks import render
+
+    results = render.run(seed=1234, area_class="small", views=2)
+    procedural, scan = results["cases"]["procedural"], results["cases"]["scan_like"]
+    assert scan["triangles"] > 50 * procedural["triangles"] > 0   # HM3D-like density against boxes
+    for case in (procedural, scan):
+        assert case["renders"] == 6 and case["render_ms_median"] > 0
+        lo, hi = case["render_ms_p10_p90"]
+        assert 0 < lo <= case["render_ms_median"] <= hi
+    assert f"{scan['triangles']} triangles" in render.table(results)
