@@ -126,6 +126,8 @@ class Physics(_MjPhysics):
     robot controls queued with `queue_robot_controls` and moves every person to the next of the poses
     queued with `queue_human_motion` (so people move smoothly at the physics rate), and MuJoCo's contact
     sensors (`SceneModel`) record whether the robot touched a person or a static obstacle at any step.
+    Afterwards the positions (``xpos``, ``geom_xpos``, ``cam_xpos``, ...) are those of the final state;
+    the contact list and ``sensordata`` are those of the last physics step.
     """
 
     _rollout = None  # one mujoco.rollout.Rollout for the process (it runs on the calling thread)
@@ -238,6 +240,12 @@ class Physics(_MjPhysics):
             self._rollout.rollout([model], [data], b["state0"], b["controls"], control_spec=_CONTROL_SPEC,
                                   skip_checks=True, nstep=nstep, initial_warmstart=data.qacc_warmstart[None],
                                   state=b["states"], sensordata=b["sensordata"])
+        # mj_step leaves the positions it computed before its last integration: recompute them (bodies,
+        # geoms, sites, cameras) for the final state, as dm_control's own step does, so that a depth render,
+        # a lidar ray or a named accessor sees the pose that qpos (and `robot_pose`) holds.
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_camlight(model, data)
         self.substep_states, self.substep_sensordata = b["states"][0], b["sensordata"][0]
         contacts = self.substep_sensordata.any(axis=0)
         self.human_contact = bool(contacts[scene.human_contact_sensors].any())

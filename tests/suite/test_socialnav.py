@@ -244,3 +244,27 @@ def test_sleep_flag_skips_static_geoms_but_nothing_falls_asleep(base):
     for action in (DiscreteAction.MOVE_FORWARD, DiscreteAction.STOP, DiscreteAction.STOP):
         env.step(int(action))
     assert np.hypot(*(env.physics.robot_pose()[:2] - start[:2])) == pytest.approx(0.25, rel=0.1)
+
+
+def test_observations_show_the_state_the_step_ends_in():
+    """After a step, positions in ``data`` are those of the final state (mj_step alone leaves the ones from
+    before its last integration, 1/60 s earlier): the depth image equals a render of the final state set
+    into fresh data, and the robot body sits where `robot_pose` (qpos) says."""
+    import mujoco
+
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
+    env.reset()
+    for action in (DiscreteAction.MOVE_FORWARD, DiscreteAction.TURN_LEFT):  # moving and turning at the end
+        timestep = env.step(int(action))
+    physics = env.physics
+    model, data = physics.model.ptr, physics.data.ptr
+    base = model.body(physics.scene.robot.body_name).id
+    np.testing.assert_array_equal(data.xpos[base][:2], physics.robot_pose()[:2])
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    fresh = mujoco.MjData(model)
+    mujoco.mj_setState(model, fresh, state, spec)
+    mujoco.mj_forward(model, fresh)
+    camera, _ = env.task._sensors(physics.scene)
+    np.testing.assert_array_equal(timestep.observation["depth"], camera.render(fresh))
