@@ -50,8 +50,8 @@ def markdown(results: dict) -> str:
     rows = [
         "| figure | value | target |", "|---|---|---|",
         f"| steps/s, one env, depth {d['depth_size']}², {d['humans']} people | {d['steps_per_s']:.0f} | ≥ 300 |",
-        f"| step time / depth render alone | {d['step_over_render']:.2f} ({d['step_ms']:.2f} ms / "
-        f"{d['render_alone_ms']:.2f} ms) | ≤ 1.5 |",
+        f"| step time / depth render alone (median over blocks) | {d['step_over_render']:.2f} (step "
+        f"{d['step_ms']:.2f} ms, render alone {d['render_alone_ms']:.2f} ms) | ≤ 1.5 |",
         "| step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
         f"| steps/s, depth, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
         f"| steps/s, state observations, {st['humans']} people, one env | {st['steps_per_s']:.0f} | ≥ 3000 |",

@@ -5,8 +5,11 @@
 Cases (targets on a 2-core machine, from the simulation issue):
 - ``depth``: one env, a medium scene with 4 people, 128² depth, a fixed random policy: steps/s (>= 300),
   the split of each step into physics, crowd (the people's step: ORCA, walking, planning their legs),
-  render and the rest, and the step's cost relative to the depth render alone (<= 1.5), timed on 50
-  states the same policy reaches;
+  render and the rest, and the step's cost relative to the depth render alone (<= 1.5). The render
+  alone is timed on the views the block's steps rendered (every 10th, re-rendered from its saved state
+  right after the block), since what is in view sets the cost (one view of the medium scene costs 0.37
+  to 1.34 ms): the ratio is the median over blocks of a block's mean step time over the mean render
+  time of its own views, both measured within seconds of each other on this shared machine;
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
@@ -69,9 +72,10 @@ def _run_steps(env, steps: int, seed: int = 0):
     return time.perf_counter() - t
 
 
-def _timed_blocks(env, steps: int, blocks: int, render=None) -> tuple[list[float], dict]:
+def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -> tuple[list[float], dict]:
     """Steps/s of each block, and the median split of a step's time (ms) into physics, crowd (the people's
-    step: ORCA, walking, planning their legs), render (if ``render`` is the camera) and the rest."""
+    step: ORCA, walking, planning their legs), render (if ``render`` is the camera) and the rest.
+    ``after_block(b)``, if given, runs after block ``b``, untimed."""
     task, physics = env.task, env.physics
     timers = {"physics": _Timer(physics, "step"), "crowd": _Timer(task.crowd.__class__, "step")}
     if render is not None:
@@ -86,41 +90,70 @@ def _timed_blocks(env, steps: int, blocks: int, render=None) -> tuple[list[float
         split = {k: tm.total / steps * 1e3 for k, tm in timers.items()}
         split["rest"] = seconds / steps * 1e3 - sum(split.values())
         splits.append(split)
+        if after_block is not None:
+            after_block(b)
     return rates, {k: statistics.median(s[k] for s in splits) for k in splits[0]}
 
 
-def bench_depth(steps: int, blocks: int, views: int = 50) -> dict:
+def bench_depth(steps: int, blocks: int, views_every: int = 10) -> dict:
     env = _make_env("medium")
     env.reset()
     task, physics = env.task, env.physics
     camera, _ = task._sensors(physics.scene)
-    rates, split = _timed_blocks(env, steps, blocks, render=camera)
-    render_ms = _render_alone_ms(env, camera, views=views)
-    step_ms = 1e3 / statistics.median(rates)
+    views = _record_views(camera, views_every)  # before _timed_blocks times the render
+    render_blocks = []  # per block: render-alone time (ms) of each of its saved views
+
+    def render_alone(_):
+        render_blocks.append(_render_alone_ms(camera, views[-(steps // views_every):]))
+        views.clear()
+
+    rates, split = _timed_blocks(env, steps, blocks, render=camera, after_block=render_alone)
+    ratios = [1e3 / rate / statistics.mean(times) for rate, times in zip(rates, render_blocks)]
     return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
-            "step_ms": step_ms, "render_alone_ms": statistics.median(render_ms),
-            "step_over_render": step_ms / statistics.median(render_ms),
+            "step_ms": 1e3 / statistics.median(rates),
+            "render_alone_ms": statistics.mean(t for times in render_blocks for t in times),
+            "views_per_block": len(render_blocks[0]),
+            "step_over_render": statistics.median(ratios), "blocks_step_over_render": ratios,
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
             "scene": task.episode.scene_id, "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
 
 
-def _render_alone_ms(env, camera, views: int, repeats: int = 4) -> list[float]:
-    """Times of the depth render alone (ms): ``repeats`` renders of each of ``views`` states that the same
-    random policy reaches, 10 control steps apart. The cost depends on what is in view (0.37 to 1.34 ms
-    across 50 views of the medium scene, median 0.68 ms), so one state rendered over and over says little."""
+def _record_views(camera, every: int) -> list:
+    """Wraps ``camera.render`` so that every ``every``-th call also saves the state it renders
+    (``mjSTATE_INTEGRATION``: the people's mocap poses included; benchmark instrumentation only); returns
+    the list the states are appended to."""
+    import mujoco
     import numpy as np
 
-    rng = np.random.default_rng(1)
-    num_actions = env.action_spec().num_values
+    model, states, original, calls = camera.model, [], camera.render, [0]
+    size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION)
+
+    def render(data):
+        if calls[0] % every == 0:
+            state = np.empty(size)
+            mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            states.append(state)
+        calls[0] += 1
+        return original(data)
+
+    camera.render = render
+    return states
+
+
+def _render_alone_ms(camera, states, repeats: int = 4) -> list[float]:
+    """Per saved state, the mean time (ms) of ``repeats`` depth renders of it alone (no stepping between)."""
+    import mujoco
+
+    model = camera.model
+    data = mujoco.MjData(model)
     times = []
-    for _ in range(views):
-        for _ in range(10):
-            if env.step(int(rng.integers(1, num_actions))).last():
-                env.reset()
+    for state in states:
+        mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(model, data)
+        t = time.perf_counter()
         for _ in range(repeats):
-            t = time.perf_counter()
-            camera.render(env.physics.data.ptr)
-            times.append((time.perf_counter() - t) * 1e3)
+            camera.render(data)
+        times.append((time.perf_counter() - t) / repeats * 1e3)
     return times
 
 
@@ -176,8 +209,8 @@ def table(results: dict) -> str:
     dw, sw = (next(v for k, v in results.items() if k.startswith(f"{case}_") and k.endswith("_workers"))
               for case in ("depth", "state"))
     lines = [f"depth 128², {d['humans']} people: {d['steps_per_s']:.0f} steps/s (target 300); "
-             f"step {d['step_ms']:.2f} ms = {d['step_over_render']:.2f} x render alone {d['render_alone_ms']:.2f} ms "
-             f"(target 1.5)",
+             f"step {d['step_ms']:.2f} ms, {d['step_over_render']:.2f} x the render alone (target 1.5; "
+             f"render alone {d['render_alone_ms']:.2f} ms)",
              "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in d["split_ms"].items()),
              f"  {dw['workers']} workers: {dw['total_steps_per_s']:.0f} steps/s in total",
              f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000); "

@@ -2,18 +2,22 @@
 timing is asserted)."""
 
 import math
+import statistics
 
 from eval.benchmarks import sim
 
 
 def test_depth_and_state_cases_report_their_figures():
-    depth = sim.bench_depth(steps=15, blocks=2, views=3)
+    depth = sim.bench_depth(steps=15, blocks=2, views_every=5)
     assert depth["humans"] == 4 and depth["depth_size"] == 128
     assert len(depth["blocks_steps_per_s"]) == 2
     assert set(depth["split_ms"]) == {"physics", "crowd", "render", "rest"}
     assert all(math.isfinite(v) and v > 0 for k, v in depth["split_ms"].items() if k != "rest")
     assert depth["step_ms"] == 1e3 / depth["steps_per_s"]
-    assert depth["step_over_render"] == depth["step_ms"] / depth["render_alone_ms"] > 0
+    # the ratio pairs each block's step time with the render alone of 3 of the views it rendered
+    assert depth["views_per_block"] == 3 and len(depth["blocks_step_over_render"]) == 2
+    assert depth["step_over_render"] == statistics.median(depth["blocks_step_over_render"]) > 0
+    assert depth["render_alone_ms"] > 0
 
     state = sim.bench_state(steps=15, blocks=2)
     assert state["humans"] == 5
@@ -37,3 +41,20 @@ def test_render_benchmark_compares_the_procedural_and_scan_like_meshes():
         lo, hi = case["render_ms_p10_p90"]
         assert 0 < lo <= case["render_ms_median"] <= hi
     assert f"{scan['triangles']} triangles" in render.table(results)
+
+
+def test_a_saved_view_renders_again_as_the_step_rendered_it():
+    import mujoco
+    import numpy as np
+
+    env = sim._make_env("medium")
+    env.reset()
+    camera, _ = env.task._sensors(env.physics.scene)
+    model = env.physics.model.ptr
+    views = sim._record_views(camera, every=2)
+    depths = [env.step(1).observation["depth"] for _ in range(3)]   # renders 0 and 2 are saved
+    assert len(views) == 2
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, views[1], mujoco.mjtState.mjSTATE_INTEGRATION)
+    mujoco.mj_forward(model, data)
+    np.testing.assert_array_equal(camera.render(data), depths[2])
