@@ -1,7 +1,9 @@
 """`mjsocial bench --report`: the simulation and scene benchmarks in one JSON plus a Markdown table.
 
 Adds memory figures: peak resident memory of the process, and the growth of resident memory over a long
-run of env steps (a leak shows as growth that keeps rising with the step count).
+run of env steps, measured after each of several equal segments. The task keeps bounded caches (the
+people's planned paths, the goals' distance fields, per scene), which fill during the first episodes; a
+leak shows as growth that goes on in the last segments.
 """
 
 from __future__ import annotations
@@ -23,15 +25,21 @@ def _rss_mb() -> float:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def memory_growth(steps: int) -> dict:
-    """RSS after warm-up and after ``steps`` more control steps of the medium depth task."""
+def memory_growth(steps: int, segments: int = 6) -> dict:
+    """RSS after warm-up, and its growth after each of ``segments`` runs of ``steps // segments`` control
+    steps of the medium depth task (each with its own policy seed)."""
     env = sim._make_env("medium")
     sim._run_steps(env, 200)
     before = _rss_mb()
     t = time.perf_counter()
-    sim._run_steps(env, steps, seed=1)
-    return {"steps": steps, "rss_after_warmup_mib": before, "rss_after_mib": _rss_mb(),
-            "growth_mib": _rss_mb() - before, "seconds": time.perf_counter() - t}
+    per_segment, growth = steps // segments, []
+    for k in range(segments):
+        sim._run_steps(env, per_segment, seed=k + 1)
+        growth.append(_rss_mb() - before)
+    return {"steps": per_segment * segments, "rss_after_warmup_mib": before, "rss_after_mib": before + growth[-1],
+            "growth_mib": growth[-1], "growth_by_segment_mib": growth,
+            "growth_last_segment_mib": growth[-1] - (growth[-2] if segments > 1 else 0.0),
+            "seconds": time.perf_counter() - t}
 
 
 def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool) -> dict:
@@ -59,7 +67,8 @@ def markdown(results: dict) -> str:
         f"| steps/s, state observations, {sw['workers']} worker processes (total) | {sw['total_steps_per_s']:.0f} | |",
         f"| episode reset, state mode (first / later) | {st['first_reset_s']:.2f} s / {st['reset_ms']:.1f} ms | |",
         f"| memory: peak RSS | {m['peak_rss_mib']:.0f} MiB | |",
-        f"| memory: growth over {m['steps']} steps | {m['growth_mib']:+.1f} MiB | ~0 |",
+        f"| memory: growth over {m['steps']} steps (of which the last {m['steps'] // len(m['growth_by_segment_mib'])}) | "
+        f"{m['growth_mib']:+.1f} MiB ({m['growth_last_segment_mib']:+.1f} MiB) | last ~0 |",
     ]
     for name, case in results["scenes"]["cases"].items():
         f = case["first"]

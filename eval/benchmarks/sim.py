@@ -233,7 +233,8 @@ def _arguments(p) -> None:
     p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
     p.add_argument("--report", action="store_true",
                    help="also run the scene build and memory benchmarks; write report.json and report.md")
-    p.add_argument("--long-steps", type=int, default=3000, help="steps of the memory-growth run (--report)")
+    p.add_argument("--long-steps", type=int, default=18000,
+                   help="steps of the memory-growth run, in 6 segments (--report)")
     p.add_argument("--skip-scan", action="store_true", help="--report without the scan-like large scene")
 
 

@@ -58,3 +58,13 @@ def test_a_saved_view_renders_again_as_the_step_rendered_it():
     mujoco.mj_setState(model, data, views[1], mujoco.mjtState.mjSTATE_INTEGRATION)
     mujoco.mj_forward(model, data)
     np.testing.assert_array_equal(camera.render(data), depths[2])
+
+
+def test_memory_growth_is_measured_after_each_segment():
+    from eval.benchmarks import report
+
+    memory = report.memory_growth(12, segments=3)
+    growth = memory["growth_by_segment_mib"]
+    assert memory["steps"] == 12 and len(growth) == 3
+    assert memory["growth_mib"] == growth[-1] and memory["growth_last_segment_mib"] == growth[2] - growth[1]
+    assert memory["rss_after_mib"] == memory["rss_after_warmup_mib"] + growth[-1] > 0
