@@ -80,9 +80,11 @@ def table(results: dict) -> str:
 
 
 def main(argv=None) -> int:
+    from mjsocial.constants import AREA_CLASSES
+
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seed", type=int, default=1234)
-    p.add_argument("--area-class", default="medium", choices=("small", "medium", "large"))
+    p.add_argument("--area-class", default="medium", choices=AREA_CLASSES)
     p.add_argument("--views", type=int, default=40)
     p.add_argument("--out", type=Path, default=None, help="also write DIR/render.json")
     args = p.parse_args(argv)
