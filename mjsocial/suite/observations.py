@@ -19,13 +19,6 @@ def to_robot_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
 
 
-def rotate_to_robot_frame(yaw: float, vectors: np.ndarray) -> np.ndarray:
-    """(..., 2) world vectors (e.g. m/s) -> robot-frame axes (no translation)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    v = np.asarray(vectors, float)
-    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
-
-
 def pointgoal(pose_estimate: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     """Habitat's pointgoal_with_gps_compass: (rho m, phi rad) of the goal in the estimated robot frame.
 
