@@ -7,6 +7,7 @@ ROBOT_RADIUS = 0.25          # m, chassis radius; the navigability map is inflat
 ROBOT_HEIGHT = 1.30          # m, top of the robot's column used for occupancy
 CAMERA_HEIGHT = 1.25         # m above the floor
 CAMERA_HFOV_DEG = 90.0       # horizontal field of view of the depth camera
+LIDAR_HEIGHT = 0.30          # m above the floor: the state mode's planar lidar, at the chassis centre
 STEP_HEIGHT = 0.10           # m, geometry below floor + this does not block the robot
 
 HUMAN_RADIUS = 0.30          # m, capsule radius

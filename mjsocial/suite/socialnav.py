@@ -43,7 +43,7 @@ class TaskConfig:
     observation: str = "depth"            # "depth" (egocentric camera) or "state" (people in the robot frame)
     depth_size: int = 128                 # pixels, square depth image given to the policy
     depth_pool: int = 1                   # render depth_size * depth_pool and average-pool (Falcon: 2)
-    lidar_beams: int = 0                  # > 0 adds a planar 360° lidar scan in state mode
+    lidar_beams: int = 0                  # > 0 adds a planar 360° lidar scan in state mode (LIDAR_HEIGHT up)
     human_sensor_range: float = 10.0      # m, people farther away are not in the state observation
     protocol: str = "robosense"           # success and PSC definitions (mjsocial.metrics.PROTOCOLS)
     reward: str = "falcon"                # reward preset (mjsocial.rewards.PRESETS)
@@ -116,6 +116,8 @@ _STATE = mujoco.mjtState
 # What `Physics.step` sets at every physics step: the robot's actuator controls and the people's mocap poses.
 _CONTROL_SPEC = int(_STATE.mjSTATE_CTRL | _STATE.mjSTATE_MOCAP_POS | _STATE.mjSTATE_MOCAP_QUAT)
 _FULL_STATE = int(_STATE.mjSTATE_FULLPHYSICS)
+# What the state mode's lidar passes through: the robot's own geoms and the groups nothing is put in.
+LIDAR_HIDDEN_GROUPS = (constants.GROUP_ROBOT, 4, 5)
 SETTLE_STEPS = 6  # MuJoCo steps (0.1 s) the robot rests on its wheels before an episode starts (`Physics.settle`)
 
 
@@ -321,7 +323,11 @@ class SocialNav(base.Task):
             cfg = self.config
             camera = (DepthCamera(scene.model, scene.robot.camera_name, cfg.depth_size, cfg.depth_size,
                                   pool=cfg.depth_pool) if cfg.observation == "depth" else None)
-            lidar = (PlanarLidar(scene.model, body=scene.robot.body_name, n_beams=cfg.lidar_beams)
+            # The robot body's origin is on the floor: the beams start LIDAR_HEIGHT above it. They see the
+            # collision hulls (a state-mode model has no visual mesh: the hulls are its walls and furniture),
+            # the floor and the people; not the robot itself.
+            lidar = (PlanarLidar(scene.model, body=scene.robot.body_name, offset=(0.0, 0.0, constants.LIDAR_HEIGHT),
+                                 n_beams=cfg.lidar_beams, hidden_groups=LIDAR_HIDDEN_GROUPS)
                      if cfg.lidar_beams > 0 else None)
             self._cameras[key] = (camera, lidar)
         return self._cameras[key]

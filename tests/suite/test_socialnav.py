@@ -86,6 +86,38 @@ def test_state_mode_renders_nothing_and_sees_people_in_the_robot_frame():
     assert "scene_visual" not in [env.physics.model.ptr.geom(i).name for i in range(env.physics.model.ptr.ngeom)]
 
 
+def _occupancy_ray(navmap, x, y, heading, max_range=constants.DEPTH_MAX, step=0.01):
+    """Metres from (x, y) along ``heading`` (rad) to the first occupied cell of the navmap's free grid."""
+    r = 0.0
+    while r < max_range:
+        i, j = navmap.world_to_cell((x + r * np.cos(heading), y + r * np.sin(heading)))
+        if not (0 <= i < navmap.free.shape[0] and 0 <= j < navmap.free.shape[1]) or not navmap.free[i, j]:
+            return r
+        r += step
+    return max_range
+
+
+def test_state_mode_lidar_sees_the_walls_at_its_height():
+    """The scan starts LIDAR_HEIGHT above the floor and hits the scene's collision hulls, never the floor:
+    its ranges agree with rays marched on the scene's occupancy grid (obstacles between the step height
+    and the robot's height; low furniture and the hulls' few-cm slack make some beams differ)."""
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "humans": False})
+    for forward_steps in (0, 7):
+        env.reset()
+        for _ in range(forward_steps):
+            env.step(int(DiscreteAction.MOVE_FORWARD))
+        scan = env.task.get_observation(env.physics)["lidar"]
+        lidar = env.task._sensors(env.physics.scene)[1]
+        model, data = env.physics.model.ptr, env.physics.data.ptr
+        origin, _ = lidar.origin_and_rotation(data)
+        assert origin[2] - env.physics.scene.asset.floor_height == pytest.approx(constants.LIDAR_HEIGHT, abs=0.01)
+        hit = {model.geom(g).name.split("_")[0] for g in lidar.last_geom_ids if g >= 0}
+        assert hit == {"hull"}, hit
+        x, y, yaw = env.physics.robot_pose()
+        marched = np.array([_occupancy_ray(env.physics.scene.asset.navmap, x, y, yaw + a) for a in lidar.angles])
+        assert np.mean(np.abs(marched - scan) < 0.1) >= 0.8
+
+
 def test_oracle_path_following_succeeds_without_people():
     env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "humans": False})
     env.reset()
