@@ -119,6 +119,7 @@ _FULL_STATE = int(_STATE.mjSTATE_FULLPHYSICS)
 # What the state mode's lidar passes through: the robot's own geoms and the groups nothing is put in.
 LIDAR_HIDDEN_GROUPS = (constants.GROUP_ROBOT, 4, 5)
 SETTLE_STEPS = 6  # MuJoCo steps (0.1 s) the robot rests on its wheels before an episode starts (`Physics.settle`)
+_ODOMETRY_STREAM = 1  # appended to an episode's seed for its odometry noise (the people draw from the seed itself)
 
 
 class Physics(_MjPhysics):
@@ -365,7 +366,8 @@ class SocialNav(base.Task):
         ep = self.episode = self._pick_episode()
         scene = self.scene_model(ep.scene_id)
         physics.bind(scene)
-        rng = np.random.default_rng([self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)])
+        episode_seed = [self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)]
+        rng = np.random.default_rng(episode_seed)
         scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw,
                              scene.asset.floor_height)
         navmap = scene.asset.navmap
@@ -376,8 +378,10 @@ class SocialNav(base.Task):
         scene.humans.set_poses(physics.data.ptr, self.crowd.positions, self.crowd.yaws, scene.asset.floor_height)
         physics.settle(SETTLE_STEPS)
         noise = OdometryNoise(*self.config.odometry_noise)
+        # The odometry noise draws from a stream of its own: turning it on must not move the people.
+        noise_rng = None if noise.is_zero else np.random.default_rng(episode_seed + [_ODOMETRY_STREAM])
         self.odometry = Odometry(scene.robot, mode=self.config.odometry, noise=None if noise.is_zero else noise,
-                                 rng=rng if not noise.is_zero else None)
+                                 rng=noise_rng)
         self.odometry.reset(physics.data.ptr)
         self.goal = np.asarray(ep.goal_position[:2], float)
         self.distance_field = navmap.distance_field(self.goal)

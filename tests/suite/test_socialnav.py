@@ -232,6 +232,24 @@ def test_missing_split_is_an_error(tmp_path):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
 
 
+def test_odometry_noise_does_not_move_the_people():
+    """The noise has a random stream of its own: with it on, the people walk exactly as with it off, and
+    only the GPS+compass reading changes."""
+    runs = []
+    for noise in ((0.0, 0.0), (0.05, 0.01)):
+        env = suite.load("socialnav", "medium", task_kwargs={"seed": 3, "observation": "state",
+                                                            "odometry": "wheels", "odometry_noise": noise})
+        env.reset()
+        people, goals = [], []
+        for action in [1, 1, 2, 1, 1, 3, 1, 1, 1, 1]:
+            goals.append(env.step(action).observation["pointgoal_with_gps_compass"])
+            people.append(env.task.crowd.positions.copy())
+        runs.append((np.array(people), np.array(goals)))
+    (people_off, goals_off), (people_on, goals_on) = runs
+    assert people_off.size and np.array_equal(people_off, people_on)
+    assert not np.allclose(goals_off, goals_on)
+
+
 @pytest.mark.parametrize("base", ["diffdrive", "planar"])
 def test_discrete_actions_move_by_their_step_whatever_came_before(base):
     """FORWARD travels 0.25 m and TURN turns 10° (± 10 %, rest to rest), also when one follows the other:
