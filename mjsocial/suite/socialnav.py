@@ -101,7 +101,13 @@ def _make_factory(task_name: str):
         # the last step still counts as termination; dm_control's own time limit is off.
         env_kwargs = dict(time_limit=float("inf"), control_timestep=constants.CONTROL_DT)
         env_kwargs.update(environment_kwargs or {})
-        return control.Environment(physics, task, **env_kwargs)
+        env = control.Environment(physics, task, **env_kwargs)
+        # The people, the wheel-command ramps and the reward all advance by CONTROL_DT per step.
+        if not math.isclose(env.control_timestep(), constants.CONTROL_DT, rel_tol=1e-9):
+            raise ValueError(f"environment_kwargs {environment_kwargs!r} give a control step of "
+                             f"{env.control_timestep()!r} s; socialnav tasks run at {constants.CONTROL_DT} s "
+                             f"({round(constants.CONTROL_DT / constants.PHYSICS_DT)} physics steps)")
+        return env
 
     factory.__name__ = task_name
     factory.__doc__ = f"socialnav/{task_name}: {VARIANTS[task_name][1]}"

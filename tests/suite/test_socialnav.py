@@ -232,6 +232,13 @@ def test_missing_split_is_an_error(tmp_path):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
 
 
+def test_a_control_step_other_than_the_tasks_is_an_error():
+    with pytest.raises(ValueError, match=r"control step of 0.1 s; socialnav tasks run at 0.25 s"):
+        suite.load("socialnav", "small", environment_kwargs={"control_timestep": 0.1})
+    env = suite.load("socialnav", "small", environment_kwargs={"flat_observation": True})
+    assert env.control_timestep() == constants.CONTROL_DT
+
+
 def test_odometry_noise_does_not_move_the_people():
     """The noise has a random stream of its own: with it on, the people walk exactly as with it off, and
     only the GPS+compass reading changes."""
