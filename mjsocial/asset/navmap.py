@@ -338,12 +338,17 @@ class NavMap:
             self._reinflated[key] = NavMap(self.free, self.origin, self.resolution, key)
         return self._reinflated[key]
 
-    def distance_from_field(self, field: np.ndarray, xy) -> float:
+    def distance_from_field(self, field: np.ndarray, xy, *, snap_to_reachable: bool = False) -> float:
         """A `distance_field` at world x, y (metres).
 
         Off the navigable map (the robot pushed into the inflation margin, or outside the grid) it is the
         field at the nearest navigable cell plus the straight distance to that cell's centre, so the
         distance stays continuous where the robot's centre leaves the map.
+
+        Where that is inf (a component cut off from the goal, e.g. a sliver of free space that the
+        inflation separated from the rest), ``snap_to_reachable`` measures the same way from the nearest
+        cell that reaches the goal instead, so that a robot squeezed onto such a sliver still has a finite
+        distance to make progress on; without it the result is inf.
         """
         # world_to_cell, clipped to the grid, and cell_to_world, in scalars: this runs every control step
         x, y = float(xy[0]), float(xy[1])
@@ -351,9 +356,16 @@ class NavMap:
         i = min(max(math.floor((y - y0) / res), 0), h - 1)
         j = min(max(math.floor((x - x0) / res), 0), w - 1)
         if self.navigable[i, j]:
+            ni, nj = i, j
+        else:
+            nearest = self._nearest_navigable
+            ni, nj = int(nearest[0, i, j]), int(nearest[1, i, j])
+        if snap_to_reachable and math.isinf(field[ni, nj]):
+            # Computed here and not kept: only a robot off the goal's component gets here.
+            nearest = ndimage.distance_transform_edt(~np.isfinite(field), return_distances=False, return_indices=True)
+            ni, nj = int(nearest[0, i, j]), int(nearest[1, i, j])
+        if (ni, nj) == (i, j):
             return float(field[i, j])
-        nearest = self._nearest_navigable
-        ni, nj = int(nearest[0, i, j]), int(nearest[1, i, j])
         return float(field[ni, nj]) + math.hypot(x - (x0 + (nj + 0.5) * res), y - (y0 + (ni + 0.5) * res))
 
     def line_of_sight(self, a, b) -> bool:

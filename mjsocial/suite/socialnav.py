@@ -403,10 +403,12 @@ class SocialNav(base.Task):
                                         ep.geodesic_distance, self.config.max_steps)
 
     def _geodesic(self, physics, position=None) -> float:
-        """Geodesic distance (m) from the robot's centre (or world ``position``) to the goal."""
+        """Geodesic distance (m) from the robot's centre (or world ``position``) to the goal; finite even where
+        the robot has been squeezed onto a sliver of the map cut off from the goal (`snap_to_reachable`)."""
         navmap = physics.scene.asset.navmap
         return navmap.distance_from_field(self.distance_field,
-                                          physics.robot_pose()[:2] if position is None else position)
+                                          physics.robot_pose()[:2] if position is None else position,
+                                          snap_to_reachable=True)
 
     def before_step(self, action, physics):
         if self.config.action == "discrete":

@@ -72,6 +72,26 @@ def test_unreachable_goal():
         nm.shortest_path([1.0, 1.0], [4.0, 1.0])
 
 
+
+def test_distance_from_a_sliver_cut_off_from_the_goal():
+    """A 0.6 m patch of free space 0.3 m from a room: its cells are navigable but cannot reach the goal.
+    By default the distance there is inf; snapped, it is measured from the nearest cell that can."""
+    free = np.zeros((60, 60), bool)
+    free[:, :40] = True                               # the room, x in [0, 2] m
+    free[20:32, 46:58] = True                         # the sliver, x in [2.3, 2.9] m
+    nm = NavMap(free, (0, 0), 0.05, 0.25)
+    assert nm.num_components == 2
+    field = nm.distance_field([1.0, 1.0])
+    sliver = [2.6, 1.3]
+    assert nm.is_navigable(sliver) and nm.distance_from_field(field, sliver) == float("inf")
+    snapped = nm.distance_from_field(field, sliver, snap_to_reachable=True)
+    room_edge = [1.725, 1.325]                        # the nearest cell centre that reaches the goal
+    assert nm.is_navigable(room_edge)
+    assert snapped == pytest.approx(nm.distance_from_field(field, room_edge) + (2.6 - 1.725), abs=0.03)
+    inside = [1.5, 1.0]                               # reachable cells read the same either way
+    assert nm.distance_from_field(field, inside, snap_to_reachable=True) == nm.distance_from_field(field, inside)
+
+
 def test_sampling_is_deterministic_and_navigable():
     nm = corridor_map()
     a = [nm.sample_navigable(np.random.default_rng(7)) for _ in range(3)]

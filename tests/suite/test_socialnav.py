@@ -6,6 +6,7 @@ import shutil
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from mjsocial import constants, suite
 from mjsocial.robot import DiscreteAction
@@ -256,6 +257,21 @@ def test_odometry_noise_does_not_move_the_people():
     assert people_off.size and np.array_equal(people_off, people_on)
     assert not np.allclose(goals_off, goals_on)
 
+
+def test_geodesic_stays_finite_on_a_sliver_cut_off_from_the_goal():
+    """val-001-medium's map has a 45-cell sliver apart from the rest: a robot squeezed onto it still gets a
+    finite geodesic distance, so the progress reward cannot become -inf or NaN."""
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0, "humans": False,
+                                                         "episode_ids": ["val-001-medium_0000"]})
+    env.reset()
+    navmap = env.physics.scene.asset.navmap
+    labels, count = ndimage.label(navmap.navigable, structure=np.ones((3, 3)))
+    assert count == 2
+    sliver = np.argmin(np.bincount(labels.ravel())[1:]) + 1
+    cell = np.argwhere(labels == sliver)[0]
+    position = navmap.cell_to_world(cell)
+    assert navmap.distance_from_field(env.task.distance_field, position) == float("inf")
+    assert np.isfinite(env.task._geodesic(env.physics, position))
 
 @pytest.mark.parametrize("base", ["diffdrive", "planar"])
 def test_discrete_actions_move_by_their_step_whatever_came_before(base):
