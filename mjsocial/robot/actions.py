@@ -81,9 +81,12 @@ def discrete_twist(action) -> tuple[float, float]:
 def continuous_twist(action) -> tuple[float, float]:
     """Validate a continuous action ``(v [m/s], omega [rad/s])`` of shape (2,) and return it as floats."""
     try:
-        arr = np.asarray(action, dtype=np.float64)
+        arr = np.asarray(action)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"continuous action must be numbers (v, omega), got {action!r}") from exc
+    if arr.dtype.kind not in "iuf":   # not bool (kind "b"), complex, strings or objects
+        raise ValueError(f"continuous action must be real numbers (v, omega), got dtype {arr.dtype}: {action!r}")
+    arr = arr.astype(np.float64)
     if arr.shape != (2,):
         raise ValueError(f"continuous action must have shape (2,) = (v, omega), got shape {arr.shape}: {action!r}")
     v, omega = float(arr[0]), float(arr[1])

@@ -42,7 +42,11 @@ def test_continuous_twist_accepts_bounds():
     ([1.0], r"shape \(2,\).*\(1,\)"),
     ([[0.1, 0.2]], r"shape \(2,\).*\(1, 2\)"),
     (0.5, r"shape \(2,\)"),
-    (["a", "b"], "must be numbers"),
+    (["a", "b"], "must be real numbers.*dtype <U1"),
+    (["0.5", "0.1"], "must be real numbers.*dtype <U3"),    # numeric strings are not parsed
+    ([True, False], "must be real numbers.*dtype bool"),
+    (np.array([0.5 + 0j, 0.1 + 0.7j]), "must be real numbers.*dtype complex128"),
+    ([0.5, None], "must be real numbers.*dtype object"),
 ])
 def test_continuous_bad_input(bad, match):
     with pytest.raises(ValueError, match=match):
