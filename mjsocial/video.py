@@ -296,9 +296,9 @@ class FollowCamera:
     elevation: float = -65.0
     lookat_height: float = 0.5
 
-    def place(self, camera, pose) -> None:
-        """Aim the ``MjvCamera`` at the robot's pose (x m, y m, yaw rad)."""
-        camera.lookat[:] = (pose[0], pose[1], self.lookat_height)
+    def place(self, camera, pose, floor_height: float = 0.0) -> None:
+        """Aim the ``MjvCamera`` at the robot's pose (x m, y m, yaw rad) on a floor at ``floor_height`` m."""
+        camera.lookat[:] = (pose[0], pose[1], floor_height + self.lookat_height)
         camera.distance = self.distance
         camera.azimuth = math.degrees(pose[2])
         camera.elevation = self.elevation
@@ -445,7 +445,7 @@ class EpisodeVideo:
         scale = max(2, self.height // 120)   # font cell, px: titles grow with the panels
 
         if self._follow is not None:
-            self._follow.place(self._rgb.camera, pose)
+            self._follow.place(self._rgb.camera, pose, physics.scene.asset.floor_height)
         panels = [self._rgb.render(physics.data.ptr)]
         _label(panels[0], "RGB", scale=scale)
         if "depth" in timestep.observation:

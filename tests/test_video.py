@@ -183,3 +183,16 @@ def test_cli_writes_one_video_per_episode(tmp_path, capsys):
 def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):
     code = mjsocial_cli.main(["video", "--task", "small", "--episodes", "1000", "--out", str(tmp_path)])
     assert code == 2 and "1000" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("floor_height", [0.0, -1.5, 3.0])
+def test_follow_camera_aims_above_the_robots_floor(floor_height):
+    """The look-at point is ``lookat_height`` above the floor the robot stands on, not above z = 0 (scenes
+    built from mesh files keep the mesh's floor height): the robot stays on the optical axis."""
+    import mujoco
+
+    camera = mujoco.MjvCamera()
+    follow = video.FollowCamera()
+    follow.place(camera, (1.0, -2.0, 0.3), floor_height)
+    assert camera.lookat.tolist() == pytest.approx([1.0, -2.0, floor_height + follow.lookat_height])
+    assert camera.azimuth == pytest.approx(math.degrees(0.3))
