@@ -16,9 +16,11 @@ from mjsocial.episodes.schema import (
     from_habitat,
     read_episode_file,
     read_split,
+    read_split_files,
     resolve_scene,
     rotation_to_yaw,
     scene_name,
+    split_files,
     to_habitat,
     validate_episodes,
     write_episode_file,
@@ -28,7 +30,7 @@ from mjsocial.episodes.schema import (
 
 __all__ = [
     "Episode", "EpisodeFormatError", "EpisodeParams", "EpisodeSamplingError", "HumanSpec", "episode_to_json",
-    "from_habitat", "read_episode_file", "read_split", "resolve_scene", "rotation_to_yaw", "sample_episodes",
-    "scene_name", "stable_hash", "to_habitat", "validate_episodes", "write_episode_file", "write_split",
-    "yaw_to_rotation",
+    "from_habitat", "read_episode_file", "read_split", "read_split_files", "resolve_scene", "rotation_to_yaw",
+    "sample_episodes", "scene_name", "split_files", "stable_hash", "to_habitat", "validate_episodes",
+    "write_episode_file", "write_split", "yaw_to_rotation",
 ]

@@ -307,22 +307,39 @@ def read_episode_file(path: str | Path) -> list[Episode]:
     return [_parse_episode(raw, i, path) for i, raw in enumerate(doc["episodes"])]
 
 
-def read_split(directory: str | Path, split: str) -> list[Episode]:
-    """All episodes of a split: those of ``{split}/{split}.json.gz``, then each ``content/*.json.gz`` in
-    file-name order."""
+def split_files(directory: str | Path, split: str) -> list[Path]:
+    """The episode files of a split in reading order: ``{split}/{split}.json.gz``, then each
+    ``content/*.json.gz`` in file-name order (habitat-lab's ``PointNavDatasetV1`` layout)."""
     split_dir = Path(directory) / split
     top = split_dir / f"{split}.json.gz"
     if not top.is_file():
         raise FileNotFoundError(f"{top}: no such episode file (split {split!r} of {directory})")
-    doc = _load_document(top)
-    content_path = doc.get("content_scenes_path", CONTENT_SCENES_PATH)
+    content_path = _load_document(top).get("content_scenes_path", CONTENT_SCENES_PATH)
     if content_path != CONTENT_SCENES_PATH:
         raise EpisodeFormatError(f"{top}: field 'content_scenes_path': only {CONTENT_SCENES_PATH!r} is "
                                  f"supported, got {_short(content_path)}")
-    episodes = [_parse_episode(raw, i, top) for i, raw in enumerate(doc["episodes"])]
-    for path in sorted((split_dir / "content").glob("*.json.gz")):
-        episodes.extend(read_episode_file(path))
-    return episodes
+    return [top] + sorted((split_dir / "content").glob("*.json.gz"))
+
+
+def read_split_files(directory: str | Path, split: str) -> list[tuple[Path, list[Episode]]]:
+    """Each file of `split_files` with its episodes. Raises `EpisodeFormatError` if a ``(scene_id,
+    episode_id)`` pair appears twice, naming both files: evaluation keys episodes by that pair."""
+    files, seen = [], {}
+    for path in split_files(directory, split):
+        episodes = read_episode_file(path)
+        for index, episode in enumerate(episodes):
+            key = (episode.scene_id, episode.episode_id)
+            if key in seen:
+                raise EpisodeFormatError(f"{path}: episode #{index}: (scene_id, episode_id) {key!r} is already "
+                                         f"taken by {seen[key]}")
+            seen[key] = f"episode #{index} of {path}"
+        files.append((path, episodes))
+    return files
+
+
+def read_split(directory: str | Path, split: str) -> list[Episode]:
+    """All episodes of a split, in the order of `split_files`."""
+    return [episode for _, episodes in read_split_files(directory, split) for episode in episodes]
 
 
 # --------------------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ import numpy as np
 from mjsocial import constants
 from mjsocial.asset.scene_asset import SceneAsset
 from mjsocial.paths import assets_dir
-from mjsocial.episodes import Episode, read_episode_file, validate_episodes
+from mjsocial.episodes import Episode, read_split_files, scene_name, validate_episodes
 from mjsocial.humans.model import Humans, add_humans
 from mjsocial.humans.orca import ObstacleSet
 from mjsocial.humans.walls import wall_polygons
@@ -98,10 +98,8 @@ class EpisodeSource:
         if not split_dir.is_dir():
             found = sorted(p.name for p in self.data_dir.iterdir() if p.is_dir()) if self.data_dir.is_dir() else []
             raise FileNotFoundError(f"{split_dir}: no such split directory (found: {', '.join(found) or 'nothing'})")
-        files = sorted((split_dir / "content").glob("*.json.gz")) or [split_dir / f"{split}.json.gz"]
         episodes: list[Episode] = []
-        for path in files:
-            file_episodes = read_episode_file(path)
+        for path, file_episodes in read_split_files(self.data_dir, split):
             by_scene: dict[str, list[Episode]] = {}
             for ep in file_episodes:
                 by_scene.setdefault(ep.scene_id, []).append(ep)
@@ -111,14 +109,22 @@ class EpisodeSource:
                     validate_episodes(eps, asset.navmap, asset.floor_height, source=path)
                     episodes.extend(eps)
         if episode_ids is not None:
-            index = {(e.scene_id, e.episode_id): e for e in episodes}
-            by_id = {e.episode_id: e for e in episodes}
+            index = {(e.scene_id, e.episode_id): e for e in episodes}   # unique: read_split_files checks
+            by_id: dict[str, list[Episode]] = {}
+            for e in episodes:
+                by_id.setdefault(e.episode_id, []).append(e)
             chosen = []
             for key in episode_ids:
-                ep = index.get(tuple(key)) if isinstance(key, (tuple, list)) else by_id.get(key)
-                if ep is None:
+                if isinstance(key, (tuple, list)):
+                    found = [index[tuple(key)]] if tuple(key) in index else []
+                else:
+                    found = by_id.get(key, [])
+                if not found:
                     raise ValueError(f"episode {key!r} is not in split {split!r} of {self.data_dir}")
-                chosen.append(ep)
+                if len(found) > 1:
+                    raise ValueError(f"episode id {key!r} is in several scenes of split {split!r} "
+                                     f"({', '.join(e.scene_id for e in found)}): give (scene_id, episode_id)")
+                chosen.append(found[0])
             episodes = chosen
         if not episodes:
             raise ValueError(f"{split_dir}: no episodes for area classes {tuple(area_classes)}")
@@ -130,7 +136,7 @@ class EpisodeSource:
 
     @functools.lru_cache(maxsize=None)
     def asset(self, scene_id: str) -> SceneAsset:
-        directory = self.data_dir / "scenes" / Path(scene_id).name
+        directory = self.data_dir / "scenes" / scene_name(scene_id)   # as `resolve_scene` looks for it
         if not (directory / "scene.json").exists():
             raise FileNotFoundError(f"scene {scene_id!r}: no scene asset at {directory} "
                                     f"(build it with `mjsocial scenes build`)")

@@ -206,6 +206,21 @@ def test_truncated_gzip_and_bad_json(tmp_path):
         read_split(tmp_path, "val")
 
 
+def test_split_reads_its_top_file_and_content_and_refuses_a_pair_twice(tmp_path):
+    (tmp_path / "val" / "content").mkdir(parents=True)
+    top, other = _raw_episode(), _edit(lambda r: r.update(episode_id="8"))
+    _write_raw(tmp_path / "val" / "val.json.gz", [top])
+    _write_raw(tmp_path / "val" / "content" / "TEEsavR23oF.json.gz", [other])
+    assert [e.episode_id for e in read_split(tmp_path, "val")] == ["7", "8"]
+    again = _write_raw(tmp_path / "val" / "content" / "TEEsavR23oF.json.gz", [other, _raw_episode()])
+    with pytest.raises(EpisodeFormatError, match=rf"{again}: episode #1: \(scene_id, episode_id\) "
+                                                 rf"\('hm3d/.*basis.glb', '7'\) is already taken by episode #0 of "):
+        read_split(tmp_path, "val")
+    other_scene = _edit(lambda r: r.update(scene_id="hm3d/val/00801-X/X.basis.glb"))    # same id, other scene
+    _write_raw(tmp_path / "val" / "content" / "TEEsavR23oF.json.gz", [other, other_scene])
+    assert len(read_split(tmp_path, "val")) == 3
+
+
 # ------------------------------------------------------------------------------------------------
 # Validation against the scene
 def _episode(**changes):

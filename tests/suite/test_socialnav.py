@@ -228,6 +228,39 @@ def test_episode_start_inside_an_obstacle_is_an_error_naming_it(tmp_path):
         suite.load("socialnav", "small", task_kwargs={"data_dir": data})
 
 
+
+def test_episode_source_reads_the_split_as_habitat_does(tmp_path):
+    """Episodes in the split's top file count as well as those in content/; a Social-HM3D-style scene id
+    finds its scene by the short name; a plain episode id found in two scenes is an error, its pair is not."""
+    data = tmp_path / "splits"
+    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
+    content = data / "val" / "content"
+
+    def read(name):
+        return json.loads(gzip.decompress((content / name).read_bytes()))
+
+    def write(path, doc):
+        path.write_bytes(gzip.compress(json.dumps(doc).encode()))
+
+    small, medium = read("val-000-small.json.gz"), read("val-001-medium.json.gz")
+    moved = small["episodes"].pop()
+    write(content / "val-000-small.json.gz", small)
+    write(data / "val" / "val.json.gz", {"episodes": [moved]})
+    for episode in medium["episodes"]:
+        episode["scene_id"] = "hm3d/val/00800-XYZ/val-001-medium.basis.glb"
+    medium["episodes"][0]["episode_id"] = small["episodes"][0]["episode_id"]
+    write(content / "val-001-medium.json.gz", medium)
+
+    source = suite.socialnav.EpisodeSource(data, "val")
+    assert len(source) == 30 and moved["episode_id"] in [e.episode_id for e in source.episodes]
+    shared = small["episodes"][0]["episode_id"]
+    with pytest.raises(ValueError, match=rf"episode id '{shared}' is in several scenes.*val-000-small.*"
+                                         r"give \(scene_id, episode_id\)"):
+        suite.socialnav.EpisodeSource(data, "val", episode_ids=[shared])
+    pair = ("hm3d/val/00800-XYZ/val-001-medium.basis.glb", shared)
+    [episode] = suite.socialnav.EpisodeSource(data, "val", episode_ids=[pair]).episodes
+    assert episode.scene_id == pair[0]
+
 def test_missing_split_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such split directory"):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
