@@ -51,6 +51,7 @@ import numpy as np
 
 from mjsocial.asset.cache import atomic_write_bytes
 from mjsocial.asset.navmap import NavMap
+from mjsocial.constants import HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import Episode, HumanSpec
 
 CONTENT_SCENES_PATH = "{data_path}/content/{scene}.json.gz"  # habitat-lab's default, the only one read
@@ -272,8 +273,8 @@ def _parse_episode(raw, index: int, source) -> Episode:
     geodesic = fields.number(fields.get(info, "geodesic_distance", "info.geodesic_distance"),
                              "info.geodesic_distance")
     info.pop("geodesic_distance")
-    if geodesic < 0:
-        raise fields.error("info.geodesic_distance", f"negative: {geodesic!r}")
+    if not geodesic > 0:
+        raise fields.error("info.geodesic_distance", f"must be > 0 m (SPL divides by it), got {geodesic!r}")
     humans = _parse_humans(fields, info)
     extra = {k: v for k, v in raw.items() if k not in _TOP_LEVEL_FIELDS}
     return Episode(episode_id=episode_id, scene_id=scene_id, start_position=start, start_yaw=yaw,
@@ -424,8 +425,10 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
 
     Every start, goal, human start and human waypoint must lie within ``floor_tolerance`` m of
     ``floor_height`` (m, MuJoCo z) and on ``navmap``'s navigable cells; the goal must be reachable from the
-    start, and each person's waypoints from that person's start. ``source`` (a file or a name) starts the
-    message, followed by the episode and the field as the file spells it.
+    start, and each person's waypoints from that person's start; no person may start touching the robot
+    (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once).
+    ``source`` (a file or a name) starts the message, followed by the episode and the field as the file
+    spells it.
     """
     for index, episode in enumerate(episodes):
         where = f"{source}: episode {episode.episode_id!r} (#{index})"
@@ -443,6 +446,13 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
                 why = "blocked" if 0 <= i < navmap.shape[0] and 0 <= j < navmap.shape[1] else "outside the map"
                 raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not on the navigable "
                                          f"map ({why})")
+        for i, human in enumerate(episode.humans):
+            gap = float(np.linalg.norm(human.start_position[:2] - episode.start_position[:2]))
+            if gap < ROBOT_RADIUS + HUMAN_RADIUS:
+                raise EpisodeFormatError(
+                    f"{where}: field 'info.human_{i}_waypoint_0_position': {_describe(human.start_position)} is "
+                    f"{gap:.3f} m from start_position {_describe(episode.start_position)}: the person would start "
+                    f"touching the robot (contact below {ROBOT_RADIUS + HUMAN_RADIUS} m between centres)")
         groups = [(episode.start_position, [("goals[0].position", episode.goal_position)], "the start")]
         for i, human in enumerate(episode.humans):
             groups.append((human.start_position,

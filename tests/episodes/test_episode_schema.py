@@ -171,6 +171,7 @@ BAD_EPISODES = {
                      "info.human_0_waypoint_2_position", "missing"),
     "waypoint gap": (_edit(lambda r: r["info"].update(human_0_waypoint_4_position=[0.0, 0.0, 0.0])),
                      "info.human_0_waypoint_4_position", "without gaps"),
+    "zero geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=0.0)), "info.geodesic_distance", "> 0 m"),
 }
 
 
@@ -245,6 +246,16 @@ def test_off_map_waypoint_names_source_episode_field_and_both_frames(two_rooms):
     assert "not on the navigable map (blocked)" in message
     with pytest.raises(EpisodeFormatError, match=r"field 'goals\[0\].position'.*outside the map"):
         validate_episodes([_episode(goal_position=[20.0, 2.0, 0.0])], two_rooms, 0.0, "x")
+
+
+def test_person_starting_on_the_robot_is_refused(two_rooms):
+    """Centres 0.5 m apart (contact below 0.55 m): the first step would end the episode in a collision."""
+    on_robot = HumanSpec([1.5, 1.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])
+    with pytest.raises(EpisodeFormatError, match=r"field 'info.human_0_waypoint_0_position'.* is 0.500 m from "
+                                                 r"start_position.*starts? touching the robot"):
+        validate_episodes([_episode(humans=[on_robot])], two_rooms, 0.0, "x")
+    near = HumanSpec([1.56, 1.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])
+    validate_episodes([_episode(humans=[near])], two_rooms, 0.0, "x")
 
 
 def test_position_on_another_storey_is_refused(two_rooms):
