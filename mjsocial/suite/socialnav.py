@@ -54,7 +54,8 @@ class TaskConfig:
     odometry_noise: tuple[float, float] = (0.0, 0.0)  # (multiplicative, additive m) on wheel travel
     max_steps: int = constants.MAX_EPISODE_STEPS
     future_horizon: int = 4               # control steps of planned human motion in the privileged targets
-    max_humans: int = 6
+    max_humans: int = 6                   # people simulated: the first max_humans of an episode's; state and
+                                          # privileged arrays have this many slots
 
     def __post_init__(self):
         for name, value, valid in (("action", self.action, ("discrete", "continuous")),
