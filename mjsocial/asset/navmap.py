@@ -188,7 +188,9 @@ class NavMap:
         # Erode the free space by the robot disk; cells outside the grid count as blocked.
         self.navigable = ndimage.binary_erosion(
             self.free, structure=disk(self.robot_radius / self.resolution), border_value=0)
-        self.labels, self.num_components = ndimage.label(self.navigable, structure=np.ones((3, 3)))
+        # 4-connected: the path graph moves diagonally only past a navigable side cell, so two cells that
+        # touch at a corner alone are not connected for it either.
+        self.labels, self.num_components = ndimage.label(self.navigable)
         self._clearance_graphs: dict[float, csr_matrix] = {}
         self._reinflated: dict[float, NavMap] = {}
         # Per goal cell, the Dijkstra results recent queries needed (people re-plan toward the same

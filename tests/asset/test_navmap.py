@@ -24,6 +24,20 @@ def test_inflation_by_robot_radius():
     assert NavMap(narrow, nm.origin, nm.resolution, nm.robot_radius).num_components == 2
 
 
+
+def test_cells_touching_at_a_corner_only_are_not_connected():
+    """Two navigable cells meeting at one corner: the path graph does not squeeze diagonally between two
+    blocked cells, so the components must not join them either, and the geodesic is inf, not an error."""
+    free = np.zeros((20, 20), bool)
+    free[2:10, 2:10] = True
+    free[10:18, 10:18] = True                       # meets the first square at one corner only
+    nm = NavMap(free, (0.0, 0.0), 0.05, 0.0)        # radius 0: navigable = free
+    assert np.array_equal(nm.navigable, free)
+    a, b = [0.3, 0.3], [0.7, 0.7]
+    assert nm.num_components == 2 and nm.component(a) != nm.component(b)
+    assert nm.geodesic_distance(a, b) == float("inf")
+    assert np.isinf(nm.distance_field(a)[tuple(nm.world_to_cell(b))])
+
 def test_geodesic_straight_and_around_a_corner():
     nm = corridor_map()
     assert nm.geodesic_distance([1.0, 2.0], [3.0, 2.0]) == pytest.approx(2.0, abs=0.03)

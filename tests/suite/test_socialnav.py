@@ -6,7 +6,6 @@ import shutil
 
 import numpy as np
 import pytest
-from scipy import ndimage
 
 from mjsocial import constants, suite
 from mjsocial.robot import DiscreteAction
@@ -298,10 +297,9 @@ def test_geodesic_stays_finite_on_a_sliver_cut_off_from_the_goal():
                                                          "episode_ids": ["val-001-medium_0000"]})
     env.reset()
     navmap = env.physics.scene.asset.navmap
-    labels, count = ndimage.label(navmap.navigable, structure=np.ones((3, 3)))
-    assert count == 2
-    sliver = np.argmin(np.bincount(labels.ravel())[1:]) + 1
-    cell = np.argwhere(labels == sliver)[0]
+    assert navmap.num_components == 2
+    sliver = np.argmin(navmap.component_areas()[1:]) + 1
+    cell = np.argwhere(navmap.labels == sliver)[0]
     position = navmap.cell_to_world(cell)
     assert navmap.distance_from_field(env.task.distance_field, position) == float("inf")
     assert np.isfinite(env.task._geodesic(env.physics, position))
