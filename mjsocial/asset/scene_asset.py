@@ -108,8 +108,7 @@ class SceneAsset:
         cache.save_json(d / "scene.json", {
             "files": {n: cache.file_sha256(d / n) for n in _FILES},
             "format_version": FORMAT_VERSION, "name": self.name, "floor_height": self.floor_height,
-            "doorways": [{"center": list(map(float, x.center)), "normal": list(map(float, x.normal)),
-                          "width": float(x.width)} for x in self.doorways],
+            "doorways": _doorways_json(self.doorways),
             "info": self.info})
         return d
 
@@ -155,8 +154,15 @@ def versions() -> dict:
             "trimesh": metadata.version("trimesh"), "manifold3d": metadata.version("manifold3d")}
 
 
+def _doorways_json(doorways) -> list[dict]:
+    return [{"center": list(map(float, x.center)), "normal": list(map(float, x.normal)), "width": float(x.width)}
+            for x in doorways]
+
+
 def asset_key(scene: SceneMesh, params: AssetParams) -> str:
-    """sha256 of the input geometry, the parameters and the library versions."""
+    """sha256 of everything the asset's content depends on: the input geometry, the doorways (checked, and
+    retried on), the floor area (the area class), the parameters and the library versions. The scene's
+    name and source are not in it: a cached asset takes the requesting scene's."""
     h = hashlib.sha256()
     meshes = [scene.mesh] + list(scene.solid_parts or [])
     for m in meshes:
@@ -164,7 +170,8 @@ def asset_key(scene: SceneMesh, params: AssetParams) -> str:
         h.update(np.ascontiguousarray(m.faces, np.int64).tobytes())
     h.update(json.dumps({"params": params.to_dict(), "versions": versions(), "format": FORMAT_VERSION,
                          "floor_height": scene.floor_height, "scan_like": scene.scan_like,
-                         "solid": scene.solid_parts is not None}, sort_keys=True).encode())
+                         "solid": scene.solid_parts is not None, "doorways": _doorways_json(scene.doorways),
+                         "floor_area": scene.floor_area}, sort_keys=True).encode())
     return h.hexdigest()
 
 
@@ -204,6 +211,8 @@ def build_scene_asset(scene: SceneMesh, params: AssetParams = AssetParams(), cac
         try:
             asset = SceneAsset.load(entry)
             log.info("scene %s: loaded from cache %s", scene.name, entry)
+            asset.name = scene.name                 # the same content may have been built under another name
+            asset.info["source"] = scene.source
             asset.info["from_cache"] = True
             return asset
         except (ValueError, FileNotFoundError, KeyError) as err:

@@ -101,6 +101,17 @@ def test_stale_entries_are_not_reused(make_two_rooms):
     moved = make_two_rooms()
     moved.mesh.vertices[0] += 0.01
     assert asset_key(moved, AssetParams()) != base
+    # The doorways are checked and retried on, the floor area sets the area class: both are content.
+    assert asset_key(dataclasses.replace(make_two_rooms(), doorways=[]), AssetParams()) != base
+    assert asset_key(dataclasses.replace(make_two_rooms(), floor_area=95.0), AssetParams()) != base
+    assert asset_key(dataclasses.replace(make_two_rooms(), name="other", source={"file": "x"}), AssetParams()) == base
+
+
+def test_cache_hit_takes_the_requesting_scenes_name_and_source(two_rooms_cache, make_two_rooms):
+    copy = dataclasses.replace(make_two_rooms(), name="copy_of_two_rooms", source={"file": "copy.obj"})
+    again = build_scene_asset(copy, cache_dir=two_rooms_cache)
+    assert again.info.get("from_cache")
+    assert again.name == "copy_of_two_rooms" and again.info["source"] == {"file": "copy.obj"}
 
 
 def test_cache_arrays_round_trip_and_detect_edits(tmp_path):
