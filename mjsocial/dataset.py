@@ -47,6 +47,12 @@ class SplitSpec:
     scan_like: bool = False
     episode_seed: int = 0
 
+    def __post_init__(self):
+        for name in ("num_scenes", "episodes_per_scene"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"SplitSpec.{name} must be an integer >= 1, got {value!r}")
+
 
 def scene_name(split: str, index: int, area_class: str) -> str:
     return f"{split}-{index:03d}-{area_class}"
@@ -69,7 +75,14 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     out = Path(out_dir)
     sources = []
     if mesh_files:
-        for path in mesh_files:
+        taken: dict[str, Path] = {}
+        for path in map(Path, mesh_files):
+            # Each scene is written to scenes/<name> and content/<name>.json.gz: a second file of the same
+            # name would overwrite the first.
+            if path.stem in taken:
+                raise ValueError(f"mesh files {taken[path.stem]} and {path} would both be scene {path.stem!r}: "
+                                 f"rename one")
+            taken[path.stem] = path
             sources.append(lambda p=path: load_mesh_file(p, up_axis=up_axis))
     else:
         for i in range(spec.num_scenes):

@@ -50,3 +50,16 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(tmp_path / "missing.glb"),
                      "--out", str(tmp_path / "o")]) == 2
     assert "missing.glb" in capsys.readouterr().err
+    for flag in ("--num-scenes", "--episodes-per-scene"):
+        assert cli.main(["scenes", "build", "--split", "val", flag, "0", "--out", str(tmp_path / "o")]) == 2
+        assert f"SplitSpec.{flag[2:].replace('-', '_')} must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_two_mesh_files_of_one_name_are_refused_before_building(tmp_path, capsys):
+    """Both would be written to scenes/scene and content/scene.json.gz, the second over the first."""
+    first, second = tmp_path / "a" / "scene.obj", tmp_path / "b" / "scene.obj"
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(first), str(second),
+                     "--out", str(tmp_path / "o")]) == 2
+    assert f"mesh files {first} and {second} would both be scene 'scene'" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
