@@ -31,7 +31,10 @@ _OFFSETS = np.array(
 
 
 def disk(radius_cells: float) -> np.ndarray:
-    """A boolean disk structuring element of the given radius in cells."""
+    """A boolean disk structuring element of the given radius in cells (cells at exactly the radius in)."""
+    # A radius in metres over a resolution is often a hair under a whole number of cells (0.3 / 0.05 is
+    # 5.999999999999999), which would leave out the cells at that distance along the axes.
+    radius_cells = round(radius_cells, 6)
     r = int(np.ceil(radius_cells))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     return xx**2 + yy**2 <= radius_cells**2

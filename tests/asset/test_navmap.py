@@ -38,6 +38,17 @@ def test_cells_touching_at_a_corner_only_are_not_connected():
     assert nm.geodesic_distance(a, b) == float("inf")
     assert np.isinf(nm.distance_field(a)[tuple(nm.world_to_cell(b))])
 
+
+@pytest.mark.parametrize("radius, resolution, cells", [(0.3, 0.05, 6), (0.35, 0.05, 7), (0.3, 0.1, 3), (0.25, 0.05, 5)])
+def test_inflation_reaches_a_whole_number_of_cells_despite_rounding(radius, resolution, cells):
+    """radius / resolution is often a hair under a whole number (0.3 / 0.05 = 5.999999999999999): the cells
+    at that distance from a wall must still be blocked."""
+    free = np.ones((40, 40), bool)
+    free[:, :10] = False                            # a wall along the left; free from column 10 on
+    nm = NavMap(free, (0.0, 0.0), resolution, radius)
+    row = nm.navigable[20]
+    assert not row[10 + cells - 1] and row[10 + cells]
+
 def test_geodesic_straight_and_around_a_corner():
     nm = corridor_map()
     assert nm.geodesic_distance([1.0, 2.0], [3.0, 2.0]) == pytest.approx(2.0, abs=0.03)
