@@ -7,13 +7,17 @@ Two modes:
   last update, turns them into travelled arc lengths ``d_l = r * dtheta_l``, ``d_r = r * dtheta_r``
   (optionally corrupted by `OdometryNoise`), and integrates the unicycle model
   ``ds = (d_l + d_r) / 2``, ``dyaw = (d_r - d_l) / b`` along a constant-curvature arc. The planar base
-  has no wheels: its virtual wheel arcs are derived from its joint increments (``ds`` the displacement
-  along the mid-interval heading, ``dyaw`` the yaw increment), so the same noise model applies.
+  has no wheels: its virtual wheel arcs are derived from its joint increments (``dyaw`` the yaw
+  increment, ``ds`` the length of the constant-curvature arc whose chord is the displacement along the
+  mid-interval heading), so the same noise model applies.
 
 Accuracy without noise (diffdrive, ``tests/robot``): steady driving matches the wheels to 0.2 %; each change
 of command adds a small transient creep of the sphere wheels (MuJoCo's implicit treatment of the wheel
 velocity servos is not exactly consistent with the no-slip contact), about 0.5-1.5 % of the distance and
-~1 deg over a few metres of random discrete actions. The planar base is exact up to rounding.
+~1 deg over a few metres of random discrete actions. The planar base is exact up to rounding for a control
+step along a constant-curvature arc; in a step where the servos are still settling after a change of
+command the path is slightly off one arc and that sideways part is lost: ~0.04 % over a few metres of
+discrete actions.
 
 Poses are ``(x [m], y [m], yaw [rad, in (-pi, pi]])`` in the MuJoCo world frame. Call `reset` at the
 start of an episode (the estimate starts at the true pose) and `update` once per control step: noise is
@@ -124,9 +128,17 @@ class Odometry:
             return float(d_l), float(d_r)
         dyaw = wrap_angle(now[2] - last[2])
         mid = last[2] + dyaw / 2.0
-        ds = math.cos(mid) * (now[0] - last[0]) + math.sin(mid) * (now[1] - last[1])
+        # The displacement along the mid-interval heading is the chord of the arc; `integrate_unicycle`
+        # takes the arc length, chord / sinc(dyaw / 2), so that re-integrating gives back `now` exactly.
+        chord = math.cos(mid) * (now[0] - last[0]) + math.sin(mid) * (now[1] - last[1])
+        ds = chord / _sinc(dyaw / 2.0)
         half = dyaw * self.robot.wheel_track / 2.0
         return ds - half, ds + half
+
+
+def _sinc(x: float) -> float:
+    """sin(x) / x, with its Taylor expansion near 0."""
+    return math.sin(x) / x if abs(x) > 1e-9 else 1.0 - x * x / 6.0
 
 
 def integrate_unicycle(pose: np.ndarray, ds: float, dyaw: float) -> np.ndarray:
@@ -137,6 +149,6 @@ def integrate_unicycle(pose: np.ndarray, ds: float, dyaw: float) -> np.ndarray:
     """
     x, y, yaw = pose
     half = dyaw / 2.0
-    chord = ds * (math.sin(half) / half if abs(half) > 1e-9 else 1.0 - half * half / 6.0)
+    chord = ds * _sinc(half)
     heading = yaw + half
     return np.array([x + chord * math.cos(heading), y + chord * math.sin(heading), wrap_angle(yaw + dyaw)])

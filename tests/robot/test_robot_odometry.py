@@ -79,3 +79,81 @@ def test_integrate_unicycle_quarter_circle():
     pose = integrate_unicycle(np.array([1.0, 0.0, math.pi / 2]), math.pi / 2, math.pi / 2)   # r = 1 about 0
     assert pose == pytest.approx([0.0, 1.0, math.pi])
     assert integrate_unicycle(np.zeros(3), 2.0, 0.0) == pytest.approx([2.0, 0.0, 0.0])
+
+
+def _arc_end(start, ds, dyaw):
+    """End pose of the constant-curvature arc of length ``ds`` [m] turning by ``dyaw`` [rad] from ``start``.
+
+    Circle geometry, independent of the code under test: radius ``r = ds / dyaw``, so the chord is
+    ``2 r sin(dyaw / 2)`` (``ds`` when straight) and points along the mid-arc heading (the end is
+    checked against the circle's centre too)."""
+    x, y, yaw = start
+    chord = ds if dyaw == 0.0 else 2.0 * (ds / dyaw) * math.sin(dyaw / 2.0)
+    end = np.array([x + chord * math.cos(yaw + dyaw / 2.0), y + chord * math.sin(yaw + dyaw / 2.0),
+                    (yaw + dyaw + math.pi) % (2 * math.pi) - math.pi])
+    if abs(dyaw) > 1e-3:                      # centre ~ r to the left; both ends are r from it
+        radius = ds / dyaw
+        centre = np.array([x - radius * math.sin(yaw), y + radius * math.cos(yaw)])
+        assert np.linalg.norm(end[:2] - centre) == pytest.approx(abs(radius), abs=1e-12)
+        assert end[:2] - centre == pytest.approx(radius * np.array([math.sin(end[2]), -math.cos(end[2])]),
+                                                 abs=1e-12)
+    return end
+
+
+# (start pose, arc length ds [m], yaw change dyaw [rad]) of one control step of the planar base.
+ARCS = [
+    ((1.0, 0.0, math.pi / 2), 0.5, 0.5),       # radius 1 m, 0.5 rad: the old code gave a chord ~1 % short
+    ((0.3, -2.0, 0.0), 0.25, 0.0),             # straight
+    ((-1.0, 0.5, 1.0), 0.4, 1e-12),            # almost straight (the sinc series branch)
+    ((2.0, 1.0, -0.7), 0.0, 0.6),              # rotation in place, left
+    ((2.0, 1.0, 2.5), 0.0, -1.2),              # rotation in place, right
+    ((0.0, 0.0, -2.0), 0.3, -0.8),             # right arc
+    ((0.5, 0.5, 3.0), 0.2, 0.5),               # left arc whose heading wraps through pi
+    ((0.0, 1.0, 0.4), -0.3, 0.4),              # reversing arc
+    ((4.0, -3.0, -math.pi / 2), 1.5, 2.5),     # sharp turn (|dyaw| < pi)
+]
+
+
+@pytest.mark.parametrize("start, ds, dyaw", ARCS)
+def test_planar_wheel_arcs_round_trip_exact_arcs(start, ds, dyaw):
+    """Planar base: integrating the virtual wheel arcs of one exact constant-curvature step gives back its end
+    pose (the module docstring promises the planar base exact up to rounding)."""
+    _, _, robot = flat_world("planar")
+    odometry = Odometry(robot, mode="wheels")
+    last = np.array(start)
+    now = _arc_end(last, ds, dyaw)
+    d_l, d_r = odometry._wheel_arcs(last, now)
+    half = dyaw * robot.wheel_track / 2.0
+    assert (d_l, d_r) == pytest.approx((ds - half, ds + half), abs=1e-9)
+    pose = integrate_unicycle(last, (d_l + d_r) / 2.0, (d_r - d_l) / robot.wheel_track)
+    assert pose[:2] == pytest.approx(now[:2], abs=1e-9)
+    assert abs(yaw_diff(pose[2], now[2])) < 1e-9
+
+
+def test_multiplicative_noise_alone_changes_the_estimate():
+    """OdometryNoise(multiplicative=...) with no additive part still corrupts the wheel arcs."""
+    model, data, robot = flat_world()
+    exact, _, _ = _drive(Odometry(robot, "wheels"), model, data, robot)
+    noisy, _, _ = _drive(Odometry(robot, "wheels", OdometryNoise(multiplicative=0.05, additive=0.0),
+                                  np.random.default_rng(3)), *flat_world())
+    assert np.linalg.norm(noisy[:2] - exact[:2]) > 0.01
+    assert abs(yaw_diff(noisy[2], exact[2])) > 1e-3
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_multiplicative_noise_is_independent_per_wheel(base):
+    """Driving straight, multiplicative noise on the two wheels with independent draws turns the estimated
+    heading (with one draw shared by both wheels equal arcs would stay equal and the yaw error vanish)."""
+    def straight(noise=None, seed=None):
+        model, data, robot = flat_world(base)
+        odometry = Odometry(robot, "wheels", noise, None if seed is None else np.random.default_rng(seed))
+        odometry.reset(data)
+        for _ in range(10):
+            act(model, data, robot, A.MOVE_FORWARD)
+            odometry.update(data)
+        return odometry.pose
+
+    exact = straight()
+    for seed in (0, 1):
+        noisy = straight(OdometryNoise(multiplicative=0.05), seed)
+        assert abs(yaw_diff(noisy[2], exact[2])) > 1e-4
