@@ -1,5 +1,7 @@
 """Aggregation: means, bootstrap intervals, Total from the means."""
 
+import math
+
 import numpy as np
 import pytest
 from metric_records import record_from_path, straight_line
@@ -82,3 +84,35 @@ def test_bad_input():
         aggregate([{k: v for k, v in e.items() if k != "psc"} for e in episodes])
     with pytest.raises(ValueError, match="confidence"):
         aggregate(episodes, confidence=95)
+
+
+def _half_successes(count=40):
+    """``count`` episodes, the first half failures, the second successes (SPL = success, PSC = 1)."""
+    successes = [0.0] * (count // 2) + [1.0] * (count - count // 2)
+    return [{"success": s, "spl": s, "psc": 1.0} for s in successes]
+
+
+@pytest.mark.parametrize("confidence, z", [(0.95, 1.959964), (0.9, 1.644854)])
+def test_interval_width_matches_the_normal_approximation(confidence, z):
+    """40 episodes with SR = 0.5: the bootstrap interval of the mean spans about 2 z sqrt(p (1 - p) / n)
+    (0.31 at 95 %, 0.26 at 90 %); a 95 % interval computed with the 90 % tails would be ~16 % too narrow."""
+    summary = aggregate(_half_successes(40), confidence=confidence)["metrics"]["success"]
+    expected = 2.0 * z * math.sqrt(0.5 * 0.5 / 40)
+    assert summary["mean"] == 0.5
+    assert summary["ci_high"] - summary["ci_low"] == pytest.approx(expected, rel=0.1)
+    assert summary["ci_low"] + summary["ci_high"] == pytest.approx(1.0, abs=0.03)   # about symmetric
+
+
+def test_interval_is_the_documented_percentile_bootstrap():
+    """Recomputed independently: ``num_resamples`` resamples of whole episodes drawn with
+    ``numpy.random.default_rng(seed)``, the interval between the (1 - confidence) / 2 and
+    (1 + confidence) / 2 quantiles of the resample means."""
+    episodes = _episodes()
+    num_resamples, confidence, seed = 500, 0.8, 5
+    metrics = aggregate(episodes, num_resamples=num_resamples, confidence=confidence, seed=seed)["metrics"]
+    draws = np.random.default_rng(seed).integers(0, len(episodes), size=(num_resamples, len(episodes)))
+    for name in ("spl", "path_length"):
+        values = np.array([e[name] for e in episodes])
+        means = values[draws].mean(axis=1)
+        low, high = np.quantile(means, [(1 - confidence) / 2, (1 + confidence) / 2])
+        assert (metrics[name]["ci_low"], metrics[name]["ci_high"]) == pytest.approx((low, high), rel=1e-12)

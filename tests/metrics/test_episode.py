@@ -68,6 +68,21 @@ def test_falcon_uses_geodesic_robosense_euclidean():
     assert episode_metrics(record, FALCON)["success"] == 0.0
 
 
+def test_success_uses_the_final_distance_not_the_closest():
+    """Passing close to the goal does not count: the robot must still be close at the end."""
+    out = np.stack([np.linspace(0.0, 4.5, 10), np.zeros(10)], axis=1)          # to 0.5 m from the goal
+    back = np.stack([np.linspace(4.5, 2.0, 6)[1:], np.zeros(5)], axis=1)       # and back to 3 m away
+    path = np.concatenate([out, back])
+    record = record_from_path(path, stop_at_end=False)
+    assert record.euclidean_to_goal.min() == pytest.approx(0.5)
+    assert record.euclidean_to_goal[-1] == pytest.approx(3.0)
+    assert episode_metrics(record, ROBOSENSE)["success"] == 0.0
+    # Falcon: within 0.2 m on the way, STOP at the end 3 m away.
+    via_goal = np.concatenate([straight_line(end_x=4.9, steps=10), back])
+    assert episode_metrics(record_from_path(via_goal), FALCON)["success"] == 0.0
+    assert episode_metrics(record_from_path(via_goal[:11]), FALCON)["success"] == 1.0   # stopping there does
+
+
 def test_stop_earlier_in_the_episode_does_not_count():
     record = record_from_path(straight_line(), stop_at_end=False)
     record.stop_called[3] = True

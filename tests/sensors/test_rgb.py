@@ -1,9 +1,10 @@
-"""RgbCamera: shape, dtype, flags, named and free cameras."""
+"""RgbCamera: shape, dtype, flags, named and free cameras, image orientation."""
 
 import mujoco
 import numpy as np
 
 import sensor_scenes as scenes
+from mjsocial.constants import GROUP_ROBOT
 from mjsocial.sensors.rgb import RgbCamera, free_camera
 
 
@@ -20,3 +21,33 @@ def test_named_and_free_camera(scene):
     with RgbCamera(model, free_camera(model, lookat=[3, 0, 0.5], distance=8.0), width=40, height=30) as cam:
         img = cam.render(data)
     assert img.shape == (30, 40, 3) and img.std() > 5
+
+
+def _human_coloured(pixels):
+    """The human capsule's colour, rgba (0.8, 0.4, 0.3): clearly R > G > B (grey and black are not)."""
+    r, g, b = (pixels[..., k].astype(int) for k in range(3))
+    return (r > g + 25) & (g > b + 5)
+
+
+def test_image_is_upright_where_ray_casting_sees_the_human(scene):
+    """Row 0 is the top: the pixels whose rays hit the human capsule (ray_depth, row 0 = top) show its
+    colour, and their vertical mirror images (the far wall and the sky above the horizon) do not."""
+    model, data = scene
+    width, height = 128, 96
+    option = mujoco.MjvOption()
+    option.geomgroup[GROUP_ROBOT] = 0      # the robot's visor would cover the view; rays skip it too
+    hidden = tuple(g for g in range(6) if not option.geomgroup[g])
+    _, geomid = scenes.ray_depth(model, data, scenes.CAMERA, width, height, hidden, 1e3)
+    human = geomid == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "human_capsule")
+    inner = human.copy()                   # away from the anti-aliased outline
+    inner[1:] &= human[:-1]
+    inner[:-1] &= human[1:]
+    inner[:, 1:] &= human[:, :-1]
+    inner[:, :-1] &= human[:, 1:]
+    inner &= ~human[::-1]                  # pixels whose mirror row is not on the human as well
+    assert inner.sum() > 30
+    with RgbCamera(model, scenes.CAMERA, width=width, height=height, scene_option=option) as cam:
+        img = cam.render(data)
+    on_human, mirrored = _human_coloured(img[inner]), _human_coloured(img[inner[::-1]])
+    assert on_human.all(), f"only {on_human.mean():.0%} of the human's pixels have its colour"
+    assert not mirrored.any(), f"{mirrored.mean():.0%} of the mirrored pixels have the human's colour"
