@@ -10,34 +10,7 @@ import pytest
 from mjsocial import constants, suite
 from mjsocial.robot import DiscreteAction
 from mjsocial.suite.socialnav import VARIANTS, TaskConfig
-
-
-def follow_shortest_path(env, max_steps=400, stop_at=None):
-    """Drive the robot along a shortest path to the goal with discrete actions (privileged).
-
-    The path keeps 0.3 m of clearance where it can (a string-pulled path grazes corners, and a physical
-    robot grazing a table leg stops there); the robot heads for the path point 0.5 m ahead.
-    """
-    task = env.task
-    navmap = task.source.asset(task.episode.scene_id).navmap
-    path = navmap.shortest_path(env.physics.robot_pose()[:2], task.goal, clearance=0.3)
-    corner = 1
-    timestep = None
-    for _ in range(max_steps):
-        x, y, yaw = env.physics.robot_pose()
-        while corner < len(path) - 1 and np.hypot(*(path[corner] - (x, y))) < 0.5:
-            corner += 1
-        dx, dy = path[corner] - (x, y)
-        if stop_at is not None and np.hypot(*(task.goal - (x, y))) < stop_at:
-            action = DiscreteAction.STOP
-        else:
-            err = (np.arctan2(dy, dx) - yaw + np.pi) % (2 * np.pi) - np.pi
-            action = (DiscreteAction.TURN_LEFT if err > np.radians(12) else
-                      DiscreteAction.TURN_RIGHT if err < -np.radians(12) else DiscreteAction.MOVE_FORWARD)
-        timestep = env.step(int(action))
-        if timestep.last():
-            break
-    return timestep
+from suite_helpers import follow_shortest_path, occupancy_ray
 
 
 def test_all_tasks_load_and_unknown_names_are_errors():
@@ -86,17 +59,6 @@ def test_state_mode_renders_nothing_and_sees_people_in_the_robot_frame():
     assert "scene_visual" not in [env.physics.model.ptr.geom(i).name for i in range(env.physics.model.ptr.ngeom)]
 
 
-def _occupancy_ray(navmap, x, y, heading, max_range=constants.DEPTH_MAX, step=0.01):
-    """Metres from (x, y) along ``heading`` (rad) to the first occupied cell of the navmap's free grid."""
-    r = 0.0
-    while r < max_range:
-        i, j = navmap.world_to_cell((x + r * np.cos(heading), y + r * np.sin(heading)))
-        if not (0 <= i < navmap.free.shape[0] and 0 <= j < navmap.free.shape[1]) or not navmap.free[i, j]:
-            return r
-        r += step
-    return max_range
-
-
 def test_state_mode_lidar_sees_the_walls_at_its_height():
     """The scan starts LIDAR_HEIGHT above the floor and hits the scene's collision hulls, never the floor:
     its ranges agree with rays marched on the scene's occupancy grid (obstacles between the step height
@@ -114,7 +76,7 @@ def test_state_mode_lidar_sees_the_walls_at_its_height():
         hit = {model.geom(g).name.split("_")[0] for g in lidar.last_geom_ids if g >= 0}
         assert hit == {"hull"}, hit
         x, y, yaw = env.physics.robot_pose()
-        marched = np.array([_occupancy_ray(env.physics.scene.asset.navmap, x, y, yaw + a) for a in lidar.angles])
+        marched = np.array([occupancy_ray(env.physics.scene.asset.navmap, x, y, yaw + a) for a in lidar.angles])
         assert np.mean(np.abs(marched - scan) < 0.1) >= 0.8
 
 
