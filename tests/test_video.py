@@ -196,3 +196,14 @@ def test_follow_camera_aims_above_the_robots_floor(floor_height):
     follow.place(camera, (1.0, -2.0, 0.3), floor_height)
     assert camera.lookat.tolist() == pytest.approx([1.0, -2.0, floor_height + follow.lookat_height])
     assert camera.azimuth == pytest.approx(math.degrees(0.3))
+
+
+def test_topdown_map_of_a_map_away_from_the_origin_with_the_robot_facing_north():
+    """A 3 x 2 m map whose corner is at (-1, 2): world (0, 3.5) is 1 m right and 0.5 m below the top edge
+    (40 px per metre here); a robot at yaw 90 deg draws its heading tick straight up."""
+    nm = NavMap(free=np.ones((40, 60), bool), origin=(-1.0, 2.0), resolution=0.05, robot_radius=0.25)
+    view = video.MapView(nm, (120, 80))
+    np.testing.assert_allclose(view.world_to_pixel([0.0, 3.5]), [40.0, 20.0])
+    image = video.topdown_map(nm, np.array([[0.5, 3.0, math.pi / 2]]), size=(120, 80))
+    x, y = (int(v) for v in view.world_to_pixel([0.5, 3.0]) + (0, -7))
+    assert tuple(int(c) for c in image[y, x]) == video.HEADING

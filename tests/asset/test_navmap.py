@@ -212,3 +212,35 @@ def test_line_of_sight_matches_sampling_the_segment():
         n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.25 * nm.resolution))) + 1)
         samples = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
         assert nm.line_of_sight(a, b) == bool(nm.is_navigable(samples).all())
+
+
+def test_diagonal_moves_pass_a_blocked_cell_when_the_other_side_is_free():
+    """A diagonal step is allowed past one blocked side cell (only two blocked ones close it)."""
+    free = np.ones((3, 3), bool)
+    free[1, 1] = False
+    nm = NavMap(free, (0, 0), 0.05, 0.0)
+    assert nm.distance_field(nm.cell_to_world([0, 1]))[1, 2] == pytest.approx(np.sqrt(2) * 0.05)
+
+
+def test_distance_beyond_the_top_of_a_wide_map_snaps_to_its_top_row():
+    """A point above a map wider than tall: clipped to the top row (not the last column), plus the offset."""
+    nm = corridor_map()
+    field = nm.distance_field([6.5, 3.5])
+    assert nm.distance_from_field(field, [2.0, 10.0]) == pytest.approx(
+        nm.distance_from_field(field, [2.0, 3.99]) + 6.01, abs=0.01)
+
+
+def test_kept_paths_are_kept_per_clearance():
+    """A path planned without clearance is not handed out again for the same ends with clearance."""
+    nm = corridor_map()
+    a, b = [2.0, 0.5], [6.5, 0.5]
+    nm.shortest_path(a, b)
+    assert np.array_equal(nm.shortest_path(a, b, clearance=0.3), corridor_map().shortest_path(a, b, clearance=0.3))
+
+
+def test_string_pulling_leaves_no_corner_it_could_cut():
+    """Points in sight of each other give a two-point path; around a door, no waypoint sees the one after next."""
+    nm = corridor_map()
+    assert nm.shortest_path([1.0, 1.0], [3.0, 3.5]).shape == (2, 2)
+    path = nm.shortest_path([2.0, 0.5], [6.5, 0.5])
+    assert len(path) > 2 and not any(nm.line_of_sight(path[i], path[i + 2]) for i in range(len(path) - 2))

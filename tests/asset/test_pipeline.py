@@ -53,6 +53,44 @@ def test_quality_detects_a_closed_doorway_and_a_split():
     assert any("doorways [0]" in p for p in q.problems())
 
 
+
+def test_a_doorway_reached_only_by_a_long_detour_is_not_passable():
+    """A wall with two 0.5 m gaps; the hulls close the second: its doorway counts as blocked even though
+    the rooms stay connected through the first gap, 2 m away (the detour limit)."""
+    free = np.ones((60, 100), bool)
+    free[:, 48:52] = False
+    free[10:20, 48:52] = True
+    free[40:50, 48:52] = True
+    closed = free.copy()
+    closed[40:50, 48:52] = False
+    door = Doorway(np.array([2.5, 2.25]), np.array([1.0, 0.0]), 0.5)
+    assert quality.doorway_passable(NavMap(free, (0, 0), 0.05, 0.1), door)
+    decomposed = NavMap(closed, (0, 0), 0.05, 0.1)
+    assert decomposed.num_components == 1 and not quality.doorway_passable(decomposed, door)
+
+
+def test_a_room_the_hulls_fill_entirely_counts_as_split_off():
+    free = np.zeros((40, 100), bool)
+    free[5:35, 5:45] = True
+    free[5:35, 55:95] = True
+    gone = free.copy()
+    gone[:, 50:] = False
+    assert quality.split_components(NavMap(free, (0, 0), 0.05, 0.1), NavMap(gone, (0, 0), 0.05, 0.1)) == 1
+
+
+def test_a_floor_wound_downwards_is_still_floor():
+    """occupancy.floor_cells takes horizontal faces of either winding (scans often point floors down)."""
+    from mjsocial.asset import occupancy
+
+    vertices = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0]], float)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    grid = occupancy.Grid.covering([0, 0], [2, 1], 0.05)
+    x, y = grid.centres(0, grid.shape[0], 0, grid.shape[1])
+    inside = (x > 0) & (x < 2) & (y > 0) & (y < 1)
+    for wound in (faces, faces[:, ::-1]):
+        floor = occupancy.floor_cells(vertices, wound, grid, 0.0, 0.05, 0.0)
+        assert inside.sum() == 800 and floor[inside].all()
+
 def test_failed_quality_is_retried_finer_and_reported(tmp_path, make_two_rooms):
     params = AssetParams(max_stolen_floor=1e-6, max_retries=1)
     asset = build_scene_asset(make_two_rooms(), params, cache_dir=tmp_path, workers=1)

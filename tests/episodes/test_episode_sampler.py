@@ -80,3 +80,24 @@ def test_impossible_scene_says_why(two_rooms):
         sample_episodes(two_rooms, "two_rooms", "small", 1, seed=0, floor_height=0.0, params=params)
     with pytest.raises(ValueError, match="area_class"):
         sample_episodes(two_rooms, "two_rooms", "huge", 1, seed=0, floor_height=0.0)
+
+
+def test_people_keep_a_persons_clearance_from_walls(two_rooms):
+    """Every person's start and waypoints are at least a person's radius from blocked floor (less the
+    half-diagonal of a cell, the grid's precision), though the navmap is inflated by the robot's 0.25 m."""
+    from scipy.spatial import cKDTree
+
+    episodes = sample_episodes(two_rooms, "two_rooms", "large", 20, seed=3, floor_height=0.0)
+    points = np.array([p[:2] for e in episodes for h in e.humans for p in [h.start_position, *h.waypoints]])
+    blocked = cKDTree(two_rooms.cell_to_world(np.argwhere(~two_rooms.free)))
+    assert blocked.query(points)[0].min() >= HUMAN_RADIUS - 0.5 * np.sqrt(2) * two_rooms.resolution
+
+
+def test_people_face_their_first_waypoint_and_robots_any_way(two_rooms):
+    for episode in sample_episodes(two_rooms, "two_rooms", "large", 5, seed=3, floor_height=0.0):
+        for human in episode.humans:
+            dx, dy = (human.waypoints[0] - human.start_position)[:2]
+            assert human.start_yaw == pytest.approx(np.arctan2(dy, dx), abs=1e-12)
+    yaws = np.array([e.start_yaw for e in sample_episodes(two_rooms, "two_rooms", "small", 40, seed=5,
+                                                          floor_height=0.0)])
+    assert 0.25 < np.mean(yaws < 0) < 0.75          # drawn over the whole circle, not half of it

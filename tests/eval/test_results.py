@@ -128,3 +128,28 @@ def test_compare_without_reference_has_no_reference_rows(tmp_path):
     assert "†" not in board and "| 1 | only |" in board
     with pytest.raises(FileNotFoundError, match="no results.json"):
         leaderboard.compare([tmp_path / "nowhere"])
+
+
+def test_run_figures_and_interval_cells(evaluation):
+    """3 episodes in 1.0 s on 1 worker are 3 episodes/s; a table cell reads "mean [low, high]"."""
+    _, summary, _, _ = evaluation
+    assert summary["run"] == {"workers": 1, "wall_s": 1.0, "episodes_per_s": 3.0}
+    success = results.summarize([{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
+                                 for s in (1, 0, 1, 0, 1, 0)])["metrics"]["success"]
+    assert success["ci_low"] < success["mean"] < success["ci_high"]
+    assert results._cell(success) == f"{success['mean']:.4f} [{success['ci_low']:.4f}, {success['ci_high']:.4f}]"
+
+
+def _board_entry(name, total, low, high):
+    return leaderboard.Entry(name, {k: (total, low, high) for k, _ in results.MAIN_METRICS},
+                             "robosense", "all", "val", 4, "x")
+
+
+def test_ties_rank_by_name_and_the_chart_by_rank_with_whiskers():
+    b, a, c = _board_entry("b", 0.5, 0.2, 0.8), _board_entry("a", 0.5, 0.2, 0.8), _board_entry("c", 0.9, 0.7, 1.0)
+    assert [e.name for e in leaderboard.ranked([b, a, c])] == ["c", "a", "b"]
+    assert np.array_equal(leaderboard.bar_chart([a, c]), leaderboard.bar_chart([c, a]))
+    image = leaderboard.bar_chart([c])
+    column = leaderboard.LEFT + leaderboard.GROUP_GAP // 2 + leaderboard.BAR_WIDTH // 2   # the SR bar's whisker
+    middle = (leaderboard._y(1.0) + leaderboard._y(0.7)) // 2
+    assert tuple(image[middle, column]) == leaderboard.WHISKER

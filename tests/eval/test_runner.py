@@ -121,3 +121,27 @@ def test_bad_splits_are_errors(tmp_path):
     assert runner.resolve_split(str(two), "val") == (two, "val")
     with pytest.raises(ValueError, match="no split folder 'train'"):
         runner.resolve_split(str(two), "train")
+
+
+def test_a_count_selects_the_first_episodes():
+    assert runner.select_episodes(SPEC, 3)[0] == runner.select_episodes(SPEC)[0][:3]
+
+
+def test_rows_follow_the_humans_flag_and_sum_every_reward(keys):
+    """``humans=False`` reaches the task; a row's return is the sum of every step's reward, the last
+    included (stepped by hand here with the same policy and seed)."""
+    from eval.policy import EpisodeContext
+
+    first = keys[:1]
+    [row] = runner.evaluate(SPEC, first, progress=False)
+    assert row["humans"] > 0
+    assert runner.evaluate(dataclasses.replace(SPEC, humans=False), first, progress=False)[0]["humans"] == 0
+    env, policy = SPEC.make_env(first), runner.load_policy(SPEC.policy, SPEC.seed)
+    timestep = env.reset()
+    policy.reset(EpisodeContext(env, episode_seed(SPEC.seed, *first[0])))
+    total = 0.0
+    while not timestep.last():
+        action = policy.act(timestep.observation)
+        timestep = env.step(action[0] if isinstance(action, tuple) else action)
+        total += float(timestep.reward)
+    assert row["return"] == pytest.approx(total, abs=1e-12)
