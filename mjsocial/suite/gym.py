@@ -39,11 +39,9 @@ from mjsocial import constants, suite
 
 ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
 
-# Third-person render camera: distance to the point above the robot (m), its height above the floor (m),
-# and the elevation (degrees, < 0 looks down).
-_RENDER_DISTANCE = 4.0
-_RENDER_LOOKAT_HEIGHT = 0.5
-_RENDER_ELEVATION = -60.0
+# Third-person render camera: distance to the point 0.5 m above the robot's floor (m) and the elevation
+# (degrees, < 0 looks down); `mjsocial.video.FollowCamera`.
+_RENDER_CAMERA = dict(distance=4.0, elevation=-60.0)
 
 
 def spec_to_space(spec) -> spaces.Space:
@@ -145,16 +143,15 @@ class SocialNavEnv(gymnasium.Env):
         if self.render_mode != "rgb_array":
             raise RuntimeError(f"render() needs render_mode='rgb_array'; this env has render_mode={self.render_mode!r}")
         from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
+        from mjsocial.video import FollowCamera
 
         model = self.physics.model.ptr
         if self._renderer is None or self._renderer.model is not model:  # first frame, or a new scene
             self._close_renderer()
             width, height = self.render_size
             self._renderer = RgbCamera(model, free_camera(model), width, height)
-        x, y, yaw = self.physics.robot_pose()
-        camera = self._renderer.camera
-        camera.lookat[:] = (x, y, self.physics.scene.asset.floor_height + _RENDER_LOOKAT_HEIGHT)
-        camera.distance, camera.azimuth, camera.elevation = _RENDER_DISTANCE, np.degrees(yaw), _RENDER_ELEVATION
+        FollowCamera(**_RENDER_CAMERA).place(self._renderer.camera, self.physics.robot_pose(),
+                                             self.physics.scene.asset.floor_height)
         return self._renderer.render(self.physics.data.ptr)
 
     def close(self):

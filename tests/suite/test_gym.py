@@ -193,7 +193,9 @@ def test_render_follows_the_robot(discrete_env):
     frame = discrete_env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
     camera = discrete_env._renderer.camera
-    np.testing.assert_allclose(camera.lookat[:2], discrete_env.physics.robot_pose()[:2])
+    x, y, yaw = discrete_env.physics.robot_pose()
+    np.testing.assert_allclose(camera.lookat, [x, y, discrete_env.physics.scene.asset.floor_height + 0.5])
+    assert camera.azimuth == pytest.approx(np.degrees(yaw)) and camera.elevation < 0   # behind, looking down
     env = SocialNavEnv.from_dm_env(discrete_env.dm_env)
     with pytest.raises(RuntimeError, match="render_mode"):
         env.render()
