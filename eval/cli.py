@@ -28,9 +28,9 @@ def add_parser(subparsers) -> None:
                                     "or module:callable returning a Policy")
     p.add_argument("--split", default="val", help="val, test, or a directory written by `mjsocial scenes build`")
     p.add_argument("--split-name", help="the split folder to use when the directory holds several")
-    p.add_argument("--protocol", default="robosense",
+    p.add_argument("--protocol",
                    help="robosense (seed paper: 1.0 m, PSC 0.5 m) or falcon (Falcon's code: STOP within 0.2 m "
-                        "geodesic, PSC 1.0 m); default robosense")
+                        "geodesic, PSC 1.0 m); default the task's: falcon for --task falcon, else robosense")
     p.add_argument("--episodes", type=int, help="evaluate the first N episodes of the split (default all)")
     p.add_argument("--seed", type=int, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate)")
@@ -50,12 +50,13 @@ def add_parser(subparsers) -> None:
     c.set_defaults(func=compare)
 
 
-def command_line(args) -> str:
-    """The canonical command that reproduces ``args``'s evaluation (every option spelled out)."""
+def command_line(args, protocol: str) -> str:
+    """The canonical command that reproduces ``args``'s evaluation under ``protocol`` (every option
+    spelled out)."""
     words = ["mjsocial", "eval", "--policy", args.policy, "--split", args.split]
     if args.split_name is not None:
         words += ["--split-name", args.split_name]
-    words += ["--protocol", args.protocol, "--task", args.task, "--seed", str(args.seed)]
+    words += ["--protocol", protocol, "--task", args.task, "--seed", str(args.seed)]
     if args.episodes is not None:
         words += ["--episodes", str(args.episodes)]
     if args.no_humans:
@@ -88,10 +89,10 @@ def run(args) -> int:
     from mjsocial.metrics import get_protocol
 
     _check_arguments(args)
-    get_protocol(args.protocol)
     spec = runner.EvalSpec(policy=args.policy, split=args.split, split_name=args.split_name, task=args.task,
                            protocol=args.protocol, seed=args.seed, humans=not args.no_humans,
                            max_steps=args.max_steps)
+    get_protocol(spec.protocol_name)
     spec.data_location()
     policy = runner.policy_info(spec.policy, spec.seed)
     episodes, config = runner.select_episodes(spec, args.episodes)
@@ -105,7 +106,7 @@ def run(args) -> int:
     start = time.perf_counter()
     rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
     wall_s = time.perf_counter() - start
-    summary = results.make_results(spec, config, policy, rows, command=command_line(args),
+    summary = results.make_results(spec, config, policy, rows, command=command_line(args, spec.protocol_name),
                                    workers=min(args.workers, len(episodes)), wall_s=wall_s)
     results.write_results(out, summary, rows)
     print(results.format_table(summary))

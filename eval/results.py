@@ -79,7 +79,7 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
         "mjsocial_version": mjsocial.__version__,
         "command": command,
         "policy": policy,
-        "protocol": dataclasses.asdict(get_protocol(spec.protocol)),
+        "protocol": dataclasses.asdict(get_protocol(spec.protocol_name)),
         "task": {"name": spec.task, "config": dataclasses.asdict(task_config)},
         "seed": spec.seed,
         "split": {"name": split, "data_dir": str(data_dir.resolve()),

@@ -47,7 +47,8 @@ class EvalSpec:
     split:       "val", "test", or a split directory written by `mjsocial scenes build`.
     split_name:  the split folder inside a split directory, when it holds more than one with episodes.
     task:        a socialnav task variant (`mjsocial.suite.socialnav.VARIANTS`), e.g. "all".
-    protocol:    an evaluation protocol (`mjsocial.metrics.PROTOCOLS`).
+    protocol:    an evaluation protocol (`mjsocial.metrics.PROTOCOLS`); None: the task variant's own
+                 (robosense, falcon for the ``falcon`` task).
     seed:        seeds the episodes (people's speeds, pauses) and the policy, per episode.
     humans:      False removes every person.
     max_steps:   the episode step limit, None for the task's (500 control steps).
@@ -57,10 +58,21 @@ class EvalSpec:
     split: str = "val"
     split_name: str | None = None
     task: str = "all"
-    protocol: str = "robosense"
+    protocol: str | None = None
     seed: int = 0
     humans: bool = True
     max_steps: int | None = None
+
+    @property
+    def protocol_name(self) -> str:
+        """The protocol this spec evaluates under: ``protocol``, or the task variant's when None."""
+        if self.protocol is not None:
+            return self.protocol
+        from mjsocial.suite.socialnav import VARIANTS
+
+        if self.task not in VARIANTS:
+            raise ValueError(f"unknown task {self.task!r}; valid tasks: {', '.join(VARIANTS)}")
+        return VARIANTS[self.task][1].protocol
 
     def data_location(self) -> tuple[Path, str]:
         """(data_dir, split folder name) of this spec's split; see `resolve_split`."""
@@ -69,7 +81,7 @@ class EvalSpec:
     def task_kwargs(self, episode_ids: Sequence[EpisodeKey] | None = None) -> dict:
         """``task_kwargs`` for `mjsocial.suite.load`, restricted to ``episode_ids`` when given."""
         data_dir, split = self.data_location()
-        kwargs = {"data_dir": str(data_dir), "split": split, "seed": self.seed, "protocol": self.protocol,
+        kwargs = {"data_dir": str(data_dir), "split": split, "seed": self.seed, "protocol": self.protocol_name,
                   "humans": self.humans}
         if self.max_steps is not None:
             kwargs["max_steps"] = self.max_steps

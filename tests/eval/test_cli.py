@@ -47,6 +47,20 @@ def test_the_recorded_command_reproduces_the_episodes_bit_for_bit_with_one_worke
     assert first["summary"] == again["summary"]
 
 
+
+@pytest.mark.parametrize("task, given, expected", [("falcon", None, "falcon"), ("all", None, "robosense"),
+                                                    ("falcon", "robosense", "robosense")])
+def test_the_protocol_defaults_to_the_tasks(tmp_path, task, given, expected):
+    """``--task falcon`` evaluates under Falcon's protocol unless ``--protocol`` says otherwise, and
+    results.json and the recorded command say which."""
+    words = ["eval", "--policy", "eval_policies:GoalSeeker", "--task", task, "--episodes", "1", "--max-steps", "3",
+             "--out", str(tmp_path)] + ([] if given is None else ["--protocol", given])
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(words) == 0
+    saved = json.loads((tmp_path / results.RESULTS_FILE).read_text())
+    assert saved["protocol"]["name"] == saved["task"]["config"]["protocol"] == expected
+    assert f"--protocol {expected} --task {task}" in saved["command"]
+
 def test_compare_writes_the_leaderboard(evaluated, tmp_path, capsys):
     out, _ = evaluated
     assert cli.main(["eval", "compare", str(out), "--reference", "--out", str(tmp_path)]) == 0
