@@ -91,6 +91,12 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
+        try:
+            # Validates MUJOCO_GL (its value, its library) before anything imports mujoco, which reads it and
+            # otherwise fails deep inside PyOpenGL; a RuntimeError here is the environment's, not a bug.
+            import mjsocial.sensors  # noqa: F401
+        except RuntimeError as err:
+            raise ValueError(str(err)) from None
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:
         print(f"mjsocial: error: {err}", file=sys.stderr)

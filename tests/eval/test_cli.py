@@ -120,3 +120,19 @@ def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_pat
 def test_compare_of_a_directory_without_results_is_an_error(tmp_path, capsys):
     assert cli.main(["eval", "compare", str(tmp_path)]) == 2
     assert "no results.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["glfw", "bogus"])
+def test_a_bad_gl_backend_is_a_one_line_error(tmp_path, value):
+    """MUJOCO_GL is read when mujoco is first imported, so this needs a fresh process."""
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "mjsocial.cli", "eval", "--policy", "random", "--episodes", "1",
+                           "--out", str(tmp_path)], env=dict(os.environ, MUJOCO_GL=value),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"mjsocial: error: environment variable MUJOCO_GL={value!r} is not a valid offscreen backend for "
+        "mjsocial; valid values: egl, osmesa (or leave it unset to try egl then osmesa)"]
