@@ -300,10 +300,13 @@ def episode_row(scene_id: str, episode_id: str, driver: _EpisodeDriver, task) ->
 # Workers
 
 def _worker(spec: EvalSpec, episode_ids, video_ids, video_dir, messages) -> None:
-    """A spawned worker: run its episodes, report each row, then "done" (or the error's traceback)."""
+    """A spawned worker: run its episodes, report each row, then "done" (or the error: bad input as its
+    message, to be raised as it would be with one worker; anything else as its traceback)."""
     try:
         run_episodes(spec, episode_ids, video_ids, video_dir, on_episode=lambda row: messages.put(("row", row)))
         messages.put(("done", None))
+    except (ValueError, FileNotFoundError) as error:
+        messages.put(("bad input", (type(error).__name__, str(error))))
     except BaseException:  # reported to the parent, which raises it
         messages.put(("error", traceback.format_exc()))
 
@@ -364,6 +367,9 @@ def _evaluate_in_workers(spec, episode_ids, workers, video_ids, video_dir, on_ep
                 on_episode(payload)
             elif kind == "done":
                 running -= 1
+            elif kind == "bad input":
+                name, message = payload
+                raise (FileNotFoundError if name == "FileNotFoundError" else ValueError)(message)
             else:
                 raise RuntimeError(f"an evaluation worker failed:\n{payload}")
     finally:

@@ -136,3 +136,16 @@ def test_a_bad_gl_backend_is_a_one_line_error(tmp_path, value):
     assert proc.stderr.strip().splitlines() == [
         f"mjsocial: error: environment variable MUJOCO_GL={value!r} is not a valid offscreen backend for "
         "mjsocial; valid values: egl, osmesa (or leave it unset to try egl then osmesa)"]
+
+
+def test_bad_input_found_in_a_worker_is_the_same_one_line_error(tmp_path, capsys):
+    """The forward baseline refuses a task without an obstacle sensor when its episode starts: with two
+    workers that happens in a worker, and the error reads as it does with one."""
+    errors = []
+    for workers in ("1", "2"):
+        words = ["eval", "--policy", "forward", "--task", "all_state", "--episodes", "2", "--max-steps", "3",
+                 "--workers", workers, "--out", str(tmp_path / workers)]
+        assert cli.main(words) == 2
+        errors.append(capsys.readouterr().err.strip().splitlines()[-1])
+    assert errors[0] == errors[1]
+    assert errors[0].startswith("mjsocial: error: the forward baseline needs an obstacle sensor")
