@@ -73,6 +73,8 @@ def _check_arguments(args) -> None:
     for option, value in (("--policy", args.policy), ("--out", args.out)):
         if value is None:
             raise ValueError(f"{option} is required to evaluate (or use `mjsocial eval compare DIR ...`)")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out}: exists and is not a directory")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.video < 0:

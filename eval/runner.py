@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
+import inspect
 import queue as queue_lib
 import traceback
 from pathlib import Path
@@ -170,6 +171,9 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
             factory = getattr(importlib.import_module(module_name), attr)
         except (ImportError, AttributeError) as err:
             raise ValueError(f"--policy {spec}: cannot import {attr!r} from {module_name!r} ({err})") from None
+        if not _takes_seed(factory):
+            raise ValueError(f"--policy {spec}: {attr} must take a seed= keyword argument (every evaluated "
+                             f"policy is seeded per evaluation); its signature is {attr}{inspect.signature(factory)}")
         policy = factory(seed=seed)
         if not isinstance(policy, Policy):
             raise ValueError(f"--policy {spec}: {attr}(seed=...) returned {type(policy).__name__}, not a Policy")
@@ -180,6 +184,14 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
         raise ValueError(f"unknown policy {spec!r}: not a baseline ({', '.join(BASELINES)}), "
                          f"not a checkpoint file, not module:callable")
     return make_baseline(spec, seed=seed)
+
+
+def _takes_seed(factory) -> bool:
+    try:
+        parameters = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):   # no signature to read (some builtins): let the call decide
+        return True
+    return any((p.name == "seed" and p.kind != p.POSITIONAL_ONLY) or p.kind == p.VAR_KEYWORD for p in parameters)
 
 
 def policy_info(spec: str, seed: int = 0) -> dict:

@@ -91,6 +91,12 @@ def _split_with_empty_episode_file(tmp_path):
     return str(root)
 
 
+def _a_file(tmp_path):
+    path = tmp_path / "a_file"
+    path.write_text("not a directory")
+    return str(path)
+
+
 @pytest.mark.parametrize("change, message", [
     ({"--split": _split_without_episodes}, "built: no split folder with episodes"),
     ({"--split": _split_with_empty_episode_file}, "no episodes"),
@@ -103,6 +109,8 @@ def _split_with_empty_episode_file(tmp_path):
     ({"--workers": "0"}, "--workers must be >= 1, got 0"),
     ({"--task": "tiny"}, "unknown task 'tiny'"),
     ({"--policy": None}, "--policy is required"),
+    ({"--policy": "eval.baselines.oracle:OraclePolicy"}, r"OraclePolicy must take a seed= keyword argument"),
+    ({"--out": lambda t: _a_file(t)}, r"--out .*a_file: exists and is not a directory"),
 ])
 def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_path, capsys):
     options = {"--policy": "eval_policies:GoalSeeker", "--episodes": "1", "--max-steps": "2",
