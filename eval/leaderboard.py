@@ -17,6 +17,7 @@ full names.
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 from typing import Sequence
 
@@ -46,7 +47,9 @@ class Entry:
 
     name: the policy or team; metrics: {metric key: (mean, ci_low, ci_high)}, bounds None when unknown;
     protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
-    from (an evaluation directory, or the seed paper); reference: a published row, not measured here.
+    from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
+    task_config: the task's full configuration; episode_files: {file: sha256} of the split's episodes
+    (both empty when unknown).
     """
 
     name: str
@@ -57,6 +60,8 @@ class Entry:
     episodes: int | None
     source: str
     reference: bool = False
+    task_config: dict = dataclasses.field(default_factory=dict)
+    episode_files: dict = dataclasses.field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -71,7 +76,8 @@ def entry_from_results(path: str | Path) -> Entry:
                      summary["metrics"][key]["ci_high"]) for key, _ in MAIN_METRICS}
     return Entry(name=results["policy"]["name"], metrics=metrics, protocol=results["protocol"]["name"],
                  task=results["task"]["name"], split=results["split"]["name"], episodes=summary["num_episodes"],
-                 source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})")
+                 source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})",
+                 task_config=results["task"].get("config", {}), episode_files=results["split"].get("episode_files", {}))
 
 
 def reference_entries() -> list[Entry]:
@@ -108,15 +114,33 @@ def markdown_table(entries: Sequence[Entry]) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
               "seed paper. H-Coll: lower is better."]
-    measured = [e for e in rows if not e.reference]
-    for what in ("protocol", "task", "split"):
-        values = sorted({getattr(e, what) for e in measured})
-        if len(values) > 1:
-            lines.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
-                         f"the same {what}.")
+    lines += _mismatch_notes([e for e in rows if not e.reference])
     if any(e.reference for e in rows):
         lines.append(REFERENCE_NOTE)
     return "\n".join(lines)
+
+
+def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
+    """A note for each way the measured rows were not measured alike: protocol, task, split (by name and
+    by its episode files), episode count, and any task setting (people, step limit, observations ...)."""
+    notes = []
+    for what in ("protocol", "task", "split"):
+        values = sorted({getattr(e, what) for e in measured})
+        if len(values) > 1:
+            notes.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
+                         f"the same {what}.")
+    if len({json.dumps(e.episode_files, sort_keys=True) for e in measured}) > 1:
+        notes.append("Note: the measured rows ran on different episode files (their hashes in results.json "
+                     "differ), whatever their split is called.")
+    counts = sorted({e.episodes for e in measured if e.episodes is not None})
+    if len(counts) > 1:
+        notes.append(f"Note: the measured rows differ in episode count ({', '.join(map(str, counts))}).")
+    keys = sorted({k for e in measured for k in e.task_config} - {"protocol"})   # the protocol has its note
+    for key in keys:
+        values = sorted({json.dumps(e.task_config.get(key)) for e in measured})
+        if len(values) > 1:
+            notes.append(f"Note: the measured rows differ in the task setting {key} ({', '.join(values)}).")
+    return notes
 
 
 # ------------------------------------------------------------------------------------------------------

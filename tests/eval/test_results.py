@@ -85,13 +85,14 @@ def test_read_results_errors(tmp_path):
 
 # -- leaderboard ----------------------------------------------------------------------------------------
 
-def _fake_results(root, name, success, protocol="robosense"):
+def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4):
     """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8."""
     episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
-                for s in [success] * 3 + [0.0]]
-    summary = {"policy": {"name": name}, "protocol": {"name": protocol}, "task": {"name": "all"},
-               "split": {"name": "val"}, "mjsocial_version": "0.1.0",
-               "summary": results.summarize(episodes)}
+                for s in [success] * (count - 1) + [0.0]]
+    summary = {"policy": {"name": name}, "protocol": {"name": protocol},
+               "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
+               "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}},
+               "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
     directory = root / name
     directory.mkdir()
     (directory / results.RESULTS_FILE).write_text(json.dumps(summary))
@@ -139,6 +140,20 @@ def test_run_figures_and_interval_cells(evaluation):
     assert success["ci_low"] < success["mean"] < success["ci_high"]
     assert results._cell(success) == f"{success['mean']:.4f} [{success['ci_low']:.4f}, {success['ci_high']:.4f}]"
 
+
+
+def test_compare_notes_every_way_the_rows_were_not_measured_alike(tmp_path):
+    """Rows alike but for the people, the step limit, the episode files or the count each get a note;
+    rows measured alike get none."""
+    alike = [_fake_results(tmp_path, "a", 1.0), _fake_results(tmp_path, "b", 0.0)]
+    assert "Note:" not in leaderboard.compare(alike)
+    board = leaderboard.compare(alike + [
+        _fake_results(tmp_path, "no_people", 1.0, config={"humans": False, "max_steps": 40}),
+        _fake_results(tmp_path, "other_files", 1.0, files={"content/a.json.gz": "bb"}, count=6)])
+    assert "differ in the task setting humans (false, true)" in board
+    assert "differ in the task setting max_steps (40, 500)" in board
+    assert "ran on different episode files" in board
+    assert "differ in episode count (4, 6)" in board
 
 def _board_entry(name, total, low, high):
     return leaderboard.Entry(name, {k: (total, low, high) for k, _ in results.MAIN_METRICS},
