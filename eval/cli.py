@@ -33,7 +33,8 @@ def add_parser(subparsers) -> None:
                         "geodesic, PSC 1.0 m); default the task's: falcon for --task falcon, else robosense")
     p.add_argument("--episodes", type=int, help="evaluate the first N episodes of the split (default all)")
     p.add_argument("--seed", type=int, default=0, help="episode and policy seed (default 0)")
-    p.add_argument("--out", help="output directory (required to evaluate)")
+    p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
+                                 "replaced, its videos included")
     p.add_argument("--video", type=int, default=0, metavar="K", help="record videos of the first K episodes")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")
@@ -105,6 +106,7 @@ def run(args) -> int:
         if missing:
             print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
             video = 0
+    results.clear_videos(out)   # an earlier evaluation's videos would pass for this one's
     start = time.perf_counter()
     rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
     wall_s = time.perf_counter() - start

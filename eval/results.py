@@ -17,9 +17,12 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 from pathlib import Path
 from typing import Sequence
+
+from mjsocial.asset.cache import atomic_write_bytes
 
 #: The seed paper's columns: (metric key, column title).
 MAIN_METRICS = (("success", "SR"), ("spl", "SPL"), ("psc", "PSC"), ("human_collision", "H-Coll"),
@@ -120,24 +123,36 @@ def _csv_value(value) -> str:
 
 
 def write_episodes(out_dir: Path, rows: Sequence[dict]) -> None:
-    """``episodes.json`` and ``episodes.csv`` in ``out_dir``."""
-    (out_dir / EPISODES_JSON).write_text(json.dumps(list(rows), indent=1) + "\n")
+    """``episodes.json`` and ``episodes.csv`` in ``out_dir``, each written whole or not at all."""
+    atomic_write_bytes(out_dir / EPISODES_JSON, (json.dumps(list(rows), indent=1) + "\n").encode())
     columns = list(rows[0])
-    with open(out_dir / EPISODES_CSV, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(columns)
-        for row in rows:
-            writer.writerow([_csv_value(row[c]) for c in columns])
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_csv_value(row[c]) for c in columns])
+    atomic_write_bytes(out_dir / EPISODES_CSV, text.getvalue().encode())
 
 
 def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> Path:
-    """Write the evaluation directory (see the module docstring); returns ``out_dir``."""
+    """Write the evaluation directory (see the module docstring), each file atomically and results.json
+    last, so an interrupted write never leaves a results.json beside other runs' episodes; returns
+    ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_episodes(out_dir, rows)
-    (out_dir / RESULTS_FILE).write_text(json.dumps(results, indent=1) + "\n")
-    (out_dir / TABLE_FILE).write_text(format_table(results) + "\n")
+    atomic_write_bytes(out_dir / TABLE_FILE, (format_table(results) + "\n").encode())
+    atomic_write_bytes(out_dir / RESULTS_FILE, (json.dumps(results, indent=1) + "\n").encode())
     return out_dir
+
+
+def clear_videos(out_dir: str | Path) -> list[Path]:
+    """Remove the videos a previous evaluation wrote into ``out_dir/videos`` (its ``*.mp4`` files and
+    nothing else), so the directory holds only this run's; returns what was removed."""
+    videos = sorted((Path(out_dir) / "videos").glob("*.mp4"))
+    for path in videos:
+        path.unlink()
+    return videos
 
 
 def read_results(path: str | Path) -> dict:

@@ -157,3 +157,17 @@ def test_bad_input_found_in_a_worker_is_the_same_one_line_error(tmp_path, capsys
         errors.append(capsys.readouterr().err.strip().splitlines()[-1])
     assert errors[0] == errors[1]
     assert errors[0].startswith("mjsocial: error: the forward baseline needs an obstacle sensor")
+
+
+def test_a_second_evaluation_into_the_same_directory_replaces_the_first(tmp_path):
+    """Its files, and the first run's videos, which would otherwise pass for the second's."""
+    out = tmp_path / "run"
+    base = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "1", "--max-steps", "2", "--out", str(out)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base + ["--seed", "1", "--video", "1"]) == 0
+        assert len(list((out / "videos").glob("*.mp4"))) == 1
+        (out / "videos" / "notes.txt").write_text("mine")
+        assert cli.main(base + ["--seed", "2"]) == 0
+    assert json.loads((out / results.RESULTS_FILE).read_text())["seed"] == 2
+    assert sorted(p.name for p in (out / "videos").iterdir()) == ["notes.txt"]   # only the videos went
+    assert not list(out.glob(".*.tmp"))
