@@ -49,7 +49,7 @@ class Entry:
     protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
     from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
     task_config: the task's full configuration; episode_files: {file: sha256} of the split's episodes
-    (both empty when unknown).
+    and of the scenes that ran (both empty when unknown).
     """
 
     name: str
@@ -77,7 +77,9 @@ def entry_from_results(path: str | Path) -> Entry:
     return Entry(name=results["policy"]["name"], metrics=metrics, protocol=results["protocol"]["name"],
                  task=results["task"]["name"], split=results["split"]["name"], episodes=summary["num_episodes"],
                  source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})",
-                 task_config=results["task"].get("config", {}), episode_files=results["split"].get("episode_files", {}))
+                 task_config=results["task"].get("config", {}),
+                 episode_files={**results["split"].get("episode_files", {}),
+                                **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}})
 
 
 def reference_entries() -> list[Entry]:
@@ -130,8 +132,8 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
             notes.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
                          f"the same {what}.")
     if len({json.dumps(e.episode_files, sort_keys=True) for e in measured}) > 1:
-        notes.append("Note: the measured rows ran on different episode files (their hashes in results.json "
-                     "differ), whatever their split is called.")
+        notes.append("Note: the measured rows ran on different episode files or scenes (their hashes in "
+                     "results.json differ), whatever their split is called.")
     counts = sorted({e.episodes for e in measured if e.episodes is not None})
     if len(counts) > 1:
         notes.append(f"Note: the measured rows differ in episode count ({', '.join(map(str, counts))}).")

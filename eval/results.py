@@ -3,7 +3,8 @@
 An evaluation directory holds::
 
     results.json    what ran (command, package version, policy and checkpoint hash, protocol, task preset,
-                    seed, split and its episode files' hashes) and the summary (means, 95 % bootstrap CIs)
+                    seed, split and the hashes of its episode files and of the scenes that ran) and the
+                    summary (means, 95 % bootstrap CIs)
     episodes.json   one row per episode: scene_id, episode_id, policy_seed, humans, return, metrics
     episodes.csv    the same rows as CSV (empty cell = undefined metric)
     table.txt       the printed table
@@ -58,6 +59,16 @@ def summarize(rows: Sequence[dict], seed: int = 0, num_resamples: int = 2000) ->
     return aggregate(episode_metric_dicts(rows), num_resamples=num_resamples, seed=seed)
 
 
+def _scene_hashes(data_dir: Path, rows: Sequence[dict]) -> dict:
+    """{scene: sha256 of its scene.json} for the scenes the rows ran in; scene.json holds the sha256 of
+    the asset's other files, so a rebuilt scene changes its hash."""
+    from eval.runner import sha256_file
+    from mjsocial.episodes import scene_name
+
+    names = sorted({scene_name(row["scene_id"]) for row in rows})
+    return {name: sha256_file(data_dir / "scenes" / name / "scene.json") for name in names}
+
+
 def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, command: str, workers: int,
                  wall_s: float, num_resamples: int = 2000) -> dict:
     """The ``results.json`` dict of one evaluation.
@@ -86,7 +97,8 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
         "task": {"name": spec.task, "config": dataclasses.asdict(task_config)},
         "seed": spec.seed,
         "split": {"name": split, "data_dir": str(data_dir.resolve()),
-                  "episode_files": {str(p.relative_to(split_dir)): sha256_file(p) for p in episode_files(split_dir)}},
+                  "episode_files": {str(p.relative_to(split_dir)): sha256_file(p) for p in episode_files(split_dir)},
+                  "scenes": _scene_hashes(data_dir, rows)},
         "run": {"workers": workers, "wall_s": round(wall_s, 3), "episodes_per_s": round(len(rows) / wall_s, 3)},
         "summary": summarize(rows, spec.seed, num_resamples),
     }

@@ -42,6 +42,10 @@ def test_results_json_names_everything_needed_to_reproduce_a_row(evaluation):
     assert saved["split"]["name"] == "val" and saved["split"]["data_dir"] == str(data_dir)
     files = saved["split"]["episode_files"]
     assert "val.json.gz" in files and len(files) == 4
+    scenes = {row["scene_id"] for row in evaluation[2]}
+    assert sorted(saved["split"]["scenes"]) == sorted(scenes)
+    for name, digest in saved["split"]["scenes"].items():
+        assert digest == runner.sha256_file(data_dir / "scenes" / name / "scene.json")
     for name, digest in files.items():
         assert digest == runner.sha256_file(data_dir / split / name)
     assert saved["summary"]["num_episodes"] == 3 and saved["summary"]["seed"] == 3
@@ -152,7 +156,7 @@ def test_compare_notes_every_way_the_rows_were_not_measured_alike(tmp_path):
         _fake_results(tmp_path, "other_files", 1.0, files={"content/a.json.gz": "bb"}, count=6)])
     assert "differ in the task setting humans (false, true)" in board
     assert "differ in the task setting max_steps (40, 500)" in board
-    assert "ran on different episode files" in board
+    assert "ran on different episode files or scenes" in board
     assert "differ in episode count (4, 6)" in board
 
 def _board_entry(name, total, low, high):
