@@ -3,7 +3,7 @@
 A policy maps observations to actions, one control step at a time, and keeps whatever recurrent state it
 needs between steps; `reset` starts a new episode and must clear that state::
 
-    policy = make_policy("oracle", task_config)
+    policy = eval.runner.load_policy("oracle", seed=0)
     timestep = env.reset()
     policy.reset(EpisodeContext(env, episode_seed))
     while not timestep.last():

@@ -69,6 +69,8 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     from mjsocial.episodes import sample_episodes, write_split
     from mjsocial.scenes import generate_apartment, load_mesh_file
 
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     for c in spec.area_classes:
         if c not in constants.AREA_CLASSES:
             raise ValueError(f"unknown area class {c!r}; expected one of {', '.join(constants.AREA_CLASSES)}")

@@ -50,6 +50,8 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(tmp_path / "missing.glb"),
                      "--out", str(tmp_path / "o")]) == 2
     assert "missing.glb" in capsys.readouterr().err
+    assert cli.main(["scenes", "build", "--split", "val", "--workers", "0", "--out", str(tmp_path / "o")]) == 2
+    assert "workers must be an integer >= 1, got 0" in capsys.readouterr().err
     for flag in ("--num-scenes", "--episodes-per-scene"):
         assert cli.main(["scenes", "build", "--split", "val", flag, "0", "--out", str(tmp_path / "o")]) == 2
         assert f"SplitSpec.{flag[2:].replace('-', '_')} must be an integer >= 1, got 0" in capsys.readouterr().err

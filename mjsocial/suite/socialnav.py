@@ -71,6 +71,13 @@ class TaskConfig:
         if protocol.requires_stop and self.action == "continuous":
             raise ValueError(f"protocol {self.protocol!r} needs a STOP action; continuous tasks have none "
                              f"(use protocol='robosense')")
+        for name, least in (("depth_size", 1), ("depth_pool", 1), ("lidar_beams", 0), ("max_steps", 1),
+                            ("future_horizon", 1), ("max_humans", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"TaskConfig.{name} must be an integer >= {least}, got {value!r}")
+        if not self.human_sensor_range > 0:
+            raise ValueError(f"TaskConfig.human_sensor_range must be > 0 m, got {self.human_sensor_range!r}")
         if self.reward not in rewards.PRESETS:
             raise ValueError(f"TaskConfig.reward: unknown preset {self.reward!r}; expected one of "
                              f"{sorted(rewards.PRESETS)}")
@@ -263,6 +270,12 @@ class Physics(_MjPhysics):
         self._human_poses = self._robot_controls = None
 
 
+def _check_seed(seed) -> None:
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                             or not 0 <= seed < 2**32):
+        raise ValueError(f"seed must be None or an integer in [0, 2**32), got {seed!r}")
+
+
 def _as_index(ids) -> slice | np.ndarray:
     """A slice for consecutive ids (cheaper to assign through than a fancy index), else the array."""
     ids = np.asarray(ids, dtype=int)
@@ -283,6 +296,7 @@ class SocialNav(base.Task):
     """
 
     def __init__(self, config: TaskConfig, source: EpisodeSource, seed=None, shuffle: bool = False):
+        _check_seed(seed)
         super().__init__(random=np.random.RandomState(seed))
         self.config = config
         self.source = source
@@ -300,6 +314,7 @@ class SocialNav(base.Task):
 
     def reseed(self, seed: int) -> None:
         """Seed the task as the constructor does and restart the episode order."""
+        _check_seed(seed)
         self.seed = int(seed)
         self.random.seed(self.seed)  # dm_control's `random` is read-only: re-seed the RandomState in place
         self._next_index = 0

@@ -25,6 +25,21 @@ def test_all_tasks_load_and_unknown_names_are_errors():
         TaskConfig(action="continuous", protocol="falcon")
 
 
+
+@pytest.mark.parametrize("field, value", [("max_steps", 0), ("depth_size", 0), ("depth_pool", 1.5),
+                                          ("lidar_beams", -1), ("future_horizon", 0), ("max_humans", True)])
+def test_bad_config_numbers_are_errors_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=rf"TaskConfig.{field} must be an integer >= \d, got {value!r}"):
+        TaskConfig(**{field: value})
+    with pytest.raises(ValueError, match=r"TaskConfig.human_sensor_range must be > 0 m, got 0"):
+        TaskConfig(human_sensor_range=0)
+
+
+@pytest.mark.parametrize("seed", [-1, 2**32, 1.5, True])
+def test_bad_seeds_are_errors(seed):
+    with pytest.raises(ValueError, match=rf"seed must be None or an integer in \[0, 2\*\*32\), got {seed!r}"):
+        suite.load("socialnav", "small", task_kwargs={"seed": seed})
+
 def test_observations_match_their_specs_and_hide_privileged_targets():
     env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
     timestep = env.reset()
