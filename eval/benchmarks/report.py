@@ -43,9 +43,10 @@ def memory_growth(steps: int, segments: int = 6) -> dict:
 
 
 def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool) -> dict:
-    results = {"simulation": sim.run(steps, blocks, workers), "memory": memory_growth(long_steps),
-               "scenes": scenes.run(skip_scan, cached_repeats=5, workers=workers)}
+    results = {"simulation": sim.run(steps, blocks, workers), "memory": memory_growth(long_steps)}
+    # The envs' peak, before the scene builds (whose meshes take far more, in this process and in CoACD's).
     results["memory"]["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    results["scenes"] = scenes.run(skip_scan, cached_repeats=5, workers=workers)
     return results
 
 
@@ -59,14 +60,17 @@ def markdown(results: dict) -> str:
         "| figure | value | target |", "|---|---|---|",
         f"| steps/s, one env, depth {d['depth_size']}², {d['humans']} people | {d['steps_per_s']:.0f} | ≥ 300 |",
         f"| step time / depth render alone (median over blocks) | {d['step_over_render']:.2f} (step "
-        f"{d['step_ms']:.2f} ms, render alone {d['render_alone_ms']:.2f} ms) | ≤ 1.5 |",
-        "| step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
+        f"{d['ratio_step_ms']:.2f} ms, render alone {d['ratio_render_alone_ms']:.2f} ms) | ≤ 1.5 |",
+        f"| step split, ms (median block: {d['step_ms']:.2f} ms) | "
+        + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
         f"| steps/s, depth, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
         f"| steps/s, state observations, {st['humans']} people, one env | {st['steps_per_s']:.0f} | ≥ 3000 |",
-        "| state step split, ms | " + ", ".join(f"{k} {v:.2f}" for k, v in st["split_ms"].items()) + " | |",
+        f"| state step split, ms (median block: {1e3 / st['steps_per_s']:.2f} ms) | "
+        + ", ".join(f"{k} {v:.2f}" for k, v in st["split_ms"].items()) + " | |",
         f"| steps/s, state observations, {sw['workers']} worker processes (total) | {sw['total_steps_per_s']:.0f} | |",
-        f"| episode reset, state mode (first / later) | {st['first_reset_s']:.2f} s / {st['reset_ms']:.1f} ms | |",
-        f"| memory: peak RSS | {m['peak_rss_mib']:.0f} MiB | |",
+        f"| state env: build / first reset / later resets | {st['env_build_s']:.2f} s / {st['first_reset_s']:.2f} s / "
+        f"{st['reset_ms']:.1f} ms | |",
+        f"| memory: peak RSS of the simulation benchmarks | {m['peak_rss_mib']:.0f} MiB | |",
         f"| memory: growth over {m['steps']} steps (of which the last {m['steps'] // len(m['growth_by_segment_mib'])}) | "
         f"{m['growth_mib']:+.1f} MiB ({m['growth_last_segment_mib']:+.1f} MiB) | last ~0 |",
     ]

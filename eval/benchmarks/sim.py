@@ -72,10 +72,15 @@ def _run_steps(env, steps: int, seed: int = 0):
     return time.perf_counter() - t
 
 
-def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -> tuple[list[float], dict]:
-    """Steps/s of each block, and the median split of a step's time (ms) into physics, crowd (the people's
-    step: ORCA, walking, planning their legs), render (if ``render`` is the camera) and the rest.
-    ``after_block(b)``, if given, runs after block ``b``, untimed."""
+def _median_index(values: list[float]) -> int:
+    """The index of the (lower) median of ``values``: the median itself for an odd count."""
+    return sorted(range(len(values)), key=values.__getitem__)[(len(values) - 1) // 2]
+
+
+def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -> tuple[list[float], list[dict]]:
+    """Steps/s of each block, and each block's split of a step's time (ms) into physics, crowd (the people's
+    step: ORCA, walking, planning their legs), render (if ``render`` is the camera) and the rest; a block's
+    parts add up to its step time. ``after_block(b)``, if given, runs after block ``b``, untimed."""
     task, physics = env.task, env.physics
     timers = {"physics": _Timer(physics, "step"), "crowd": _Timer(task.crowd.__class__, "step")}
     if render is not None:
@@ -92,7 +97,7 @@ def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -
         splits.append(split)
         if after_block is not None:
             after_block(b)
-    return rates, {k: statistics.median(s[k] for s in splits) for k in splits[0]}
+    return rates, splits
 
 
 def bench_depth(steps: int, blocks: int, views_every: int = 10) -> dict:
@@ -107,13 +112,16 @@ def bench_depth(steps: int, blocks: int, views_every: int = 10) -> dict:
         render_blocks.append(_render_alone_ms(camera, views[-(steps // views_every):]))
         views.clear()
 
-    rates, split = _timed_blocks(env, steps, blocks, render=camera, after_block=render_alone)
+    rates, splits = _timed_blocks(env, steps, blocks, render=camera, after_block=render_alone)
     ratios = [1e3 / rate / statistics.mean(times) for rate, times in zip(rates, render_blocks)]
-    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
-            "step_ms": 1e3 / statistics.median(rates),
-            "render_alone_ms": statistics.mean(t for times in render_blocks for t in times),
-            "views_per_block": len(render_blocks[0]),
-            "step_over_render": statistics.median(ratios), "blocks_step_over_render": ratios,
+    # The step time and its split are the median block's (the parts add up to it); the ratio and the two
+    # times it divides are the block of the median ratio's.
+    mid, at_ratio = _median_index(rates), _median_index(ratios)
+    return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
+            "step_ms": 1e3 / rates[mid], "views_per_block": len(render_blocks[0]),
+            "step_over_render": ratios[at_ratio], "blocks_step_over_render": ratios,
+            "ratio_step_ms": 1e3 / rates[at_ratio],
+            "ratio_render_alone_ms": statistics.mean(render_blocks[at_ratio]),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
             "scene": task.episode.scene_id, "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
 
@@ -184,16 +192,19 @@ def bench_state(steps: int, blocks: int) -> dict:
     name, kwargs = STATE_TASK
     t = time.perf_counter()
     env = _make_env(name, **kwargs)
+    env_build_s = time.perf_counter() - t   # the split, the scene asset, the model, the Environment
+    t = time.perf_counter()
     env.reset()
-    first_reset_s = time.perf_counter() - t  # includes building the scene model
-    rates, split = _timed_blocks(env, steps, blocks)
+    first_reset_s = time.perf_counter() - t
+    rates, splits = _timed_blocks(env, steps, blocks)
+    mid = _median_index(rates)
     reset_ms = []
     for _ in range(20):
         t = time.perf_counter()
         env.reset()
         reset_ms.append((time.perf_counter() - t) * 1e3)
-    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
-            "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
+    return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
+            "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
             "humans": len(env.task.crowd.positions), "targets": {"steps_per_s": 3000}}
 
 
@@ -209,12 +220,12 @@ def table(results: dict) -> str:
     dw, sw = (next(v for k, v in results.items() if k.startswith(f"{case}_") and k.endswith("_workers"))
               for case in ("depth", "state"))
     lines = [f"depth 128², {d['humans']} people: {d['steps_per_s']:.0f} steps/s (target 300); "
-             f"step {d['step_ms']:.2f} ms, {d['step_over_render']:.2f} x the render alone (target 1.5; "
-             f"render alone {d['render_alone_ms']:.2f} ms)",
+             f"step {d['step_ms']:.2f} ms; {d['step_over_render']:.2f} x the render alone (target 1.5; "
+             f"step {d['ratio_step_ms']:.2f} ms over render alone {d['ratio_render_alone_ms']:.2f} ms)",
              "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in d["split_ms"].items()),
              f"  {dw['workers']} workers: {dw['total_steps_per_s']:.0f} steps/s in total",
              f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000); "
-             f"reset {s['reset_ms']:.1f} ms (first {s['first_reset_s']:.2f} s)",
+             f"reset {s['reset_ms']:.1f} ms (first {s['first_reset_s']:.2f} s, env build {s['env_build_s']:.2f} s)",
              "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in s["split_ms"].items()),
              f"  {sw['workers']} workers: {sw['total_steps_per_s']:.0f} steps/s in total"]
     return "\n".join(lines)

@@ -4,25 +4,32 @@ timing is asserted)."""
 import math
 import statistics
 
+import pytest
+
 from eval.benchmarks import sim
 
 
 def test_depth_and_state_cases_report_their_figures():
-    depth = sim.bench_depth(steps=15, blocks=2, views_every=5)
+    depth = sim.bench_depth(steps=15, blocks=3, views_every=5)
     assert depth["humans"] == 4 and depth["depth_size"] == 128
-    assert len(depth["blocks_steps_per_s"]) == 2
+    assert len(depth["blocks_steps_per_s"]) == 3
+    assert depth["steps_per_s"] == statistics.median(depth["blocks_steps_per_s"])
     assert set(depth["split_ms"]) == {"physics", "crowd", "render", "rest"}
     assert all(math.isfinite(v) and v > 0 for k, v in depth["split_ms"].items() if k != "rest")
+    # the split is the median block's: its parts add up to that block's step time
     assert depth["step_ms"] == 1e3 / depth["steps_per_s"]
-    # the ratio pairs each block's step time with the render alone of 3 of the views it rendered
-    assert depth["views_per_block"] == 3 and len(depth["blocks_step_over_render"]) == 2
+    assert sum(depth["split_ms"].values()) == pytest.approx(depth["step_ms"], rel=1e-9)
+    # the ratio pairs each block's step time with the render alone of 3 of the views it rendered; the times
+    # shown with the median ratio are its block's, so they divide to it
+    assert depth["views_per_block"] == 3 and len(depth["blocks_step_over_render"]) == 3
     assert depth["step_over_render"] == statistics.median(depth["blocks_step_over_render"]) > 0
-    assert depth["render_alone_ms"] > 0
+    assert depth["ratio_step_ms"] / depth["ratio_render_alone_ms"] == pytest.approx(depth["step_over_render"])
 
-    state = sim.bench_state(steps=15, blocks=2)
+    state = sim.bench_state(steps=15, blocks=3)
     assert state["humans"] == 5
     assert set(state["split_ms"]) == {"physics", "crowd", "rest"}   # nothing rendered
-    assert state["reset_ms"] > 0 and state["first_reset_s"] > 0
+    assert sum(state["split_ms"].values()) == pytest.approx(1e3 / state["steps_per_s"], rel=1e-9)
+    assert state["reset_ms"] > 0 and state["first_reset_s"] > 0 and state["env_build_s"] > 0
 
     workers = {"workers": 2, "total_steps_per_s": 1234.0}
     table = sim.table({"depth": depth, "depth_2_workers": workers, "state": state, "state_2_workers": workers})
