@@ -67,7 +67,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     Returns one summary row per scene (see `scene_summary`).
     """
     from mjsocial.episodes import sample_episodes, write_split
-    from mjsocial.scenes import generate_apartment, load_mesh_file
+    from mjsocial.scenes import generate_apartment, load_mesh_file, mesh_scene_name
 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
@@ -81,10 +81,10 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
         for path in map(Path, mesh_files):
             # Each scene is written to scenes/<name> and content/<name>.json.gz: a second file of the same
             # name would overwrite the first.
-            if path.stem in taken:
-                raise ValueError(f"mesh files {taken[path.stem]} and {path} would both be scene {path.stem!r}: "
-                                 f"rename one")
-            taken[path.stem] = path
+            name = mesh_scene_name(path)
+            if name in taken:
+                raise ValueError(f"mesh files {taken[name]} and {path} would both be scene {name!r}: rename one")
+            taken[name] = path
             sources.append(lambda p=path: load_mesh_file(p, up_axis=up_axis))
     else:
         for i in range(spec.num_scenes):

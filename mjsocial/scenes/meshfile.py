@@ -28,6 +28,11 @@ FLOOR_SEARCH_SHARE = 0.5      # the floor is looked for in this lower share of t
 FLOOR_MIN_COVER = 0.10        # least floor area, as a share of the xy bounding box, to count as a floor
 
 
+def mesh_scene_name(path) -> str:
+    """The scene name `load_mesh_file` gives ``path`` by default: the file name without its suffix."""
+    return pathlib.Path(path).stem
+
+
 def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> SceneMesh:
     """Load ``path`` as one Z-up triangle mesh, with the height of its floor.
 
@@ -54,7 +59,7 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     if up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES):
         mesh.apply_transform(Y_UP_TO_Z_UP)
     return SceneMesh(
-        name=name or path.stem, mesh=mesh, floor_height=detect_floor_height(mesh),
+        name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
         source={"generator": "file", "path": str(path), "sha256": _sha256(path)})
 
