@@ -48,7 +48,7 @@ class Entry:
     name: the policy or team; metrics: {metric key: (mean, ci_low, ci_high)}, bounds None when unknown;
     protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
     from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
-    task_config: the task's full configuration; episode_files: {file: sha256} of the split's episodes
+    task_config: the task's full configuration; data_hashes: {file: sha256} of the split's episode files
     and of the scenes that ran (both empty when unknown).
     """
 
@@ -61,7 +61,7 @@ class Entry:
     source: str
     reference: bool = False
     task_config: dict = dataclasses.field(default_factory=dict)
-    episode_files: dict = dataclasses.field(default_factory=dict)
+    data_hashes: dict = dataclasses.field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -78,8 +78,8 @@ def entry_from_results(path: str | Path) -> Entry:
                  task=results["task"]["name"], split=results["split"]["name"], episodes=summary["num_episodes"],
                  source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})",
                  task_config=results["task"].get("config", {}),
-                 episode_files={**results["split"].get("episode_files", {}),
-                                **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}})
+                 data_hashes={**results["split"].get("episode_files", {}),
+                              **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}})
 
 
 def reference_entries() -> list[Entry]:
@@ -131,7 +131,7 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
         if len(values) > 1:
             notes.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
                          f"the same {what}.")
-    if len({json.dumps(e.episode_files, sort_keys=True) for e in measured}) > 1:
+    if len({json.dumps(e.data_hashes, sort_keys=True) for e in measured}) > 1:
         notes.append("Note: the measured rows ran on different episode files or scenes (their hashes in "
                      "results.json differ), whatever their split is called.")
     counts = sorted({e.episodes for e in measured if e.episodes is not None})
