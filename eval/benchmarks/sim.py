@@ -74,7 +74,7 @@ def _run_steps(env, steps: int, seed: int = 0):
 
 def _median_index(values: list[float]) -> int:
     """The index of the (lower) median of ``values``: the median itself for an odd count."""
-    return sorted(range(len(values)), key=values.__getitem__)[(len(values) - 1) // 2]
+    return values.index(statistics.median_low(values))
 
 
 def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -> tuple[list[float], list[dict]]:
