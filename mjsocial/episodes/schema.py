@@ -160,6 +160,14 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _is_finite(value) -> bool:
+    """A JSON number that is a finite float: not NaN, not ±Infinity, not an integer beyond float's range."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # a Python int of more than ~309 digits
+        return False
+
+
 class _Fields:
     """Reads the fields of one episode, raising errors that name the file, the episode and the field."""
 
@@ -185,24 +193,24 @@ class _Fields:
     def number(self, value, field: str) -> float:
         if not _is_number(value):
             raise self.error(field, f"expected a number, got {_short(value)}")
-        if not math.isfinite(value):
-            raise self.error(field, f"not finite: {value!r}")
+        if not _is_finite(value):
+            raise self.error(field, f"not finite: {_short(value)}")
         return float(value)
 
     def position(self, value, field: str) -> np.ndarray:
         """A Habitat-frame [x, y, z] list -> MuJoCo (3,) metres."""
         if not isinstance(value, list) or len(value) != 3 or not all(_is_number(v) for v in value):
             raise self.error(field, f"expected [x, y, z], 3 numbers in metres (Habitat frame), got {_short(value)}")
-        if not all(math.isfinite(v) for v in value):
-            raise self.error(field, f"not finite: {value!r}")
+        if not all(_is_finite(v) for v in value):
+            raise self.error(field, f"not finite: {_short(value)}")
         return from_habitat(value)
 
     def yaw(self, field: str) -> float:
         value = self.get(self.raw, field, field)
         if not isinstance(value, list) or len(value) != 4 or not all(_is_number(v) for v in value):
             raise self.error(field, f"expected a quaternion [x, y, z, w], got {_short(value)}")
-        if not all(math.isfinite(v) for v in value):
-            raise self.error(field, f"not finite: {value!r}")
+        if not all(_is_finite(v) for v in value):
+            raise self.error(field, f"not finite: {_short(value)}")
         try:
             return rotation_to_yaw(value)
         except ValueError as e:
@@ -291,7 +299,7 @@ def _load_document(path: Path) -> dict:
         raise EpisodeFormatError(f"{path}: not UTF-8 text ({e})") from None
     try:
         doc = json.loads(text)
-    except json.JSONDecodeError as e:
+    except ValueError as e:  # a JSONDecodeError, or an integer literal past Python's 4300-digit limit
         raise EpisodeFormatError(f"{path}: not valid JSON ({e})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("episodes"), list):
         raise EpisodeFormatError(f"{path}: field 'episodes': expected an object with a list 'episodes', "

@@ -172,6 +172,11 @@ BAD_EPISODES = {
     "waypoint gap": (_edit(lambda r: r["info"].update(human_0_waypoint_4_position=[0.0, 0.0, 0.0])),
                      "info.human_0_waypoint_4_position", "without gaps"),
     "zero geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=0.0)), "info.geodesic_distance", "> 0 m"),
+    # JSON integers have no range: these are past float's and would raise a bare OverflowError
+    "400-digit start": (_edit(lambda r: r.update(start_position=[10**400, 0.0, 0.0])), "start_position", "not finite"),
+    "400-digit geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=10**400)),
+                           "info.geodesic_distance", "not finite"),
+    "400-digit rotation": (_edit(lambda r: r.update(start_rotation=[0, 0, 0, 10**400])), "start_rotation", "not finite"),
 }
 
 
@@ -200,6 +205,9 @@ def test_truncated_gzip_and_bad_json(tmp_path):
     (tmp_path / "text.json.gz").write_bytes(gzip.compress(b'{"episodes": [}'))
     with pytest.raises(EpisodeFormatError, match=r"text.json.gz: not valid JSON"):
         read_episode_file(tmp_path / "text.json.gz")
+    (tmp_path / "digits.json.gz").write_bytes(gzip.compress(b'{"episodes": [' + b"1" * 5000 + b"]}"))
+    with pytest.raises(EpisodeFormatError, match=r"digits.json.gz: not valid JSON .*4300"):  # Python's int limit
+        read_episode_file(tmp_path / "digits.json.gz")
     (tmp_path / "list.json.gz").write_bytes(gzip.compress(b"[]"))
     with pytest.raises(EpisodeFormatError, match=r"list.json.gz: field 'episodes'"):
         read_episode_file(tmp_path / "list.json.gz")
