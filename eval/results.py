@@ -20,6 +20,7 @@ import csv
 import dataclasses
 import io
 import json
+import math
 from pathlib import Path
 from typing import Sequence
 
@@ -167,21 +168,53 @@ def clear_videos(out_dir: str | Path) -> list[Path]:
     return videos
 
 
+def _field(file: Path, document, *keys: str, kind: type | tuple, required: bool = True):
+    """The value at ``keys`` ("summary", "metrics", "sr", "mean") in ``document``, checked to be a ``kind``;
+    errors name the file and the dotted field."""
+    value = document
+    for depth, key in enumerate(keys):
+        if not isinstance(value, dict):
+            raise ValueError(f"{file}: field {'.'.join(keys[:depth])!r}: expected an object, got {value!r:.80}")
+        if key not in value:
+            if required:
+                raise ValueError(f"{file}: missing field {'.'.join(keys)!r}")
+            return None
+        value = value[key]
+    numeric = kind == (int, float)
+    if isinstance(value, bool) or not isinstance(value, kind) or (numeric and not math.isfinite(value)):
+        expected = "a finite number" if numeric else kind.__name__
+        raise ValueError(f"{file}: field {'.'.join(keys)!r}: expected {expected}, got {value!r:.80}")
+    return value
+
+
+def _check_fields(file: Path, results) -> None:
+    """What the leaderboard reads from a results.json, with the types it needs."""
+    if not isinstance(results, dict):
+        raise ValueError(f"{file}: expected a JSON object, got {results!r:.80}")
+    for section in ("policy", "protocol", "task", "split"):
+        _field(file, results, section, "name", kind=str)
+    _field(file, results, "task", "config", kind=dict, required=False)
+    for section in ("episode_files", "scenes"):
+        for key in _field(file, results, "split", section, kind=dict, required=False) or {}:
+            _field(file, results, "split", section, key, kind=str)
+    episodes = _field(file, results, "summary", "num_episodes", kind=int)
+    if episodes < 1:
+        raise ValueError(f"{file}: field 'summary.num_episodes': expected an integer >= 1, got {episodes!r}")
+    for key, _ in MAIN_METRICS:
+        for stat in ("mean", "ci_low", "ci_high"):
+            _field(file, results, "summary", "metrics", key, stat, kind=(int, float))
+
+
 def read_results(path: str | Path) -> dict:
     """The ``results.json`` of an evaluation directory (or the file itself), checked for the fields the
-    leaderboard needs; raises ValueError/FileNotFoundError naming the file and what is missing."""
+    leaderboard reads and their types; raises ValueError/FileNotFoundError naming the file and the field."""
     path = Path(path)
     file = path / RESULTS_FILE if path.is_dir() else path
     if not file.is_file():
         raise FileNotFoundError(f"{path}: no {RESULTS_FILE} (write one with `mjsocial eval --out DIR`)")
     try:
         results = json.loads(file.read_text())
-    except json.JSONDecodeError as err:
+    except ValueError as err:  # a JSONDecodeError, or UnicodeDecodeError from read_text
         raise ValueError(f"{file}: not valid JSON ({err})") from None
-    for field in ("policy", "protocol", "task", "split", "summary"):
-        if field not in results:
-            raise ValueError(f"{file}: missing field {field!r}")
-    missing = [key for key, _ in MAIN_METRICS if key not in results["summary"].get("metrics", {})]
-    if missing:
-        raise ValueError(f"{file}: summary.metrics lacks {', '.join(missing)}")
+    _check_fields(file, results)
     return results

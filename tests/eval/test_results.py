@@ -3,6 +3,7 @@
 import csv
 import dataclasses
 import json
+import re
 
 import mediapy
 import numpy as np
@@ -82,9 +83,52 @@ def test_table_has_the_paper_columns_and_the_extras(evaluation):
 def test_read_results_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no results.json"):
         results.read_results(tmp_path)
-    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"policy": {}}))
-    with pytest.raises(ValueError, match="missing field 'protocol'"):
+    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"policy": {"name": "x"}}))
+    with pytest.raises(ValueError, match="missing field 'protocol.name'"):
         results.read_results(tmp_path)
+    (tmp_path / results.RESULTS_FILE).write_bytes(b"\xff\xfe{")
+    with pytest.raises(ValueError, match="results.json: not valid JSON"):
+        results.read_results(tmp_path)
+
+
+def _set(dotted, value):
+    def edit(document):
+        *parents, key = dotted.split(".")
+        for parent in parents:
+            document = document[parent]
+        document[key] = value
+    return edit
+
+
+# A hand-edited or truncated results.json: each error names the file and the field, instead of a
+# TypeError/KeyError from the leaderboard's arithmetic.
+BAD_RESULTS = {
+    "null mean": (_set("summary.metrics.success.mean", None),
+                  "'summary.metrics.success.mean': expected a finite number"),
+    "text bound": (_set("summary.metrics.total.ci_high", "0.9"), "'summary.metrics.total.ci_high'"),
+    "NaN mean": (_set("summary.metrics.spl.mean", float("nan")), "'summary.metrics.spl.mean'"),
+    "no metric": (lambda d: d["summary"]["metrics"].pop("psc"), "missing field 'summary.metrics.psc.mean'"),
+    "metrics a list": (_set("summary.metrics", []), "'summary.metrics': expected an object"),
+    "policy a string": (_set("policy", "orca"), "'policy': expected an object"),
+    "zero episodes": (_set("summary.num_episodes", 0), "'summary.num_episodes': expected an integer >= 1"),
+    "bool episodes": (_set("summary.num_episodes", True), "'summary.num_episodes': expected int"),
+    "config a list": (_set("task.config", []), "'task.config': expected dict"),
+    "hash a number": (_set("split.episode_files", {"val.json.gz": 3}), "'split.episode_files.val.json.gz'"),
+    "empty object": (lambda d: d.clear(), "missing field 'policy.name'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_RESULTS))
+def test_read_results_names_the_bad_field(tmp_path, case):
+    edit, message = BAD_RESULTS[case]
+    directory = _fake_results(tmp_path, "p", 0.5)
+    file = directory / results.RESULTS_FILE
+    document = json.loads(file.read_text())
+    results.read_results(directory)  # the unedited file reads
+    edit(document)
+    file.write_text(json.dumps(document))
+    with pytest.raises(ValueError, match=re.escape(f"{file}: ") + ".*" + re.escape(message)):
+        leaderboard.entry_from_results(directory)
 
 
 # -- leaderboard ----------------------------------------------------------------------------------------
