@@ -14,8 +14,19 @@ continuous-action variants (``*_continuous``) and state-observation variants (``
 
 from __future__ import annotations
 
+from mjsocial.sensors import gl
 
-from mjsocial.suite import socialnav
+# dm_control picks its renderer when `dm_control.mujoco` is first imported; with MUJOCO_GL unset it tries
+# GLFW first, which warns on a headless machine and leaves `physics.render` without a display. Resolving
+# the backend first (EGL, else OSMesa; `gl.backend`) makes dm_control render through the one mjsocial's
+# sensors use. A machine with neither can still run the state tasks, which render nothing.
+if gl.requested_backend() is None:
+    try:
+        gl.setup()
+    except gl.GLBackendError:
+        pass  # the depth camera raises this error, with its install hints, when one is made
+
+from mjsocial.suite import socialnav  # noqa: E402
 
 _DOMAINS = {"socialnav": socialnav}
 

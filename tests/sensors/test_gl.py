@@ -34,6 +34,15 @@ def test_unset_mujoco_gl_resolves_to_egl_and_exports_it():
     assert proc.stdout.split() == ["egl", "egl"]
 
 
+def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glfw_warning():
+    code = ("import os; from mjsocial import suite; from dm_control import _render; "
+            "print(_render.BACKEND, os.environ['MUJOCO_GL'])")
+    proc = _run(code, MUJOCO_GL=None, PYOPENGL_PLATFORM=None, DISPLAY=None)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["egl", "egl"]
+    assert "GLFW" not in proc.stderr, proc.stderr
+
+
 def test_requested_backend_parsing(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", " EGL ")
     assert gl.requested_backend() == "egl"
