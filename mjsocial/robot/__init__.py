@@ -17,6 +17,7 @@ from mjsocial.robot.actions import (
     DiscreteAction,
     check_twist,
     continuous_twist,
+    discrete_action,
     discrete_twist,
 )
 from mjsocial.robot.model import (
@@ -41,6 +42,6 @@ __all__ = [
     "ASSET_DIR", "BASES", "COLLISION_BIT_HUMAN", "COLLISION_BIT_SCENE", "DiscreteAction", "FORWARD_SPEED",
     "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot", "TURN_RATE",
     "V_MAX", "add_robot", "camera_fovy_deg", "check_twist", "configure_physics", "continuous_twist",
-    "discrete_twist", "integrate_unicycle", "robot_xml_path", "twist_ramp", "wheel_speeds", "TURN_ACCELERATION",
-    "WHEEL_ACCELERATION",
+    "discrete_action", "discrete_twist", "integrate_unicycle", "robot_xml_path", "twist_ramp", "wheel_speeds",
+    "TURN_ACCELERATION", "WHEEL_ACCELERATION",
 ]

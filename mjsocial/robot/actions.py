@@ -63,8 +63,9 @@ _DISCRETE_TWISTS = {
 }
 
 
-def discrete_twist(action) -> tuple[float, float]:
-    """The twist ``(v [m/s], omega [rad/s])`` of discrete action id ``action`` (int 0..3)."""
+def discrete_action(action) -> DiscreteAction:
+    """Validate a discrete action: an integer id in 0..3 (a Python or numpy integer, or an array of shape
+    () or (1,) holding one), returned as a `DiscreteAction`."""
     a = action
     if isinstance(a, np.ndarray):
         if a.shape not in ((), (1,)):
@@ -75,7 +76,12 @@ def discrete_twist(action) -> tuple[float, float]:
     if not 0 <= int(a) < NUM_DISCRETE_ACTIONS:
         names = ", ".join(f"{m.value} {m.name}" for m in DiscreteAction)
         raise ValueError(f"unknown discrete action {action!r}; valid ids: {names}")
-    return _DISCRETE_TWISTS[DiscreteAction(int(a))]
+    return DiscreteAction(int(a))
+
+
+def discrete_twist(action) -> tuple[float, float]:
+    """The twist ``(v [m/s], omega [rad/s])`` of discrete action ``action`` (validated by `discrete_action`)."""
+    return _DISCRETE_TWISTS[discrete_action(action)]
 
 
 def continuous_twist(action) -> tuple[float, float]:
