@@ -26,7 +26,7 @@ from mjsocial.episodes import stable_hash
 from mjsocial.humans.crowd import Crowd, CrowdParams
 from mjsocial.metrics import get_protocol
 from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteAction, Odometry, OdometryNoise,
-                            continuous_twist, discrete_twist, twist_ramp)
+                            continuous_twist, discrete_action, discrete_twist, twist_ramp)
 from mjsocial.suite import observations
 from mjsocial.suite.recorder import EpisodeRecorder
 from mjsocial.suite.scenes import EpisodeSource, SceneModel
@@ -64,9 +64,17 @@ class TaskConfig:
                                    ("odometry", self.odometry, ("ground_truth", "wheels"))):
             if value not in valid:
                 raise ValueError(f"TaskConfig.{name}: unknown value {value!r}; expected one of {valid}")
+        if isinstance(self.area_classes, str) or not isinstance(self.area_classes, (tuple, list)) \
+                or not self.area_classes:
+            raise ValueError(f"TaskConfig.area_classes must be a non-empty tuple of area classes "
+                             f"{constants.AREA_CLASSES}, got {self.area_classes!r}")
         for c in self.area_classes:
             if c not in constants.AREA_CLASSES:
                 raise ValueError(f"TaskConfig.area_classes: unknown class {c!r}; expected {constants.AREA_CLASSES}")
+        object.__setattr__(self, "area_classes", tuple(self.area_classes))  # a list from task_kwargs, frozen
+        for name in ("humans", "robot_visible"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"TaskConfig.{name} must be True or False, got {getattr(self, name)!r}")
         protocol = get_protocol(self.protocol)
         if protocol.requires_stop and self.action == "continuous":
             raise ValueError(f"protocol {self.protocol!r} needs a STOP action; continuous tasks have none "
@@ -76,8 +84,25 @@ class TaskConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"TaskConfig.{name} must be an integer >= {least}, got {value!r}")
-        if not self.human_sensor_range > 0:
-            raise ValueError(f"TaskConfig.human_sensor_range must be > 0 m, got {self.human_sensor_range!r}")
+        if (isinstance(self.human_sensor_range, bool) or not isinstance(self.human_sensor_range, (int, float))
+                or not self.human_sensor_range > 0 or not math.isfinite(self.human_sensor_range)):
+            raise ValueError(f"TaskConfig.human_sensor_range must be a finite number > 0 m, got "
+                             f"{self.human_sensor_range!r}")
+        if self.lidar_beams and self.observation != "state":
+            raise ValueError(f"TaskConfig.lidar_beams={self.lidar_beams} needs observation='state' (the depth "
+                             f"tasks have no lidar)")
+        noise = self.odometry_noise
+        if isinstance(noise, str) or not isinstance(noise, (tuple, list)) or len(noise) != 2:
+            raise ValueError(f"TaskConfig.odometry_noise must be (multiplicative, additive m), two numbers >= 0, "
+                             f"got {noise!r}")
+        try:
+            noise = OdometryNoise(*noise)
+        except ValueError as err:
+            raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r}: {err}") from None
+        object.__setattr__(self, "odometry_noise", tuple(self.odometry_noise))
+        if not noise.is_zero and self.odometry != "wheels":
+            raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r} is noise on wheel travel: it "
+                             f"needs odometry='wheels' (the GPS+compass is {self.odometry!r})")
         if self.reward not in rewards.PRESETS:
             raise ValueError(f"TaskConfig.reward: unknown preset {self.reward!r}; expected one of "
                              f"{sorted(rewards.PRESETS)}")
@@ -428,8 +453,9 @@ class SocialNav(base.Task):
 
     def before_step(self, action, physics):
         if self.config.action == "discrete":
-            v, omega = discrete_twist(action)  # validates: an integer in [0, 4)
-            self.stop_called = int(action) == DiscreteAction.STOP
+            chosen = discrete_action(action)  # validates: one integer id in [0, 4), also as a (1,) array
+            v, omega = discrete_twist(chosen)
+            self.stop_called = chosen == DiscreteAction.STOP
         else:
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
         self._action = action

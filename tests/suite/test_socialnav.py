@@ -31,8 +31,40 @@ def test_all_tasks_load_and_unknown_names_are_errors():
 def test_bad_config_numbers_are_errors_naming_the_field(field, value):
     with pytest.raises(ValueError, match=rf"TaskConfig.{field} must be an integer >= \d, got {value!r}"):
         TaskConfig(**{field: value})
-    with pytest.raises(ValueError, match=r"TaskConfig.human_sensor_range must be > 0 m, got 0"):
+    with pytest.raises(ValueError, match=r"TaskConfig.human_sensor_range must be a finite number > 0 m, got 0"):
         TaskConfig(human_sensor_range=0)
+
+
+# Values task_kwargs let through that used to fail late (at reset, with a TypeError) or be taken silently
+# (the string "False" is truthy: the people stayed in).
+BAD_CONFIGS = {
+    "classes as a string": (dict(area_classes="medium"), "TaskConfig.area_classes must be a non-empty tuple"),
+    "no classes": (dict(area_classes=()), "TaskConfig.area_classes must be a non-empty tuple"),
+    "humans as text": (dict(humans="False"), "TaskConfig.humans must be True or False, got 'False'"),
+    "visible as 0": (dict(robot_visible=0), "TaskConfig.robot_visible must be True or False, got 0"),
+    "range as text": (dict(human_sensor_range="5"), "TaskConfig.human_sensor_range must be a finite number"),
+    "infinite range": (dict(human_sensor_range=float("inf")), "TaskConfig.human_sensor_range must be a finite"),
+    "lidar on depth": (dict(lidar_beams=10), "TaskConfig.lidar_beams=10 needs observation='state'"),
+    "noise of three": (dict(odometry="wheels", odometry_noise=(0.1, 0.1, 0.1)),
+                       r"TaskConfig.odometry_noise must be \(multiplicative, additive m\)"),
+    "noise a number": (dict(odometry="wheels", odometry_noise=0.1), "TaskConfig.odometry_noise must be"),
+    "negative noise": (dict(odometry="wheels", odometry_noise=(-0.1, 0.0)),
+                       r"TaskConfig.odometry_noise=\(-0.1, 0.0\): OdometryNoise.multiplicative must be"),
+    "noise on ground truth": (dict(odometry_noise=(0.02, 0.0)), "needs odometry='wheels'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_bad_config_values_are_errors_naming_the_field(case):
+    kwargs, message = BAD_CONFIGS[case]
+    with pytest.raises(ValueError, match=message):
+        TaskConfig(**kwargs)
+
+
+def test_config_sequences_from_task_kwargs_are_kept_as_tuples():
+    config = TaskConfig(area_classes=["medium"], odometry="wheels", odometry_noise=[0.02, 0.001])
+    assert config.area_classes == ("medium",) and config.odometry_noise == (0.02, 0.001)
+    hash(config)  # still hashable: a frozen dataclass of tuples
 
 
 @pytest.mark.parametrize("seed", [-1, 2**32, 1.5, True])
@@ -170,6 +202,18 @@ def test_bad_discrete_actions_are_errors(action, message):
     env.reset()
     with pytest.raises(ValueError, match=message):
         env.step(action)
+
+
+def test_discrete_actions_as_one_element_arrays_step_like_integers():
+    """What a policy's act() often returns: (1,) or () arrays of an integer dtype, STOP included."""
+    steps = {}
+    for kind, actions in (("int", [1, 2, 0]), ("(1,)", [np.array([1]), np.array([2], np.int32), np.array([0])]),
+                          ("()", [np.array(1), np.int64(2), np.array(0, np.uint8)])):
+        env = suite.load("socialnav", "all_state", task_kwargs={"seed": 0})
+        env.reset()
+        steps[kind] = [env.step(a).observation["pointgoal_with_gps_compass"].tobytes() for a in actions]
+        assert env.task.stop_called  # the last action, STOP, was read as STOP
+    assert steps["int"] == steps["(1,)"] == steps["()"]
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan, 0.0]), np.array([5.0, 0.0]), np.array([0.5]),
