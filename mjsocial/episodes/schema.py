@@ -262,7 +262,24 @@ def _parse_humans(fields: _Fields, info: dict) -> list[HumanSpec]:
             raise fields.error(f"info.{stray[0]}", f"waypoints must be numbered 1..K without gaps, "
                                                    f"but human_{i}_waypoint_{k}_position is missing")
         humans.append(HumanSpec(start_position=start, start_yaw=yaw, waypoints=np.stack(waypoints)))
+    beyond = sorted((int(m[1]), key) for key in info if (m := re.match(r"human_(\d+)_", key)) and int(m[1]) >= num)
+    if beyond:
+        raise fields.error(f"info.{beyond[0][1]}", f"a field of person {beyond[0][0]}, but info.human_num is {num} "
+                                                   f"(people 0..{num - 1}): the people would be dropped")
     return humans
+
+
+def _check_carried(fields: _Fields, value, field: str) -> None:
+    """Fields kept as they are (unknown info keys, extra top-level keys) must be writable JSON again:
+    no NaN or ±Infinity anywhere inside."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise fields.error(field, f"not finite: {value!r}")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_carried(fields, item, f"{field}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _check_carried(fields, item, f"{field}[{index}]")
 
 
 def _parse_episode(raw, index: int, source) -> Episode:
@@ -285,6 +302,10 @@ def _parse_episode(raw, index: int, source) -> Episode:
         raise fields.error("info.geodesic_distance", f"must be > 0 m (SPL divides by it), got {geodesic!r}")
     humans = _parse_humans(fields, info)
     extra = {k: v for k, v in raw.items() if k not in _TOP_LEVEL_FIELDS}
+    for key, value in info.items():
+        _check_carried(fields, value, f"info.{key}")
+    for key, value in extra.items():
+        _check_carried(fields, value, key)
     return Episode(episode_id=episode_id, scene_id=scene_id, start_position=start, start_yaw=yaw,
                    goal_position=goal, goal_radius=radius, geodesic_distance=geodesic, humans=humans,
                    info=info, extra=extra)
