@@ -348,7 +348,13 @@ def split_files(directory: str | Path, split: str) -> list[Path]:
     if content_path != CONTENT_SCENES_PATH:
         raise EpisodeFormatError(f"{top}: field 'content_scenes_path': only {CONTENT_SCENES_PATH!r} is "
                                  f"supported, got {_short(content_path)}")
-    return [top] + sorted((split_dir / "content").glob("*.json.gz"))
+    content = split_dir / "content"
+    unread = sorted(p.name for p in content.glob("*") if p.name.lower().endswith(".json")
+                    or (p.name.lower().endswith(".json.gz") and not p.name.endswith(".json.gz")))
+    if unread:
+        raise EpisodeFormatError(f"{content}: {', '.join(unread)}: episode files are read only as gzip-compressed "
+                                 f"'<scene>.json.gz' (habitat's layout); compress or rename them")
+    return [top] + sorted(content.glob("*.json.gz"))
 
 
 def read_split_files(directory: str | Path, split: str) -> list[tuple[Path, list[Episode]]]:

@@ -9,6 +9,7 @@ task needs. Both are cached per scene for the life of the task.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 from pathlib import Path
@@ -98,8 +99,15 @@ class EpisodeSource:
         if not split_dir.is_dir():
             found = sorted(p.name for p in self.data_dir.iterdir() if p.is_dir()) if self.data_dir.is_dir() else []
             raise FileNotFoundError(f"{split_dir}: no such split directory (found: {', '.join(found) or 'nothing'})")
+        if isinstance(area_classes, str):
+            raise ValueError(f"area_classes must be a sequence of classes, got the string {area_classes!r}")
+        if isinstance(episode_ids, (str, bytes)) or (episode_ids is not None and not len(episode_ids)):
+            raise ValueError(f"episode_ids must be a non-empty list of episode ids or (scene_id, episode_id) "
+                             f"pairs, got {episode_ids!r}")
         episodes: list[Episode] = []
-        for path, file_episodes in read_split_files(self.data_dir, split):
+        other_classes: dict[tuple[str, str], str] = {}   # episodes left out by area class -> their class
+        files = read_split_files(self.data_dir, split)
+        for path, file_episodes in files:
             by_scene: dict[str, list[Episode]] = {}
             for ep in file_episodes:
                 by_scene.setdefault(ep.scene_id, []).append(ep)
@@ -108,31 +116,48 @@ class EpisodeSource:
                 if asset.area_class in area_classes:
                     validate_episodes(eps, asset.navmap, asset.floor_height, source=path)
                     episodes.extend(eps)
-        if episode_ids is not None:
-            index = {(e.scene_id, e.episode_id): e for e in episodes}   # unique: read_split_files checks
-            by_id: dict[str, list[Episode]] = {}
-            for e in episodes:
-                by_id.setdefault(e.episode_id, []).append(e)
-            chosen = []
-            for key in episode_ids:
-                if isinstance(key, (tuple, list)):
-                    found = [index[tuple(key)]] if tuple(key) in index else []
                 else:
-                    found = by_id.get(key, [])
-                if not found:
-                    raise ValueError(f"episode {key!r} is not in split {split!r} of {self.data_dir}")
-                if len(found) > 1:
-                    raise ValueError(f"episode id {key!r} is in several scenes of split {split!r} "
-                                     f"({', '.join(e.scene_id for e in found)}): give (scene_id, episode_id)")
-                chosen.append(found[0])
-            episodes = chosen
+                    other_classes.update({(e.scene_id, e.episode_id): asset.area_class for e in eps})
         if not episodes:
-            raise ValueError(f"{split_dir}: no episodes for area classes {tuple(area_classes)}")
+            read = ", ".join(str(p.relative_to(self.data_dir)) for p, _ in files)
+            if not other_classes:
+                raise ValueError(f"{split_dir}: its episode files hold no episodes (read: {read})")
+            counts = collections.Counter(other_classes.values())
+            raise ValueError(f"{split_dir}: no episodes for area classes {tuple(area_classes)}; its episodes are "
+                             f"in {', '.join(f'{c} ({n})' for c, n in sorted(counts.items()))} scenes")
+        if episode_ids is not None:
+            episodes = self._select(episodes, episode_ids, other_classes, split, area_classes)
         self.split = split
         self.episodes = episodes
 
     def __len__(self) -> int:
         return len(self.episodes)
+
+    def _select(self, episodes, episode_ids, other_classes, split, area_classes) -> list[Episode]:
+        """``episode_ids`` (plain ids or (scene_id, episode_id) pairs) looked up among ``episodes``, in order."""
+        index = {(e.scene_id, e.episode_id): e for e in episodes}   # unique: read_split_files checks
+        by_id: dict[str, list[Episode]] = {}
+        for e in episodes:
+            by_id.setdefault(e.episode_id, []).append(e)
+        chosen = []
+        for key in episode_ids:
+            if isinstance(key, (tuple, list)):
+                found = [index[tuple(key)]] if tuple(key) in index else []
+                elsewhere = [k for k in other_classes if k == tuple(key)]
+            else:
+                found = by_id.get(key, [])
+                elsewhere = [k for k in other_classes if k[1] == key]
+            if not found and elsewhere:
+                raise ValueError(f"episode {key!r} of split {split!r} is in scene {elsewhere[0][0]!r}, a "
+                                 f"{other_classes[elsewhere[0]]} scene: not one of this task's area classes "
+                                 f"{tuple(area_classes)}")
+            if not found:
+                raise ValueError(f"episode {key!r} is not in split {split!r} of {self.data_dir}")
+            if len(found) > 1:
+                raise ValueError(f"episode id {key!r} is in several scenes of split {split!r} "
+                                 f"({', '.join(e.scene_id for e in found)}): give (scene_id, episode_id)")
+            chosen.append(found[0])
+        return chosen
 
     @functools.lru_cache(maxsize=None)
     def asset(self, scene_id: str) -> SceneAsset:

@@ -281,6 +281,38 @@ def test_episode_source_reads_the_split_as_habitat_does(tmp_path):
     [episode] = suite.socialnav.EpisodeSource(data, "val", episode_ids=[pair]).episodes
     assert episode.scene_id == pair[0]
 
+def test_episode_selection_errors_say_what_is_wrong(tmp_path):
+    source = suite.socialnav.EpisodeSource(None, "val")
+    small_id = next(e.episode_id for e in source.episodes if "small" in e.scene_id)
+    with pytest.raises(ValueError, match=rf"episode '{small_id}' of split 'val' is in scene 'val-000-small', a small "
+                                         r"scene: not one of this task's area classes \('medium',\)"):
+        suite.load("socialnav", "medium_state", task_kwargs={"episode_ids": [small_id]})
+    for ids in (small_id, []):   # a bare string would be read letter by letter; an empty list selects nothing
+        with pytest.raises(ValueError, match="episode_ids must be a non-empty list"):
+            suite.socialnav.EpisodeSource(None, "val", episode_ids=ids)
+    with pytest.raises(ValueError, match="area_classes must be a sequence of classes, got the string 'medium'"):
+        suite.socialnav.EpisodeSource(None, "val", area_classes="medium")
+
+
+def test_an_empty_or_unreadable_split_is_not_blamed_on_the_area_classes(tmp_path):
+    data = tmp_path / "splits"
+    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
+    content = data / "val" / "content"
+    small = content / "val-000-small.json.gz"
+    text = gzip.decompress(small.read_bytes())
+    small.unlink()
+    with pytest.raises(ValueError, match=r"no episodes for area classes \('small',\); its episodes are in large "
+                                         r"\(10\), medium \(10\) scenes"):
+        suite.socialnav.EpisodeSource(data, "val", area_classes=("small",))
+    (content / "val-000-small.json").write_bytes(text)   # gunzipped by hand: once silently skipped
+    with pytest.raises(ValueError, match=r"content: val-000-small.json: episode files are read only as "
+                                         r"gzip-compressed"):
+        suite.socialnav.EpisodeSource(data, "val")
+    shutil.rmtree(content)
+    with pytest.raises(ValueError, match=r"val: its episode files hold no episodes \(read: val/val.json.gz\)"):
+        suite.socialnav.EpisodeSource(data, "val")
+
+
 def test_missing_split_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such split directory"):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
