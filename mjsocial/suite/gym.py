@@ -10,8 +10,10 @@
 `SocialNavEnv` wraps the dm_control environment of `mjsocial.suite.load` without changing it:
 
 - spaces: ``observation_space`` is a `spaces.Dict` of `spaces.Box` from the task's observation specs (an
-  unbounded spec gives infinite bounds); ``action_space`` is `spaces.Discrete(4)` (habitat's STOP,
-  FORWARD, LEFT, RIGHT) or the twist `spaces.Box` ``(v m/s, omega rad/s)`` with the task's bounds.
+  unbounded spec gives infinite bounds); under ``environment_kwargs={"flat_observation": True}`` it holds
+  one Box, ``"observations"`` (dm_control's flattening: the arrays raveled and concatenated in sorted key
+  order). ``action_space`` is `spaces.Discrete(4)` (habitat's STOP, FORWARD, LEFT, RIGHT) or the twist
+  `spaces.Box` ``(v m/s, omega rad/s)`` with the task's bounds.
 - ``reset(seed=s)`` re-seeds the task exactly as ``task_kwargs={"seed": s}`` would and restarts its
   episode order, so the same seed gives the same episodes and observations bit for bit; ``reset()``
   goes on to the next episode. ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the
@@ -90,6 +92,9 @@ class SocialNavEnv(gymnasium.Env):
                              f"{self.metadata['render_modes']}")
         self.dm_env = dm_env
         self.render_mode = render_mode
+        if (not isinstance(render_size, (tuple, list)) or len(render_size) != 2
+                or not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n > 0 for n in render_size)):
+            raise ValueError(f"render_size must be (width, height), two integers > 0 in pixels, got {render_size!r}")
         self.render_size = tuple(int(n) for n in render_size)
         self.observation_space = spec_to_space(dm_env.observation_spec())
         self.action_space = spec_to_space(dm_env.action_spec())

@@ -123,6 +123,24 @@ VARIANTS = {
 }
 
 
+class _Environment(control.Environment):
+    """dm_control's Environment, with the observation spec flattened too under ``flat_observation=True``:
+    dm_control flattens the observations, but returns a task's own `observation_spec` unflattened."""
+
+    def observation_spec(self):
+        spec = super().observation_spec()
+        if not self._flat_observation:
+            return spec
+        keys = sorted(spec)  # `control.flatten_observation`'s order for a plain dict, as get_observation returns
+        parts = [spec[key] for key in keys]
+        bound = lambda part, attr, unbounded: np.broadcast_to(  # noqa: E731
+            getattr(part, attr, unbounded), part.shape).ravel()
+        return {control.FLAT_OBSERVATION_KEY: specs.BoundedArray(
+            (sum(int(np.prod(part.shape)) for part in parts),), np.result_type(*(part.dtype for part in parts)),
+            np.concatenate([bound(part, "minimum", -np.inf) for part in parts]),
+            np.concatenate([bound(part, "maximum", np.inf) for part in parts]), name=control.FLAT_OBSERVATION_KEY)}
+
+
 def _make_factory(task_name: str):
     def factory(data_dir=None, split="val", seed=None, episode_ids=None, shuffle=False,
                 environment_kwargs=None, **config_overrides):
@@ -132,9 +150,14 @@ def _make_factory(task_name: str):
         physics = Physics.for_scene(task.first_scene_model())
         # The task ends episodes at config.max_steps itself (discount 1: truncation), so that a success on
         # the last step still counts as termination; dm_control's own time limit is off.
+        if "time_limit" in (environment_kwargs or {}):
+            raise ValueError(f"environment_kwargs time_limit={environment_kwargs['time_limit']!r}: socialnav tasks "
+                             f"end episodes themselves, at max_steps control steps (now {config.max_steps}, "
+                             f"{config.max_steps * constants.CONTROL_DT:g} s), with their metrics; set "
+                             f"task_kwargs={{'max_steps': N}} instead")
         env_kwargs = dict(time_limit=float("inf"), control_timestep=constants.CONTROL_DT)
         env_kwargs.update(environment_kwargs or {})
-        env = control.Environment(physics, task, **env_kwargs)
+        env = _Environment(physics, task, **env_kwargs)
         # The people, the wheel-command ramps and the reward all advance by CONTROL_DT per step.
         if not math.isclose(env.control_timestep(), constants.CONTROL_DT, rel_tol=1e-9):
             raise ValueError(f"environment_kwargs {environment_kwargs!r} give a control step of "
@@ -348,6 +371,8 @@ class SocialNav(base.Task):
         """Make ``source.episodes[index]`` the next episode (in-order tasks only)."""
         if self.shuffle:
             raise ValueError("this task draws episodes at random (shuffle=True); it has no episode order to set")
+        if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)):
+            raise ValueError(f"episode index must be an integer, got {index!r}")
         if not 0 <= index < len(self.source.episodes):
             raise ValueError(f"episode index {index} out of range; this task has {len(self.source.episodes)} episodes")
         self._next_index = int(index)

@@ -160,6 +160,30 @@ def test_reset_options_select_an_episode(discrete_env):
     for bad in ({"episode_index": len(episodes)}, {"episode_id": "nope"}, {"episode": 0}):
         with pytest.raises(ValueError):
             discrete_env.reset(options=bad)
+    for bad in (1.5, True, "1"):   # once: episode 1, episode 1, a TypeError
+        with pytest.raises(ValueError, match=rf"episode index must be an integer, got {bad!r}"):
+            discrete_env.reset(options={"episode_index": bad})
+
+
+@pytest.mark.parametrize("size", [(320.7, 240), (0, 240), (320,), "320x240", (True, 240)])
+def test_bad_render_size_is_an_error(size):
+    with pytest.raises(ValueError, match=r"render_size must be \(width, height\), two integers > 0"):
+        SocialNavEnv("medium_state", render_mode="rgb_array", render_size=size)
+
+
+def test_flat_observation_is_one_vector_in_dm_controls_order():
+    """environment_kwargs={"flat_observation": True}: dm_control's one vector, with a spec (and so a space)
+    that describes it; without the flattened spec the adapter looked up keys the observation no longer had."""
+    flat = gymnasium.make("mjsocial/SocialNav-medium_state-v0", environment_kwargs={"flat_observation": True})
+    plain = gymnasium.make("mjsocial/SocialNav-medium_state-v0")
+    assert list(flat.observation_space) == ["observations"] and flat.observation_space["observations"].shape == (220,)
+    for env in (flat, plain):
+        env.reset(seed=0)
+    for step in range(3):
+        vector, dictionary = flat.step(FORWARD)[0], plain.step(FORWARD)[0]
+        assert vector in flat.observation_space
+        np.testing.assert_array_equal(vector["observations"], np.concatenate([dictionary[k].ravel() for k in sorted(dictionary)]))
+    flat.close(), plain.close()
 
 
 @pytest.mark.parametrize("action", [4, -1, 1.0, True, "forward", np.array([1, 2]), None])

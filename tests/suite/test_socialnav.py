@@ -313,6 +313,23 @@ def test_an_empty_or_unreadable_split_is_not_blamed_on_the_area_classes(tmp_path
         suite.socialnav.EpisodeSource(data, "val")
 
 
+@pytest.mark.parametrize("task", ["small", "medium_state"])
+def test_flat_observation_spec_describes_the_flat_observation(task):
+    env = suite.load("socialnav", task, task_kwargs={"seed": 0}, environment_kwargs={"flat_observation": True})
+    spec, parts = env.observation_spec(), suite.load("socialnav", task).observation_spec()
+    assert list(spec) == ["observations"]
+    assert spec["observations"].shape == (sum(int(np.prod(p.shape)) for p in parts.values()),)
+    for timestep in [env.reset()] + [env.step(1) for _ in range(3)]:
+        spec["observations"].validate(timestep.observation["observations"])  # shape, dtype and bounds
+
+
+def test_a_dm_control_time_limit_is_refused_for_max_steps():
+    """The task ends its episodes at max_steps and records their metrics then; dm_control's time limit
+    ended them earlier without metrics."""
+    with pytest.raises(ValueError, match=r"time_limit=10.0: .* at max_steps control steps \(now 500, 125 s\)"):
+        suite.load("socialnav", "small", environment_kwargs={"time_limit": 10.0})
+
+
 def test_missing_split_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such split directory"):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
