@@ -44,24 +44,43 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
     mesh; a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
-    stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file.
+    stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file, also for
+    NaN or infinite vertex coordinates (counted in the file as written, before trimesh's processing
+    would drop them and their faces).
     """
     path = pathlib.Path(path).expanduser().resolve()
     if up_axis not in UP_AXES:
         raise ValueError(f"up_axis must be one of {UP_AXES}, got {up_axis!r} (loading {path})")
     if not path.is_file():
         raise FileNotFoundError(f"mesh file not found: {path}")
-    try:
-        loaded = trimesh.load(str(path))
-    except Exception as err:   # trimesh raises many types for unknown or corrupt formats
-        raise ValueError(f"cannot read mesh file {path}: {type(err).__name__}: {err}") from err
-    mesh = _flatten(loaded, path)
+    # trimesh's processing (merging duplicate vertices, on by default for most formats) also drops
+    # non-finite vertices with their faces, silently: check the file as written first. Processing the
+    # raw load afterwards would not match trimesh's own (its glTF loader never processes), so read twice.
+    _check_finite(_read(path, process=False), path)
+    mesh = _flatten(_read(path, process=True), path)
     if up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES):
         mesh.apply_transform(Y_UP_TO_Z_UP)
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
         source={"generator": "file", "path": str(path), "sha256": _sha256(path)})
+
+
+def _read(path: pathlib.Path, process: bool):
+    try:
+        return trimesh.load(str(path), process=process)
+    except Exception as err:   # trimesh raises many types for unknown or corrupt formats
+        raise ValueError(f"cannot read mesh file {path}: {type(err).__name__}: {err}") from err
+
+
+def _check_finite(loaded, path: pathlib.Path) -> None:
+    """ValueError naming ``path`` if any triangle mesh in ``loaded`` has a NaN or infinite vertex."""
+    geoms = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    vertices = [np.asarray(g.vertices) for g in geoms if isinstance(g, trimesh.Trimesh)]
+    bad = sum(int((~np.isfinite(v)).any(axis=1).sum()) for v in vertices)
+    if bad:
+        raise ValueError(f"mesh file {path}: {bad} of {sum(map(len, vertices))} vertices are not finite "
+                         f"(NaN or infinite coordinates); fix or remove them")
 
 
 def _flatten(loaded, path: pathlib.Path) -> trimesh.Trimesh:

@@ -2,6 +2,7 @@
 
 import hashlib
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -112,3 +113,32 @@ def test_bad_up_axis(tmp_path):
     trimesh.creation.box().export(path)
     with pytest.raises(ValueError, match=r"'w'.*room\.obj"):
         load_mesh_file(path, up_axis="w")
+
+
+_TWO_FACES = "f 1 2 3\nf 2 3 4\n"
+
+
+@pytest.mark.parametrize("name, text", [
+    ("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 1 1\n" + _TWO_FACES),
+    ("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv inf 1 1\n" + _TWO_FACES),
+    ("nan.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+                "0 0 0\n1 0 0\n0 1 0\nnan 1 1\n3 0 1 2\n3 1 2 3\n"),
+])
+def test_non_finite_vertices_are_an_error_not_dropped_faces(tmp_path, name, text):
+    # trimesh's processing would drop the vertex and its face and load the rest.
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))}: 1 of 4 vertices are not finite"):
+        load_mesh_file(path)
+
+
+def test_non_finite_vertex_in_gltf(tmp_path):
+    # trimesh's glTF loader never processes: the NaN would reach the asset build.
+    box = trimesh.creation.box()
+    vertices = box.vertices.copy()
+    vertices[0, 0] = np.nan
+    path = tmp_path / "nan.glb"
+    trimesh.Trimesh(vertices, box.faces, process=False).export(path)
+    with pytest.raises(ValueError, match=r"nan\.glb: 1 of 8 vertices are not finite"):
+        load_mesh_file(path)
