@@ -162,8 +162,9 @@ def chart_shape(num_entries: int) -> tuple[int, int, int]:
 
 
 def _y(value: float) -> int:
-    """Pixel row of a metric value in [0, 1] (1 at the top of the plot)."""
-    return TOP + int(round((1.0 - float(np.clip(value, 0.0, 1.0))) * PLOT_HEIGHT))
+    """Pixel row of a metric value in [0, 1] (1 at the top of the plot); `read_results` refuses others."""
+    assert 0.0 <= value <= 1.0, f"metric value {value!r} outside [0, 1]"
+    return TOP + int(round((1.0 - float(value)) * PLOT_HEIGHT))
 
 
 def _pale(colour) -> tuple:

@@ -188,9 +188,15 @@ def _field(file: Path, document, *keys: str, kind: type | tuple, required: bool 
 
 
 def _check_fields(file: Path, results) -> None:
-    """What the leaderboard reads from a results.json, with the types it needs."""
+    """What the leaderboard reads from a results.json, with the types and ranges it needs: the format this
+    code writes, and each main metric's mean and 95 % bounds fractions in [0, 1] with ci_low <= mean <= ci_high
+    (a hand-edited percentage or swapped bounds would otherwise rank, and chart, as if measured)."""
     if not isinstance(results, dict):
         raise ValueError(f"{file}: expected a JSON object, got {results!r:.80}")
+    version = _field(file, results, "format", kind=int)
+    if version != RESULTS_FORMAT:
+        raise ValueError(f"{file}: field 'format': expected {RESULTS_FORMAT} (the results format this mjsocial "
+                         f"reads), got {version!r}")
     for section in ("policy", "protocol", "task", "split"):
         _field(file, results, section, "name", kind=str)
     _field(file, results, "task", "config", kind=dict, required=False)
@@ -201,13 +207,20 @@ def _check_fields(file: Path, results) -> None:
     if episodes < 1:
         raise ValueError(f"{file}: field 'summary.num_episodes': expected an integer >= 1, got {episodes!r}")
     for key, _ in MAIN_METRICS:
-        for stat in ("mean", "ci_low", "ci_high"):
-            _field(file, results, "summary", "metrics", key, stat, kind=(int, float))
+        stats = {stat: _field(file, results, "summary", "metrics", key, stat, kind=(int, float))
+                 for stat in ("mean", "ci_low", "ci_high")}
+        for stat, value in stats.items():
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{file}: field 'summary.metrics.{key}.{stat}': expected a fraction in [0, 1], "
+                                 f"got {value!r}")
+        if not stats["ci_low"] <= stats["mean"] <= stats["ci_high"]:
+            raise ValueError(f"{file}: fields 'summary.metrics.{key}': expected ci_low <= mean <= ci_high, got "
+                             f"ci_low {stats['ci_low']!r}, mean {stats['mean']!r}, ci_high {stats['ci_high']!r}")
 
 
 def read_results(path: str | Path) -> dict:
     """The ``results.json`` of an evaluation directory (or the file itself), checked for the fields the
-    leaderboard reads and their types; raises ValueError/FileNotFoundError naming the file and the field."""
+    leaderboard reads, their types and ranges; raises ValueError/FileNotFoundError naming the file and the field."""
     path = Path(path)
     file = path / RESULTS_FILE if path.is_dir() else path
     if not file.is_file():

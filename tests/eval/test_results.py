@@ -83,7 +83,7 @@ def test_table_has_the_paper_columns_and_the_extras(evaluation):
 def test_read_results_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no results.json"):
         results.read_results(tmp_path)
-    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"policy": {"name": "x"}}))
+    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"format": results.RESULTS_FORMAT, "policy": {"name": "x"}}))
     with pytest.raises(ValueError, match="missing field 'protocol.name'"):
         results.read_results(tmp_path)
     (tmp_path / results.RESULTS_FILE).write_bytes(b"\xff\xfe{")
@@ -114,7 +114,20 @@ BAD_RESULTS = {
     "bool episodes": (_set("summary.num_episodes", True), "'summary.num_episodes': expected int"),
     "config a list": (_set("task.config", []), "'task.config': expected dict"),
     "hash a number": (_set("split.episode_files", {"val.json.gz": 3}), "'split.episode_files.val.json.gz'"),
-    "empty object": (lambda d: d.clear(), "missing field 'policy.name'"),
+    "empty object": (lambda d: d.clear(), "missing field 'format'"),
+    # Out of range: a percentage would rank first and be clipped in the chart; swapped bounds would pass as an interval.
+    "percentage": (_set("summary.metrics.success.mean", 65.6),
+                   "'summary.metrics.success.mean': expected a fraction in [0, 1], got 65.6"),
+    "negative bound": (_set("summary.metrics.human_collision.ci_low", -0.1),
+                       "'summary.metrics.human_collision.ci_low': expected a fraction in [0, 1], got -0.1"),
+    "bound above 1": (_set("summary.metrics.total.ci_high", 1.5), "'summary.metrics.total.ci_high': expected a fraction"),
+    "swapped bounds": (_set("summary.metrics.spl.ci_low", 1.0),
+                       "fields 'summary.metrics.spl': expected ci_low <= mean <= ci_high, got ci_low 1.0, mean 0."),
+    "mean outside": (_set("summary.metrics.psc.mean", 0.1), "'summary.metrics.psc': expected ci_low <= mean <= ci_high"),
+    "format 99": (_set("format", 99), "field 'format': expected 1 (the results format this mjsocial reads), got 99"),
+    "format text": (_set("format", "one"), "field 'format': expected int, got 'one'"),
+    "format true": (_set("format", True), "field 'format': expected int, got True"),
+    "no format": (lambda d: d.pop("format"), "missing field 'format'"),
 }
 
 
@@ -137,7 +150,7 @@ def _fake_results(root, name, success, protocol="robosense", config=None, files=
     """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8."""
     episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
                 for s in [success] * (count - 1) + [0.0]]
-    summary = {"policy": {"name": name}, "protocol": {"name": protocol},
+    summary = {"format": results.RESULTS_FORMAT, "policy": {"name": name}, "protocol": {"name": protocol},
                "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
                "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}},
                "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
@@ -216,3 +229,10 @@ def test_ties_rank_by_name_and_the_chart_by_rank_with_whiskers():
     column = leaderboard.LEFT + leaderboard.GROUP_GAP // 2 + leaderboard.BAR_WIDTH // 2   # the SR bar's whisker
     middle = (leaderboard._y(1.0) + leaderboard._y(0.7)) // 2
     assert tuple(image[middle, column]) == leaderboard.WHISKER
+
+
+def test_the_chart_draws_fractions_and_clips_nothing():
+    """`read_results` refuses values outside [0, 1], so the chart has no clipping to hide one behind."""
+    assert leaderboard._y(0.0) - leaderboard._y(1.0) == leaderboard.PLOT_HEIGHT
+    with pytest.raises(AssertionError, match="outside"):
+        leaderboard.bar_chart([_board_entry("percent", 65.6, None, None)])
