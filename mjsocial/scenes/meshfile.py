@@ -27,6 +27,12 @@ FLOOR_BIN = 0.02              # m, height bins of the upward-facing area histogr
 FLOOR_SEARCH_SHARE = 0.5      # the floor is looked for in this lower share of the mesh's height
 FLOOR_MIN_COVER = 0.10        # least floor area, as a share of the xy bounding box, to count as a floor
 
+# m, the most a scene may span along x, y or z: building scale. A mesh in the wrong unit lands past it (a
+# 10 m flat in millimetres spans 10 000, a 3 m room in centimetres 300), before it asks for an absurd
+# grid: at the navigability map's 5 cm cells (AssetParams.navmap_resolution) 200 m per side is already
+# 4000 x 4000 = 16 M cells, each with up to 16 path-graph edges.
+MAX_EXTENT = 200.0
+
 
 def mesh_scene_name(path) -> str:
     """The scene name `load_mesh_file` gives ``path`` by default: the file name without its suffix."""
@@ -46,7 +52,8 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     mesh; a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
     stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file, also for
     NaN or infinite vertex coordinates (counted in the file as written, before trimesh's processing
-    would drop them and their faces).
+    would drop them and their faces) or more than MAX_EXTENT metres along any axis (a unit mistake:
+    the mesh must be in metres; nothing is rescaled).
     """
     path = pathlib.Path(path).expanduser().resolve()
     if up_axis not in UP_AXES:
@@ -60,6 +67,7 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     mesh = _flatten(_read(path, process=True), path)
     if up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES):
         mesh.apply_transform(Y_UP_TO_Z_UP)
+    _check_geometry(mesh, path)
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
@@ -81,6 +89,19 @@ def _check_finite(loaded, path: pathlib.Path) -> None:
     if bad:
         raise ValueError(f"mesh file {path}: {bad} of {sum(map(len, vertices))} vertices are not finite "
                          f"(NaN or infinite coordinates); fix or remove them")
+
+
+def _check_geometry(mesh: trimesh.Trimesh, path: pathlib.Path) -> None:
+    """ValueError naming ``path`` if the Z-up ``mesh`` is not plausibly in metres."""
+    vertices = np.asarray(mesh.vertices)
+    if not np.isfinite(vertices).all():    # the file's vertices were finite: a node transform is not
+        raise ValueError(f"mesh file {path}: its scene's node transforms make vertices non-finite")
+    extent = mesh.bounds[1] - mesh.bounds[0]
+    sides = " x ".join(f"{e:.6g}" for e in extent)
+    if (extent > MAX_EXTENT).any():
+        raise ValueError(f"mesh file {path} spans {sides} m (x, y, z), more than the {MAX_EXTENT:g} m a "
+                         f"scene may span per side: is it in millimetres or centimetres? Convert it to "
+                         f"metres (scale by 0.001 or 0.01); it is not rescaled here")
 
 
 def _flatten(loaded, path: pathlib.Path) -> trimesh.Trimesh:

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from mjsocial.scenes import load_mesh_file
-from mjsocial.scenes.meshfile import Y_UP_TO_Z_UP
+from mjsocial.scenes.meshfile import MAX_EXTENT, Y_UP_TO_Z_UP
 
 REAL = pathlib.Path("/work/shared/real-meshes")
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"{REAL} not present")
@@ -142,3 +142,20 @@ def test_non_finite_vertex_in_gltf(tmp_path):
     trimesh.Trimesh(vertices, box.faces, process=False).export(path)
     with pytest.raises(ValueError, match=r"nan\.glb: 1 of 8 vertices are not finite"):
         load_mesh_file(path)
+
+
+@pytest.mark.parametrize("bounds, sides", [
+    ([[0, 0, -100], [10_000, 8_000, 0]], "10000 x 8000 x 100 m"),    # a 10 m x 8 m flat in millimetres
+    ([[0, 0, 0], [1e30, 1e30, 1]], "1e+30 x 1e+30 x 1 m"),            # an int64 grid overflow before
+])
+def test_a_mesh_too_large_to_be_in_metres_is_refused_not_rescaled(tmp_path, bounds, sides):
+    path = tmp_path / "flat.obj"
+    trimesh.creation.box(bounds=bounds).export(path)
+    with pytest.raises(ValueError, match=rf"flat\.obj spans {re.escape(sides)} .*millimetres or centimetres"):
+        load_mesh_file(path)
+
+
+def test_a_building_sized_mesh_loads(tmp_path):
+    path = tmp_path / "hall.obj"
+    trimesh.creation.box(bounds=[[0, 0, -0.1], [MAX_EXTENT, 50, 3]]).export(path)
+    assert load_mesh_file(path).mesh.extents[0] == pytest.approx(MAX_EXTENT)
