@@ -65,3 +65,12 @@ def test_two_mesh_files_of_one_name_are_refused_before_building(tmp_path, capsys
                      "--out", str(tmp_path / "o")]) == 2
     assert f"mesh files {first} and {second} would both be scene 'scene'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_single_triangle_is_refused_naming_the_file_and_leaves_no_scene(tmp_path, capsys):
+    mesh = tmp_path / "tri.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    out = tmp_path / "o"
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--out", str(out)]) == 2
+    assert f"mesh file {mesh}: its triangles have 3 distinct corners" in capsys.readouterr().err
+    assert not (out / "scenes" / "tri" / "scene.json").exists()

@@ -27,6 +27,8 @@ FLOOR_BIN = 0.02              # m, height bins of the upward-facing area histogr
 FLOOR_SEARCH_SHARE = 0.5      # the floor is looked for in this lower share of the mesh's height
 FLOOR_MIN_COVER = 0.10        # least floor area, as a share of the xy bounding box, to count as a floor
 
+MIN_VERTICES = 4              # distinct triangle corners; MuJoCo compiles no mesh with fewer
+MIN_AREA = 1e-6               # m², total surface area: below a square millimetre there is no scene
 # m, the most a scene may span along x, y or z: building scale. A mesh in the wrong unit lands past it (a
 # 10 m flat in millimetres spans 10 000, a 3 m room in centimetres 300), before it asks for an absurd
 # grid: at the navigability map's 5 cm cells (AssetParams.navmap_resolution) 200 m per side is already
@@ -50,10 +52,11 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
     mesh; a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
-    stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file, also for
+    stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file: for
     NaN or infinite vertex coordinates (counted in the file as written, before trimesh's processing
-    would drop them and their faces) or more than MAX_EXTENT metres along any axis (a unit mistake:
-    the mesh must be in metres; nothing is rescaled).
+    would drop them and their faces), fewer than MIN_VERTICES distinct corners, less than MIN_AREA
+    of surface, no extent along x or y, or more than MAX_EXTENT metres along any axis (a unit
+    mistake: the mesh must be in metres; nothing is rescaled).
     """
     path = pathlib.Path(path).expanduser().resolve()
     if up_axis not in UP_AXES:
@@ -65,9 +68,10 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     # raw load afterwards would not match trimesh's own (its glTF loader never processes), so read twice.
     _check_finite(_read(path, process=False), path)
     mesh = _flatten(_read(path, process=True), path)
-    if up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES):
+    y_up = up_axis == "y" or (up_axis == "auto" and path.suffix.lower() in _Y_UP_SUFFIXES)
+    if y_up:
         mesh.apply_transform(Y_UP_TO_Z_UP)
-    _check_geometry(mesh, path)
+    _check_geometry(mesh, path, "y" if y_up else "z")
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
@@ -91,17 +95,37 @@ def _check_finite(loaded, path: pathlib.Path) -> None:
                          f"(NaN or infinite coordinates); fix or remove them")
 
 
-def _check_geometry(mesh: trimesh.Trimesh, path: pathlib.Path) -> None:
-    """ValueError naming ``path`` if the Z-up ``mesh`` is not plausibly in metres."""
+def _check_geometry(mesh: trimesh.Trimesh, path: pathlib.Path, up_axis: str) -> None:
+    """ValueError naming ``path`` if the Z-up ``mesh`` is degenerate or not plausibly in metres."""
     vertices = np.asarray(mesh.vertices)
     if not np.isfinite(vertices).all():    # the file's vertices were finite: a node transform is not
         raise ValueError(f"mesh file {path}: its scene's node transforms make vertices non-finite")
+    used = np.zeros(len(vertices), bool)
+    used[np.asarray(mesh.faces).ravel()] = True
+    corners = _distinct_rows(vertices[used], MIN_VERTICES)
+    if corners < MIN_VERTICES:
+        raise ValueError(f"mesh file {path}: its triangles have {corners} distinct corners; a scene needs "
+                         f"at least {MIN_VERTICES}")
     extent = mesh.bounds[1] - mesh.bounds[0]
     sides = " x ".join(f"{e:.6g}" for e in extent)
     if (extent > MAX_EXTENT).any():
         raise ValueError(f"mesh file {path} spans {sides} m (x, y, z), more than the {MAX_EXTENT:g} m a "
                          f"scene may span per side: is it in millimetres or centimetres? Convert it to "
                          f"metres (scale by 0.001 or 0.01); it is not rescaled here")
+    if not mesh.area >= MIN_AREA:
+        raise ValueError(f"mesh file {path}: its triangles have {mesh.area:.3g} m² of area in all "
+                         f"(less than {MIN_AREA:g} m²): degenerate")
+    if not (extent[:2] > 0).all():
+        raise ValueError(f"mesh file {path} spans {sides} m (x, y, z, read {up_axis}-up): no horizontal "
+                         f"extent; is the up axis right (--up-axis / up_axis)?")
+
+
+def _distinct_rows(rows: np.ndarray, at_most: int) -> int:
+    """How many distinct rows ``rows`` has, counted up to ``at_most`` (in ``at_most`` passes, no sort)."""
+    n = 0
+    while len(rows) and n < at_most:
+        rows, n = rows[(rows != rows[0]).any(axis=1)], n + 1
+    return n
 
 
 def _flatten(loaded, path: pathlib.Path) -> trimesh.Trimesh:

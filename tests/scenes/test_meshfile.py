@@ -159,3 +159,16 @@ def test_a_building_sized_mesh_loads(tmp_path):
     path = tmp_path / "hall.obj"
     trimesh.creation.box(bounds=[[0, 0, -0.1], [MAX_EXTENT, 50, 3]]).export(path)
     assert load_mesh_file(path).mesh.extents[0] == pytest.approx(MAX_EXTENT)
+
+
+@pytest.mark.parametrize("name, vertices, faces, message", [
+    ("tri.obj", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], "3 distinct corners; a scene needs at least 4"),
+    ("line.obj", [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]], [[0, 1, 2], [1, 2, 3]], "0 m² of area"),
+    ("wall.obj", [[0, 0, 0], [4, 0, 0], [0, 0, 3], [4, 0, 3]], [[0, 1, 2], [1, 3, 2]],
+     r"spans 4 x 0 x 3 m \(x, y, z, read z-up\): no horizontal extent"),
+])
+def test_degenerate_mesh_is_refused_before_mujoco(tmp_path, name, vertices, faces, message):
+    path = tmp_path / name
+    trimesh.Trimesh(vertices, faces, process=False).export(path)
+    with pytest.raises(ValueError, match=rf"{re.escape(name)}.*{message}"):
+        load_mesh_file(path)
