@@ -109,11 +109,20 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
 
 
 def save_asset(asset: SceneAsset, directory: Path) -> None:
-    """`SceneAsset.save` plus the scene's MJCF as ``scene.xml``, for users to open in MuJoCo."""
-    asset.save(directory)
+    """`SceneAsset.save` plus the scene's MJCF as ``scene.xml``, for users to open in MuJoCo.
+
+    The MJCF is compiled before anything is written, and `SceneAsset.save` writes scene.json after its
+    arrays: a scene MuJoCo cannot load leaves no scene.json, so `read_summaries` never lists it.
+    Raises ValueError naming the scene and its source when MuJoCo refuses it.
+    """
     spec = asset.spec()
-    spec.compile()
+    try:
+        spec.compile()
+    except ValueError as err:   # mujoco's compiler errors name the element, not the scene
+        raise ValueError(f"scene {asset.name!r} (source {asset.info.get('source')}): MuJoCo cannot compile "
+                         f"its MJCF: {err}") from err
     cache.atomic_write_bytes(directory / "scene.xml", spec.to_xml().encode())
+    asset.save(directory)
 
 
 def scene_summary(asset: SceneAsset) -> dict:

@@ -2,9 +2,11 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from mjsocial import cli
+from mjsocial import cli, dataset
+from mjsocial.asset.navmap import NavMap
 from mjsocial.asset.scene_asset import SceneAsset
 from mjsocial.episodes import read_split
 
@@ -74,3 +76,24 @@ def test_a_single_triangle_is_refused_naming_the_file_and_leaves_no_scene(tmp_pa
     assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--out", str(out)]) == 2
     assert f"mesh file {mesh}: its triangles have 3 distinct corners" in capsys.readouterr().err
     assert not (out / "scenes" / "tri" / "scene.json").exists()
+
+
+def _asset(vertices, faces) -> SceneAsset:
+    free = np.ones((20, 20), bool)
+    return SceneAsset(name="tri", visual_vertices=np.array(vertices, float), visual_faces=np.array(faces),
+                      hulls=[], navmap=NavMap(free, np.zeros(2), 0.05, 0.25), floor_height=0.0, doorways=[],
+                      info={"source": {"generator": "test"}})
+
+
+def test_a_scene_mujoco_refuses_leaves_no_scene_json(tmp_path):
+    """`scenes info` lists every directory with a scene.json: a failed scene must not have one."""
+    directory = tmp_path / "scenes" / "tri"
+    with pytest.raises(ValueError, match=r"scene 'tri' \(source \{'generator': 'test'\}\): MuJoCo cannot "
+                                         r"compile its MJCF: .*at least 4 vertices"):
+        dataset.save_asset(_asset([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]), directory)
+    assert not (directory / "scene.json").exists()
+    with pytest.raises(FileNotFoundError):      # nothing at all was written
+        dataset.read_summaries(tmp_path)
+    # the same asset with a fourth vertex saves, and loads back
+    dataset.save_asset(_asset([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2], [0, 1, 3]]), directory)
+    assert SceneAsset.load(directory).name == "tri" and (directory / "scene.xml").exists()
