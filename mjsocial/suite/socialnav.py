@@ -207,6 +207,34 @@ class Physics(_MjPhysics):
         """Point the named accessors at ``scene``; reload the model if it is another scene's."""
         if self.model.ptr is not scene.model:
             self._reload_from_model(wrapper.MjModel(scene.model))  # dm_control's own reload path
+        self._bind_scene(scene)
+
+    def copy(self, share_model: bool = False) -> "Physics":
+        """dm_control's copy (own data; own model unless ``share_model``) on the same scene: it steps,
+        renders and answers the named accessors without touching this one (for planning and MPC)."""
+        new = super().copy(share_model=share_model)
+        new._bind_scene(self.scene)
+        return new
+
+    def __getstate__(self):
+        return self.data, self.scene  # dm_control pickles the data alone; the accessors need the scene
+
+    def __setstate__(self, state):
+        data, scene = state
+        super().__setstate__(data)
+        self._bind_scene(scene)
+
+    def _physics_state_items(self):
+        """`get_state`/`set_state`: dm_control's (qpos, qvel, act) and the people's mocap poses, so that a
+        restored state renders and collides with the people where they were. The task's own state (the
+        people's plans, the odometry, the episode record) is not part of it."""
+        mocap = [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1)]
+        assert all(np.shares_memory(m, self.data.ptr.mocap_pos) or np.shares_memory(m, self.data.ptr.mocap_quat)
+                   for m in mocap), "set_state writes through these views"
+        return super()._physics_state_items() + mocap
+
+    def _bind_scene(self, scene: SceneModel) -> None:
+        """The scene's accessors, ids and rollout buffers, for a model of that scene (``scene.model`` or a copy)."""
         self.scene = scene
         self._robot_controls = self._human_poses = None
         self._buffers = {}  # nstep -> rollout arrays and views into them

@@ -2,6 +2,7 @@
 
 import gzip
 import json
+import pickle
 import shutil
 
 import numpy as np
@@ -328,6 +329,37 @@ def test_a_dm_control_time_limit_is_refused_for_max_steps():
     ended them earlier without metrics."""
     with pytest.raises(ValueError, match=r"time_limit=10.0: .* at max_steps control steps \(now 500, 125 s\)"):
         suite.load("socialnav", "small", environment_kwargs={"time_limit": 10.0})
+
+
+def test_physics_copies_and_pickles_keep_their_scene():
+    """dm_control's copy() and pickling rebuilt the Physics from its data alone: no scene, no accessors."""
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    env.reset()
+    for _ in range(3):
+        env.step(1)
+    physics = env.physics
+    before = physics.get_state()
+    for twin in (physics.copy(), physics.copy(share_model=True), pickle.loads(pickle.dumps(physics))):
+        np.testing.assert_array_equal(twin.get_state(), before)
+        assert twin.robot_pose().tolist() == physics.robot_pose().tolist()
+        twin.queue_robot_controls(np.full((15, 2), 5.0))   # both wheels forward (rad/s)
+        twin.step(15)
+        assert twin.robot_pose()[0] != physics.robot_pose()[0] or twin.robot_pose()[1] != physics.robot_pose()[1]
+        np.testing.assert_array_equal(physics.get_state(), before)   # the original did not move
+
+
+def test_physics_state_round_trip_restores_the_people():
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    env.reset()
+    physics = env.physics
+    state, people, geoms = physics.get_state(), physics.data.mocap_pos.copy(), physics.data.geom_xpos.copy()
+    for _ in range(4):
+        env.step(1)
+    assert np.abs(physics.data.mocap_pos - people).max() > 0.1   # the people walked
+    physics.set_state(state)
+    physics.forward()
+    np.testing.assert_array_equal(physics.data.mocap_pos, people)
+    np.testing.assert_array_equal(physics.data.geom_xpos, geoms)   # robot and people collide/render as before
 
 
 def test_missing_split_is_an_error(tmp_path):
