@@ -32,6 +32,8 @@ _DOMAINS = {"socialnav": socialnav}
 
 ALL_TASKS = tuple((domain, task) for domain, module in _DOMAINS.items() for task in module.SUITE)
 BENCHMARKING = tuple((d, t) for d, m in _DOMAINS.items() for t in m.SUITE.tagged("benchmarking"))
+#: {domain: (task, ...)}, as in `dm_control.suite`.
+TASKS_BY_DOMAIN = {domain: tuple(module.SUITE) for domain, module in _DOMAINS.items()}
 
 
 def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=None, visualize_reward=False):

@@ -16,6 +16,7 @@ from suite_helpers import follow_shortest_path, occupancy_ray
 
 def test_all_tasks_load_and_unknown_names_are_errors():
     assert {t for _, t in suite.ALL_TASKS} == set(VARIANTS)
+    assert suite.TASKS_BY_DOMAIN == {"socialnav": tuple(t for _, t in suite.ALL_TASKS)}
     with pytest.raises(ValueError, match="unknown task 'nope'.*small"):
         suite.load("socialnav", "nope")
     with pytest.raises(ValueError, match="unknown domain"):
