@@ -144,6 +144,11 @@ class _Environment(control.Environment):
 def _make_factory(task_name: str):
     def factory(data_dir=None, split="val", seed=None, episode_ids=None, shuffle=False,
                 environment_kwargs=None, **config_overrides):
+        fields = [f.name for f in dataclasses.fields(TaskConfig)]
+        unknown = sorted(set(config_overrides) - set(fields))
+        if unknown:
+            raise ValueError(f"task_kwargs: unknown {', '.join(map(repr, unknown))}; valid: data_dir, split, seed, "
+                             f"episode_ids, shuffle and the TaskConfig fields {', '.join(fields)}")
         config = dataclasses.replace(VARIANTS[task_name][1], **config_overrides)
         source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
         task = SocialNav(config, source, seed=seed, shuffle=shuffle)

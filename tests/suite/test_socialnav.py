@@ -23,6 +23,8 @@ def test_all_tasks_load_and_unknown_names_are_errors():
         suite.load("cartpole", "small")
     with pytest.raises(ValueError, match="TaskConfig.action"):
         TaskConfig(action="teleport")
+    with pytest.raises(ValueError, match="task_kwargs: unknown 'humans_count'; valid: data_dir, .* max_humans"):
+        suite.load("socialnav", "small", task_kwargs={"humans_count": 3})
     with pytest.raises(ValueError, match="needs a STOP action"):
         TaskConfig(action="continuous", protocol="falcon")
 
