@@ -24,7 +24,9 @@ import dataclasses
 import hashlib
 import importlib
 import inspect
+import os
 import queue as queue_lib
+import sys
 import traceback
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
@@ -168,7 +170,7 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
     if kind == "python":
         module_name, _, attr = spec.partition(":")
         try:
-            factory = getattr(importlib.import_module(module_name), attr)
+            factory = getattr(_import_user_module(module_name), attr)
         except (ImportError, AttributeError) as err:
             raise ValueError(f"--policy {spec}: cannot import {attr!r} from {module_name!r} ({err})") from None
         if not _takes_seed(factory):
@@ -184,6 +186,15 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
         raise ValueError(f"unknown policy {spec!r}: not a baseline ({', '.join(BASELINES)}), "
                          f"not a checkpoint file, not module:callable")
     return make_baseline(spec, seed=seed)
+
+
+def _import_user_module(name: str):
+    """Import ``name`` as ``python -m`` would find it, the current directory first: the ``mjsocial`` console
+    script does not put it on ``sys.path`` (spawned workers inherit the parent's ``sys.path``)."""
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.insert(0, cwd)
+    return importlib.import_module(name)
 
 
 def _takes_seed(factory) -> bool:

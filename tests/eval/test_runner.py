@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -84,6 +85,14 @@ def test_policy_specs_resolve_and_bad_ones_are_errors(tmp_path, monkeypatch):
         runner.load_policy("eval_policies:not_a_policy")
 
     import eval_policies
+
+    # A policy module in the current directory, run through the `mjsocial` console script, whose sys.path
+    # does not hold the current directory (python -m and pytest put it there as "").
+    (tmp_path / "policy_here.py").write_text("from eval_policies import GoalSeeker\n"
+                                             "def make(seed):\n    return GoalSeeker(seed)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("sys.path", [p for p in sys.path if p not in ("", str(tmp_path))])
+    assert runner.load_policy("policy_here:make").name == "goal_seeker"
 
     monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".bin", lambda path, seed: eval_policies.GoalSeeker(seed))
     info = runner.policy_info(str(weights))
