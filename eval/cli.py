@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from mjsocial.cli import check_output_dir
+
 
 def add_parser(subparsers) -> None:
     """Register ``eval`` (and its ``compare`` action) on the ``mjsocial`` subparsers."""
@@ -71,11 +73,11 @@ def command_line(args, protocol: str) -> str:
 
 
 def _check_arguments(args) -> None:
+    from eval import results
+
     for option, value in (("--policy", args.policy), ("--out", args.out)):
         if value is None:
             raise ValueError(f"{option} is required to evaluate (or use `mjsocial eval compare DIR ...`)")
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ValueError(f"--out {args.out}: exists and is not a directory")
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.video < 0:
@@ -84,6 +86,14 @@ def _check_arguments(args) -> None:
         raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    # Before the episodes run, not when their results are written.
+    out = Path(args.out)
+    check_output_dir(out)
+    if args.video:
+        check_output_dir(out / "videos")
+    for name in (results.RESULTS_FILE, results.EPISODES_JSON, results.EPISODES_CSV, results.TABLE_FILE):
+        if (out / name).is_dir():
+            raise ValueError(f"--out {out}: {out / name} is a directory, where the evaluation writes a file")
 
 
 def run(args) -> int:
@@ -123,6 +133,8 @@ def compare(args) -> int:
     """``mjsocial eval compare``: print the leaderboard; write it (Markdown + PNG) with ``--out``."""
     from eval import leaderboard
 
+    if args.out:
+        check_output_dir(args.out)
     board = leaderboard.compare(args.dirs, out=args.out, reference=args.reference)
     print(board)
     if args.out:

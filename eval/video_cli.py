@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mjsocial.cli import check_output_dir
+
 
 class RandomPolicy:
     """Random actions from a seeded generator.
@@ -111,6 +113,7 @@ def run(args) -> int:
 
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    check_output_dir(args.out)  # before the recording, not after it
     task_kwargs = {"split": args.split, "seed": args.seed, "data_dir": args.data_dir}
     if args.max_steps is not None:
         task_kwargs["max_steps"] = args.max_steps

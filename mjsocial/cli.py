@@ -17,14 +17,46 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
+from pathlib import Path
 
 from mjsocial import __version__
+
+
+def _output_dir_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be an output directory, or None: it must be a writable directory, or one that can
+    be created (its nearest existing ancestor a writable directory)."""
+    existing = next(p for p in (path, *path.parents) if p.exists())  # "." or "/" at the latest
+    if not existing.is_dir():
+        return f"{'' if existing == path else f'{existing} '}exists and is not a directory"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"directory{'' if existing == path else f' {existing}'} is not writable"
+    return None
+
+
+def check_output_dir(path, flag: str = "--out") -> None:
+    """Refuse an output directory before the work whose results go there, not when they are written: a
+    ValueError naming ``flag``, ``path`` and what is in the way. Creates nothing."""
+    problem = _output_dir_problem(Path(path))
+    if problem:
+        raise ValueError(f"{flag} {path}: {problem}")
+
+
+def output_dir(text: str) -> Path:
+    """An argparse ``type`` for an output directory, checked as `check_output_dir` checks it while the command
+    line is parsed (``argument --out: PATH: PROBLEM``, exit code 2)."""
+    problem = _output_dir_problem(Path(text))
+    if problem:
+        raise argparse.ArgumentTypeError(f"{text}: {problem}")
+    return Path(text)
 
 
 def _scenes_build(args) -> int:
     from mjsocial import dataset
     from mjsocial.asset.scene_asset import AssetParams
+
+    check_output_dir(args.out)  # before the first scene is built, not when it is saved
 
     spec = dataset.SplitSpec(split=args.split, num_scenes=args.num_scenes,
                              episodes_per_scene=args.episodes_per_scene,
@@ -98,7 +130,7 @@ def main(argv=None) -> int:
         except RuntimeError as err:
             raise ValueError(str(err)) from None
         return args.func(args)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, OSError) as err:  # OSError: a file or directory that cannot be read or written
         print(f"mjsocial: error: {err}", file=sys.stderr)
         return 2
 

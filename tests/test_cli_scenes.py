@@ -97,3 +97,17 @@ def test_a_scene_mujoco_refuses_leaves_no_scene_json(tmp_path):
     # the same asset with a fourth vertex saves, and loads back
     dataset.save_asset(_asset([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2], [0, 1, 3]]), directory)
     assert SceneAsset.load(directory).name == "tri" and (directory / "scene.xml").exists()
+
+
+def test_an_output_path_in_the_way_is_refused_before_building(tmp_path, capsys, monkeypatch):
+    """Not after the first scene's CoACD decomposition, when its asset is saved."""
+    from mjsocial import dataset
+
+    def build_split(*args, **kwargs):
+        raise AssertionError("the build started")
+
+    monkeypatch.setattr(dataset, "build_split", build_split)
+    (tmp_path / "F").write_text("x")
+    assert cli.main(["scenes", "build", "--split", "val", "--out", str(tmp_path / "F")]) == 2
+    assert capsys.readouterr().err == f"mjsocial: error: --out {tmp_path}/F: exists and is not a directory\n"
+

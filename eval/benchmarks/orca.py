@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from eval.benchmarks import emit
+from mjsocial.cli import output_dir
 
 # Run in a fresh process: import, then the first call of each entry (numba compiles or loads here).
 _FIRST_CALLS = """
@@ -153,7 +154,7 @@ def main(argv=None) -> int:
     p.add_argument("--states", type=int, default=32, help="random states cycled through in each block")
     p.add_argument("--calls", type=int, default=200, help="passes over the states per block")
     p.add_argument("--blocks", type=int, default=7, help="timed blocks (medians are reported)")
-    p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--out", type=output_dir, default=None)
     args = p.parse_args(argv)
     results = run(args.scene, args.states, args.calls, args.blocks)
     emit(results, table(results), args.out, "orca.json")

@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 from eval.benchmarks import emit
+from mjsocial.cli import output_dir
 
 
 def _render_times_ms(mesh, views: int, seed: int) -> list[float]:
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=1234)
     p.add_argument("--area-class", default="medium", choices=AREA_CLASSES)
     p.add_argument("--views", type=int, default=40)
-    p.add_argument("--out", type=Path, default=None, help="also write DIR/render.json")
+    p.add_argument("--out", type=output_dir, default=None, help="also write DIR/render.json")
     args = p.parse_args(argv)
     results = run(args.seed, args.area_class, args.views)
     emit(results, table(results), args.out, "render.json")

@@ -21,14 +21,15 @@ Medians over repeated blocks of steps; prints JSON and a short table.
 
 from __future__ import annotations
 
-import argparse
 import json
 import multiprocessing
 import statistics
+import sys
 import time
 from pathlib import Path
 
 from eval.benchmarks import emit
+from mjsocial.cli import check_output_dir
 
 
 class _Timer:
@@ -250,13 +251,16 @@ def _arguments(p) -> None:
 
 
 def _cli(args) -> int:
+    out = args.out or (Path("bench") if args.report else None)
+    if out is not None:
+        check_output_dir(out)  # before the benchmarks run, not after
     if args.report:
         from eval.benchmarks import report
 
         results = report.run(args.steps, args.blocks, args.workers, args.long_steps, args.skip_scan)
         print(json.dumps(results, indent=1))
         print(report.markdown(results))
-        for path in report.write(results, args.out or Path("bench")):
+        for path in report.write(results, out):
             print(f"wrote {path}")
         return 0
     results = run(args.steps, args.blocks, args.workers)
@@ -264,7 +268,7 @@ def _cli(args) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    _arguments(parser)
-    raise SystemExit(_cli(parser.parse_args()))
+if __name__ == "__main__":  # `mjsocial bench`, with its error handling
+    from mjsocial.cli import main
+
+    raise SystemExit(main(["bench", *sys.argv[1:]]))

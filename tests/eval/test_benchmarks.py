@@ -6,7 +6,8 @@ import statistics
 
 import pytest
 
-from eval.benchmarks import sim
+from eval.benchmarks import orca, render, report, scenes, sim
+from mjsocial import cli
 
 
 def test_depth_and_state_cases_report_their_figures():
@@ -75,3 +76,32 @@ def test_memory_growth_is_measured_after_each_segment():
     assert memory["steps"] == 12 and len(growth) == 3
     assert memory["growth_mib"] == growth[-1] and memory["growth_last_segment_mib"] == growth[2] - growth[1]
     assert memory["rss_after_mib"] == memory["rss_after_warmup_mib"] + growth[-1] > 0
+
+
+def _no_benchmark(monkeypatch):
+    def run(*args, **kwargs):
+        raise AssertionError("the benchmark ran")
+
+    for module in (orca, render, report, scenes, sim):
+        monkeypatch.setattr(module, "run", run)
+
+
+@pytest.mark.parametrize("module", [render, scenes, orca])
+def test_a_benchmark_output_path_in_the_way_is_refused_before_it_runs(module, tmp_path, monkeypatch, capsys):
+    _no_benchmark(monkeypatch)
+    (tmp_path / "F").write_text("x")
+    with pytest.raises(SystemExit):
+        module.main(["--out", str(tmp_path / "F" / "sub")])
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        f"error: argument --out: {tmp_path}/F/sub: {tmp_path}/F exists and is not a directory")
+
+
+@pytest.mark.parametrize("argv, shown", [(["--out", "F"], "F"), (["--report", "--out", "F"], "F"),
+                                         (["--report"], "bench")])   # --report's default --out
+def test_bench_output_path_in_the_way_is_refused_before_it_runs(argv, shown, tmp_path, monkeypatch, capsys):
+    _no_benchmark(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    for name in ("F", "bench"):
+        (tmp_path / name).write_text("x")
+    assert cli.main(["bench", *argv]) == 2
+    assert capsys.readouterr().err == f"mjsocial: error: --out {shown}: exists and is not a directory\n"

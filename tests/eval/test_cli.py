@@ -171,3 +171,62 @@ def test_a_second_evaluation_into_the_same_directory_replaces_the_first(tmp_path
     assert json.loads((out / results.RESULTS_FILE).read_text())["seed"] == 2
     assert sorted(p.name for p in (out / "videos").iterdir()) == ["notes.txt"]   # only the videos went
     assert not list(out.glob(".*.tmp"))
+
+
+def _in_the_way(tmp_path):
+    """A file F, where the commands below are told to write their output (F or F/sub)."""
+    path = tmp_path / "F"
+    path.write_text("x\n")
+    return path
+
+
+def _refuse_work(monkeypatch):
+    """Make the expensive part of each command fail the test if it starts."""
+    from mjsocial import video
+
+    def work(*args, **kwargs):
+        raise AssertionError("the work ran before the output directory was checked")
+
+    monkeypatch.setattr(runner, "evaluate", work)
+    monkeypatch.setattr(video, "record_episode", work)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (BASE + ["--out", "{F}/sub"], "--out {F}/sub: {F} exists and is not a directory"),
+    (["video", "--episodes", "1", "--max-steps", "2", "--out", "{F}"], "--out {F}: exists and is not a directory"),
+    (["eval", "compare", "{run}", "--out", "{F}"], "--out {F}: exists and is not a directory"),
+    (["eval", "compare", "{run}", "--out", "{F}/board"], "--out {F}/board: {F} exists and is not a directory"),
+])
+def test_an_output_path_in_the_way_is_refused_before_the_work(argv, message, evaluated, tmp_path, monkeypatch,
+                                                              capsys):
+    """Not after every episode ran (or every video was recorded), as a NotADirectoryError/FileExistsError."""
+    names = {"F": _in_the_way(tmp_path), "run": evaluated[0]}
+    _refuse_work(monkeypatch)
+    assert cli.main([word.format(**names) for word in argv]) == 2
+    assert capsys.readouterr().err == f"mjsocial: error: {message.format(**names)}\n"
+
+
+@pytest.mark.parametrize("inside, message", [
+    ("videos", "--out {out}/videos: exists and is not a directory"),
+    (results.RESULTS_FILE, "--out {out}: {out}/results.json is a directory, where the evaluation writes a file"),
+])
+def test_an_output_file_in_the_way_is_refused_before_the_episodes(inside, message, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    if inside == results.RESULTS_FILE:
+        (out / inside).mkdir()
+    else:
+        (out / inside).write_text("x")
+    _refuse_work(monkeypatch)
+    assert cli.main(BASE + ["--video", "1", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"mjsocial: error: {message.format(out=out)}\n"
+
+
+def test_an_os_error_is_a_one_line_error_with_exit_code_2(evaluated, tmp_path, capsys):
+    """Here leaderboard.md is a directory: the write fails with IsADirectoryError, which reads as an error
+    (exit code 2), not a traceback."""
+    (tmp_path / leaderboard.MARKDOWN_FILE).mkdir()
+    assert cli.main(["eval", "compare", str(evaluated[0]), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjsocial: error: [Errno 21] Is a directory: ") and err.count("\n") == 1
+    assert leaderboard.MARKDOWN_FILE in err
