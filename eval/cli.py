@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from mjsocial.cli import check_output_dir
+from mjsocial.cli import check_output_dir, integer
 
 
 def add_parser(subparsers) -> None:
@@ -33,15 +33,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--protocol",
                    help="robosense (seed paper: 1.0 m, PSC 0.5 m) or falcon (Falcon's code: STOP within 0.2 m "
                         "geodesic, PSC 1.0 m); default the task's: falcon for --task falcon, else robosense")
-    p.add_argument("--episodes", type=int, help="evaluate the first N episodes of the split (default all)")
-    p.add_argument("--seed", type=int, default=0, help="episode and policy seed (default 0)")
+    p.add_argument("--episodes", type=integer(1), help="evaluate the first N episodes of the split (default all)")
+    p.add_argument("--seed", type=integer(0), default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
                                  "replaced, its videos included")
-    p.add_argument("--video", type=int, default=0, metavar="K", help="record videos of the first K episodes")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--video", type=integer(0), default=0, metavar="K", help="record videos of the first K episodes")
+    p.add_argument("--workers", type=integer(1), default=1, help="worker processes (default 1)")
     p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")
     p.add_argument("--no-humans", action="store_true", help="remove every person from the scenes")
-    p.add_argument("--max-steps", type=int, help=argparse.SUPPRESS)  # short episodes for tests and smoke runs
+    p.add_argument("--max-steps", type=integer(1), help=argparse.SUPPRESS)  # short episodes for tests and smoke runs
     p.set_defaults(func=run)
     actions = p.add_subparsers(dest="eval_command", metavar="{compare}")
     c = actions.add_parser("compare", help="leaderboard of several evaluation directories",
@@ -78,15 +78,7 @@ def _check_arguments(args) -> None:
     for option, value in (("--policy", args.policy), ("--out", args.out)):
         if value is None:
             raise ValueError(f"{option} is required to evaluate (or use `mjsocial eval compare DIR ...`)")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    if args.video < 0:
-        raise ValueError(f"--video must be >= 0 episodes, got {args.video}")
-    if args.max_steps is not None and args.max_steps < 1:
-        raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
-    if args.episodes is not None and args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    # Before the episodes run, not when their results are written.
+    # Before the episodes run, not when their results are written (the counts are checked as they are parsed).
     out = Path(args.out)
     check_output_dir(out)
     if args.video:

@@ -24,6 +24,22 @@ from pathlib import Path
 from mjsocial import __version__
 
 
+def integer(minimum: int):
+    """An argparse ``type``: an integer >= ``minimum``. Anything else is refused as the command line is
+    parsed, before any work, as ``argument --FLAG: must be an integer >= MINIMUM, got VALUE`` (exit code 2)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r:.80}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
 def _output_dir_problem(path: Path) -> str | None:
     """Why ``path`` cannot be an output directory, or None: it must be a writable directory, or one that can
     be created (its nearest existing ancestor a writable directory)."""
@@ -91,7 +107,7 @@ def _add_scenes(sub) -> None:
     b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
     b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),
                    help="up axis of --mesh files (auto: y for glTF, z otherwise)")
-    b.add_argument("--seed", type=int, default=0, help="episode sampling seed")
+    b.add_argument("--seed", type=integer(0), default=0, help="episode sampling seed")
     b.add_argument("--workers", type=int, default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "
                                                       "or ~/.cache/mjsocial)")

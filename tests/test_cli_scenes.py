@@ -111,3 +111,10 @@ def test_an_output_path_in_the_way_is_refused_before_building(tmp_path, capsys, 
     assert cli.main(["scenes", "build", "--split", "val", "--out", str(tmp_path / "F")]) == 2
     assert capsys.readouterr().err == f"mjsocial: error: --out {tmp_path}/F: exists and is not a directory\n"
 
+
+def test_a_negative_seed_is_refused_as_the_command_line_is_parsed(tmp_path, capsys):
+    """Not when the first scene's episodes are sampled, after its CoACD decomposition."""
+    with pytest.raises(SystemExit):
+        cli.main(["scenes", "build", "--split", "val", "--seed", "-1", "--out", str(tmp_path / "o")])
+    assert capsys.readouterr().err.splitlines()[-1].endswith("argument --seed: must be an integer >= 0, got -1")
+    assert not (tmp_path / "o").exists()

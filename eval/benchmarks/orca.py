@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from eval.benchmarks import emit
-from mjsocial.cli import output_dir
+from mjsocial.cli import integer, output_dir
 
 # Run in a fresh process: import, then the first call of each entry (numba compiles or loads here).
 _FIRST_CALLS = """
@@ -151,9 +151,9 @@ def table(results: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scene", default="val-001-medium", help="a scene of the shipped splits (assets/splits/scenes)")
-    p.add_argument("--states", type=int, default=32, help="random states cycled through in each block")
-    p.add_argument("--calls", type=int, default=200, help="passes over the states per block")
-    p.add_argument("--blocks", type=int, default=7, help="timed blocks (medians are reported)")
+    p.add_argument("--states", type=integer(1), default=32, help="random states cycled through in each block")
+    p.add_argument("--calls", type=integer(1), default=200, help="passes over the states per block")
+    p.add_argument("--blocks", type=integer(1), default=7, help="timed blocks (medians are reported)")
     p.add_argument("--out", type=output_dir, default=None)
     args = p.parse_args(argv)
     results = run(args.scene, args.states, args.calls, args.blocks)

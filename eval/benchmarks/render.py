@@ -18,7 +18,7 @@ import statistics
 import time
 
 from eval.benchmarks import emit
-from mjsocial.cli import output_dir
+from mjsocial.cli import integer, output_dir
 
 
 def _render_times_ms(mesh, views: int, seed: int) -> list[float]:
@@ -83,9 +83,9 @@ def main(argv=None) -> int:
     from mjsocial.constants import AREA_CLASSES
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--seed", type=int, default=1234)
+    p.add_argument("--seed", type=integer(0), default=1234)
     p.add_argument("--area-class", default="medium", choices=AREA_CLASSES)
-    p.add_argument("--views", type=int, default=40)
+    p.add_argument("--views", type=integer(1), default=40)
     p.add_argument("--out", type=output_dir, default=None, help="also write DIR/render.json")
     args = p.parse_args(argv)
     results = run(args.seed, args.area_class, args.views)

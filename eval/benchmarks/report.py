@@ -15,6 +15,9 @@ from pathlib import Path
 
 from eval.benchmarks import scenes, sim
 
+#: Segments of the memory-growth run, each measured after it.
+SEGMENTS = 6
+
 
 def _rss_mb() -> float:
     """Current resident set size of this process, MiB (Linux /proc)."""
@@ -25,7 +28,7 @@ def _rss_mb() -> float:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def memory_growth(steps: int, segments: int = 6) -> dict:
+def memory_growth(steps: int, segments: int = SEGMENTS) -> dict:
     """RSS after warm-up, and its growth after each of ``segments`` runs of ``steps // segments`` control
     steps of the medium depth task (each with its own policy seed)."""
     env = sim._make_env("medium")

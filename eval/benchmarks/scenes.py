@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from eval.benchmarks import emit
-from mjsocial.cli import output_dir
+from mjsocial.cli import integer, output_dir
 
 
 def _seed_to_mjcf(seed: int, area_class: str, scan_like: bool, cache_dir: Path, workers: int) -> dict:
@@ -69,8 +69,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", type=output_dir, default=None)
     p.add_argument("--skip-scan", action="store_true", help="skip the scan-like large case (minutes)")
-    p.add_argument("--cached-repeats", type=int, default=5)
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--cached-repeats", type=integer(1), default=5)
+    p.add_argument("--workers", type=integer(1), default=2)
     args = p.parse_args(argv)
     results = run(args.skip_scan, args.cached_repeats, args.workers)
     emit(results, table(results), args.out, "scenes.json")

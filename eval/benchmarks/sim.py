@@ -29,7 +29,10 @@ import time
 from pathlib import Path
 
 from eval.benchmarks import emit
-from mjsocial.cli import check_output_dir
+from mjsocial.cli import check_output_dir, integer
+
+#: The depth case re-renders every VIEWS_EVERY-th step's view alone, so a block has at least this many steps.
+VIEWS_EVERY = 10
 
 
 class _Timer:
@@ -101,7 +104,7 @@ def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -
     return rates, splits
 
 
-def bench_depth(steps: int, blocks: int, views_every: int = 10) -> dict:
+def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict:
     env = _make_env("medium")
     env.reset()
     task, physics = env.task, env.physics
@@ -239,14 +242,17 @@ def add_parser(subparsers) -> None:
 
 
 def _arguments(p) -> None:
-    p.add_argument("--steps", type=int, default=600, help="control steps per block")
-    p.add_argument("--blocks", type=int, default=5, help="blocks per case (medians are reported)")
-    p.add_argument("--workers", type=int, default=2)
+    from eval.benchmarks.report import SEGMENTS
+
+    p.add_argument("--steps", type=integer(VIEWS_EVERY), default=600,
+                   help=f"control steps per block (>= {VIEWS_EVERY}: every {VIEWS_EVERY}th step's view is timed)")
+    p.add_argument("--blocks", type=integer(1), default=5, help="blocks per case (medians are reported)")
+    p.add_argument("--workers", type=integer(1), default=2)
     p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
     p.add_argument("--report", action="store_true",
                    help="also run the scene build and memory benchmarks; write report.json and report.md")
-    p.add_argument("--long-steps", type=int, default=18000,
-                   help="steps of the memory-growth run, in 6 segments (--report)")
+    p.add_argument("--long-steps", type=integer(SEGMENTS), default=18000,
+                   help=f"steps of the memory-growth run, in {SEGMENTS} segments (--report)")
     p.add_argument("--skip-scan", action="store_true", help="--report without the scan-like large scene")
 
 

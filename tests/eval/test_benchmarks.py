@@ -86,6 +86,32 @@ def _no_benchmark(monkeypatch):
         monkeypatch.setattr(module, "run", run)
 
 
+@pytest.mark.parametrize("main, flag, bound, value", [
+    (lambda argv: cli.main(["bench", *argv]), "--steps", sim.VIEWS_EVERY, "0"),
+    (lambda argv: cli.main(["bench", *argv]), "--steps", sim.VIEWS_EVERY, "-3"),
+    (lambda argv: cli.main(["bench", *argv]), "--steps", sim.VIEWS_EVERY, "9"),   # no view of a block re-rendered
+    (lambda argv: cli.main(["bench", *argv]), "--blocks", 1, "0"),
+    (lambda argv: cli.main(["bench", *argv]), "--workers", 1, "0"),
+    (lambda argv: cli.main(["bench", *argv]), "--long-steps", 6, "5"),             # a segment of 0 steps
+    (render.main, "--views", 1, "0"),
+    (render.main, "--seed", 0, "-1"),
+    (scenes.main, "--cached-repeats", 1, "0"),
+    (scenes.main, "--workers", 1, "0"),
+    (orca.main, "--states", 1, "0"),
+    (orca.main, "--calls", 1, "0"),
+    (orca.main, "--blocks", 1, "-1"),
+])
+def test_benchmark_counts_are_checked_as_the_command_line_is_parsed(main, flag, bound, value, monkeypatch,
+                                                                     capsys):
+    """Not as a ZeroDivisionError or StatisticsError after (part of) the benchmark ran."""
+    _no_benchmark(monkeypatch)
+    with pytest.raises(SystemExit) as exit:
+        main([flag, value])
+    assert exit.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        f"error: argument {flag}: must be an integer >= {bound}, got {int(value)}")
+
+
 @pytest.mark.parametrize("module", [render, scenes, orca])
 def test_a_benchmark_output_path_in_the_way_is_refused_before_it_runs(module, tmp_path, monkeypatch, capsys):
     _no_benchmark(monkeypatch)

@@ -105,8 +105,6 @@ def _a_file(tmp_path):
     ({"--policy": lambda t: str(t)}, "unknown policy"),  # a directory is not a checkpoint
     ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),
     ({"--episodes": "999"}, "--episodes 999: split 'val' of .* has only 30 episodes"),
-    ({"--episodes": "0"}, "--episodes must be >= 1, got 0"),
-    ({"--workers": "0"}, "--workers must be >= 1, got 0"),
     ({"--task": "tiny"}, "unknown task 'tiny'"),
     ({"--policy": None}, "--policy is required"),
     ({"--policy": "eval.baselines.oracle:OraclePolicy"}, r"OraclePolicy must take a seed= keyword argument"),
@@ -230,3 +228,28 @@ def test_an_os_error_is_a_one_line_error_with_exit_code_2(evaluated, tmp_path, c
     err = capsys.readouterr().err
     assert err.startswith("mjsocial: error: [Errno 21] Is a directory: ") and err.count("\n") == 1
     assert leaderboard.MARKDOWN_FILE in err
+
+
+@pytest.mark.parametrize("argv, flag, bound, value", [
+    (BASE, "--episodes", 1, "0"),
+    (BASE, "--episodes", 1, "two"),
+    (BASE, "--workers", 1, "0"),
+    (BASE, "--video", 0, "-1"),
+    (BASE, "--seed", 0, "-1"),
+    (BASE, "--max-steps", 1, "0"),
+    (["video"], "--episodes", 1, "0"),
+    (["video"], "--width", 1, "0"),
+    (["video"], "--height", 1, "-5"),
+    (["video"], "--seed", 0, "-1"),
+    (["video"], "--max-steps", 1, "0"),
+])
+def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(argv, flag, bound, value, tmp_path,
+                                                                       monkeypatch, capsys):
+    _refuse_work(monkeypatch)
+    with pytest.raises(SystemExit) as exit:
+        cli.main(argv + [flag, value, "--out", str(tmp_path / "out")])
+    assert exit.value.code == 2
+    got = value if value.lstrip("-").isdigit() else repr(value)
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        f": error: argument {flag}: must be an integer >= {bound}, got {got}")
+    assert not (tmp_path / "out").exists()
