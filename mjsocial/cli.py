@@ -138,6 +138,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    # -v is for mjsocial's progress; PyOpenGL logs at INFO that its optional C speed-ups are not installed.
+    logging.getLogger("OpenGL").setLevel(logging.WARNING)
     try:
         try:
             # Validates MUJOCO_GL (its value, its library) before anything imports mujoco, which reads it and

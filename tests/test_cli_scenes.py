@@ -1,5 +1,6 @@
 """`mjsocial scenes build` and `mjsocial scenes info` through the command line."""
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,13 @@ def test_info_describes_the_shipped_scenes(capsys):
     for split in ("train", "val", "test"):
         for area in ("small", "medium", "large"):
             assert f"{split}-" in out and area in out
+
+
+def test_verbose_logs_mjsocial_not_pyopengls_info(monkeypatch):
+    """-v shows progress; PyOpenGL's INFO line about its missing C speed-ups read like an error."""
+    monkeypatch.setattr(logging.getLogger("OpenGL"), "level", logging.NOTSET)
+    assert cli.main(["-v", "scenes", "info", str(SHIPPED)]) == 0
+    assert logging.getLogger("OpenGL").level == logging.WARNING
 
 
 @pytest.mark.slow
