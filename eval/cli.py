@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from mjsocial.cli import check_output_dir, integer
+from mjsocial.cli import check_output_dir, integer, seed
 
 
 def add_parser(subparsers) -> None:
@@ -34,7 +34,7 @@ def add_parser(subparsers) -> None:
                    help="robosense (seed paper: 1.0 m, PSC 0.5 m) or falcon (Falcon's code: STOP within 0.2 m "
                         "geodesic, PSC 1.0 m); default the task's: falcon for --task falcon, else robosense")
     p.add_argument("--episodes", type=integer(1), help="evaluate the first N episodes of the split (default all)")
-    p.add_argument("--seed", type=integer(0), default=0, help="episode and policy seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
                                  "replaced, its videos included")
     p.add_argument("--video", type=integer(0), default=0, metavar="K", help="record videos of the first K episodes")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjsocial.cli import check_output_dir, integer
+from mjsocial.cli import check_output_dir, integer, positive_number, seed
 
 
 class RandomPolicy:
@@ -94,12 +94,12 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=integer(1), default=2, help="episodes to record, in the split's order")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--policy", default="random", choices=sorted(POLICIES))
-    p.add_argument("--seed", type=integer(0), default=0, help="task and random-policy seed")
+    p.add_argument("--seed", type=seed, default=0, help="task and random-policy seed")
     p.add_argument("--split", default="val")
     p.add_argument("--data-dir", type=Path, default=None, help="split directory (default: the shipped one)")
     p.add_argument("--width", type=integer(1), default=320, help="RGB panel width, pixels")
     p.add_argument("--height", type=integer(1), default=240, help="panel height, pixels")
-    p.add_argument("--fps", type=float, default=8.0, help="frames per second (one frame per 0.25 s step)")
+    p.add_argument("--fps", type=positive_number, default=8.0, help="frames per second (one frame per 0.25 s step)")
     p.add_argument("--max-steps", type=integer(1), default=None,
                    help="end episodes after this many control steps (the task's limit; default 500)")
     p.add_argument("--camera", default="follow",

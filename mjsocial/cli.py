@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import sys
 from pathlib import Path
@@ -24,20 +25,37 @@ from pathlib import Path
 from mjsocial import __version__
 
 
-def integer(minimum: int):
-    """An argparse ``type``: an integer >= ``minimum``. Anything else is refused as the command line is
-    parsed, before any work, as ``argument --FLAG: must be an integer >= MINIMUM, got VALUE`` (exit code 2)."""
+def integer(minimum: int, maximum: int | None = None):
+    """An argparse ``type``: an integer >= ``minimum`` (and <= ``maximum``). Anything else is refused as the
+    command line is parsed, before any work, as ``argument --FLAG: must be an integer >= MINIMUM, got VALUE``
+    (exit code 2)."""
+    bounds = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r:.80}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+            raise argparse.ArgumentTypeError(f"must be an integer {bounds}, got {text!r:.80}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"must be an integer {bounds}, got {value}")
         return value
 
     return parse
+
+
+#: The seed flags' type: numpy's seeds, as the task and the episode sampler take them.
+seed = integer(0, 2**32 - 1)
+
+
+def positive_number(text: str) -> float:
+    """An argparse ``type``: a finite number > 0 (a frame rate, say)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r:.80}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
 
 
 def _output_dir_problem(path: Path) -> str | None:
@@ -107,7 +125,7 @@ def _add_scenes(sub) -> None:
     b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
     b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),
                    help="up axis of --mesh files (auto: y for glTF, z otherwise)")
-    b.add_argument("--seed", type=integer(0), default=0, help="episode sampling seed")
+    b.add_argument("--seed", type=seed, default=0, help="episode sampling seed")
     b.add_argument("--workers", type=int, default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "
                                                       "or ~/.cache/mjsocial)")

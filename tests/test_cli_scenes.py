@@ -124,5 +124,5 @@ def test_a_negative_seed_is_refused_as_the_command_line_is_parsed(tmp_path, caps
     """Not when the first scene's episodes are sampled, after its CoACD decomposition."""
     with pytest.raises(SystemExit):
         cli.main(["scenes", "build", "--split", "val", "--seed", "-1", "--out", str(tmp_path / "o")])
-    assert capsys.readouterr().err.splitlines()[-1].endswith("argument --seed: must be an integer >= 0, got -1")
+    assert capsys.readouterr().err.splitlines()[-1].endswith("argument --seed: must be an integer in [0, 4294967295], got -1")
     assert not (tmp_path / "o").exists()

@@ -123,6 +123,15 @@ def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_pat
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("value", ["0", "-8", "inf", "nan", "fast"])
+def test_a_frame_rate_that_is_not_positive_is_refused_as_the_command_line_is_parsed(value, tmp_path, monkeypatch,
+                                                                                     capsys):
+    _refuse_work(monkeypatch)   # it was refused only after the first episode was recorded
+    with pytest.raises(SystemExit):
+        cli.main(["video", "--fps", value, "--out", str(tmp_path / "out")])
+    assert "argument --fps: must be a " in capsys.readouterr().err
+
+
 def test_compare_of_a_directory_without_results_is_an_error(tmp_path, capsys):
     assert cli.main(["eval", "compare", str(tmp_path)]) == 2
     assert "no results.json" in capsys.readouterr().err
@@ -230,18 +239,22 @@ def test_an_os_error_is_a_one_line_error_with_exit_code_2(evaluated, tmp_path, c
     assert leaderboard.MARKDOWN_FILE in err
 
 
+SEEDS = "in [0, 4294967295]"  # numpy's seeds
+
+
 @pytest.mark.parametrize("argv, flag, bound, value", [
-    (BASE, "--episodes", 1, "0"),
-    (BASE, "--episodes", 1, "two"),
-    (BASE, "--workers", 1, "0"),
-    (BASE, "--video", 0, "-1"),
-    (BASE, "--seed", 0, "-1"),
-    (BASE, "--max-steps", 1, "0"),
-    (["video"], "--episodes", 1, "0"),
-    (["video"], "--width", 1, "0"),
-    (["video"], "--height", 1, "-5"),
-    (["video"], "--seed", 0, "-1"),
-    (["video"], "--max-steps", 1, "0"),
+    (BASE, "--episodes", ">= 1", "0"),
+    (BASE, "--episodes", ">= 1", "two"),
+    (BASE, "--workers", ">= 1", "0"),
+    (BASE, "--video", ">= 0", "-1"),
+    (BASE, "--seed", SEEDS, "-1"),
+    (BASE, "--seed", SEEDS, str(2**32)),
+    (BASE, "--max-steps", ">= 1", "0"),
+    (["video"], "--episodes", ">= 1", "0"),
+    (["video"], "--width", ">= 1", "0"),
+    (["video"], "--height", ">= 1", "-5"),
+    (["video"], "--seed", SEEDS, "-1"),
+    (["video"], "--max-steps", ">= 1", "0"),
 ])
 def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(argv, flag, bound, value, tmp_path,
                                                                        monkeypatch, capsys):
@@ -251,5 +264,5 @@ def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(argv, fla
     assert exit.value.code == 2
     got = value if value.lstrip("-").isdigit() else repr(value)
     assert capsys.readouterr().err.splitlines()[-1].endswith(
-        f": error: argument {flag}: must be an integer >= {bound}, got {got}")
+        f": error: argument {flag}: must be an integer {bound}, got {got}")
     assert not (tmp_path / "out").exists()
