@@ -148,6 +148,8 @@ def test_non_finite_vertex_in_gltf(tmp_path):
     ([[0, 0, -100], [10_000, 8_000, 0]], "10000 x 8000 x 100 m"),    # a 10 m x 8 m flat in millimetres
     ([[0, 0, 0], [1e30, 1e30, 1]], "1e+30 x 1e+30 x 1 m"),            # an int64 grid overflow before
 ])
+# trimesh's vertex merging casts 1e30 to int64 (a RuntimeWarning) before the extent check can refuse it
+@pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")
 def test_a_mesh_too_large_to_be_in_metres_is_refused_not_rescaled(tmp_path, bounds, sides):
     path = tmp_path / "flat.obj"
     trimesh.creation.box(bounds=bounds).export(path)
