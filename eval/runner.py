@@ -14,8 +14,9 @@ environment over its share of the episodes (``task_kwargs["episode_ids"]``) and 
 episode through a queue, which drives the progress bar. With one worker everything runs in this process.
 
 A policy is named by a spec (`load_policy`): a baseline name (`eval.baselines.BASELINES`), a checkpoint
-file (a format registered in `CHECKPOINT_LOADERS`), or ``module:callable`` for a policy defined in user
-code (``callable(seed=...)`` returns a `eval.policy.Policy`).
+file (a format registered in `CHECKPOINT_LOADERS` or declared as a ``mjsocial.checkpoint_loaders`` entry
+point), or ``module:callable`` for a policy defined in user code (``callable(seed=...)`` returns a
+`eval.policy.Policy`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
+import importlib.metadata
 import inspect
 import os
 import queue as queue_lib
@@ -36,8 +38,14 @@ from eval.policy import EpisodeContext, Policy, episode_seed
 #: The splits shipped in ``assets/splits``; any other ``--split`` is a directory of `mjsocial scenes build`.
 SHIPPED_SPLITS = ("train", "val", "test")
 
-#: Checkpoint formats by file suffix: ``loader(path, seed) -> Policy``. Trainers register theirs here.
+#: Checkpoint formats by file suffix: ``loader(path, seed) -> Policy``, registered at run time. Spawned
+#: evaluation workers start from a fresh interpreter and do not see these: a package that ships a format
+#: declares it as an entry point instead, which every process finds (`checkpoint_loader`).
 CHECKPOINT_LOADERS: dict[str, Callable[[Path, int], Policy]] = {}
+
+#: The entry-point group of checkpoint formats: name = the suffix (".pt"), value = "module:loader". In a
+#: trainer's pyproject.toml: ``[project.entry-points."mjsocial.checkpoint_loaders"]`` ``".pt" = "pkg.mod:load"``.
+CHECKPOINT_LOADER_GROUP = "mjsocial.checkpoint_loaders"
 
 EpisodeKey = tuple[str, str]  # (scene_id, episode_id)
 
@@ -161,9 +169,9 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
     kind = policy_kind(spec)
     if kind == "checkpoint":
         path = Path(spec)
-        loader = CHECKPOINT_LOADERS.get(path.suffix)
+        loader = checkpoint_loader(path.suffix)
         if loader is None:
-            known = ", ".join(sorted(CHECKPOINT_LOADERS)) or "none registered yet"
+            known = ", ".join(sorted({*CHECKPOINT_LOADERS, *_checkpoint_entry_points()})) or "none registered yet"
             raise ValueError(f"--policy {spec}: a file, but {path.suffix or 'no suffix'!r} is not a known "
                              f"checkpoint format (known: {known})")
         return loader(path, seed)
@@ -186,6 +194,25 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
         raise ValueError(f"unknown policy {spec!r}: not a baseline ({', '.join(BASELINES)}), "
                          f"not a checkpoint file, not module:callable")
     return make_baseline(spec, seed=seed)
+
+
+def _checkpoint_entry_points() -> dict:
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=CHECKPOINT_LOADER_GROUP)}
+
+
+def checkpoint_loader(suffix: str) -> Callable[[Path, int], Policy] | None:
+    """The loader of checkpoint files ending in ``suffix``: one registered in `CHECKPOINT_LOADERS`, else one
+    declared in the `CHECKPOINT_LOADER_GROUP` entry points of the installed packages; None if neither has it."""
+    if suffix in CHECKPOINT_LOADERS:
+        return CHECKPOINT_LOADERS[suffix]
+    entry_point = _checkpoint_entry_points().get(suffix)
+    if entry_point is None:
+        return None
+    try:
+        return entry_point.load()
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"checkpoint format {suffix!r}: cannot load its entry point {entry_point.value!r} "
+                         f"({type(err).__name__}: {err})") from None
 
 
 def _import_user_module(name: str):

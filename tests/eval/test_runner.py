@@ -39,6 +39,32 @@ def test_one_and_two_workers_give_bit_identical_rows(rows, keys):
     assert json.dumps(runner.evaluate(SPEC, keys, workers=2, progress=False)) == json.dumps(rows)
 
 
+def test_a_checkpoint_format_declared_as_an_entry_point_loads_in_spawned_workers(rows, keys, tmp_path, monkeypatch):
+    """CHECKPOINT_LOADERS entries made at run time vanish in spawned workers; an installed package's entry
+    point (here a dist-info on sys.path, which spawned workers inherit) is found in every process."""
+    site = tmp_path / "site"
+    (site / "ckpt_format-0.1.dist-info").mkdir(parents=True)
+    (site / "ckpt_format-0.1.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: ckpt-format\n"
+                                                                 "Version: 0.1\n")
+    (site / "ckpt_format-0.1.dist-info" / "entry_points.txt").write_text(
+        f"[{runner.CHECKPOINT_LOADER_GROUP}]\n.ckpt = ckpt_format:load\n")
+    (site / "ckpt_format.py").write_text(
+        "from eval_policies import GoalSeeker\n"
+        "def load(path, seed):\n"
+        "    assert path.read_bytes() == b'weights', path\n"
+        "    return GoalSeeker(seed)\n")
+    monkeypatch.syspath_prepend(str(site))
+    weights = tmp_path / "policy.ckpt"
+    weights.write_bytes(b"weights")
+    assert ".ckpt" not in runner.CHECKPOINT_LOADERS and runner.checkpoint_loader(".ckpt") is not None
+    spec = dataclasses.replace(SPEC, policy=str(weights))
+    got = runner.evaluate(spec, keys[:2], workers=2, progress=False)
+    metrics = ("success", "spl", "psc", "return", "episode_length")
+    assert [[row[m] for m in metrics] for row in got] == [[row[m] for m in metrics] for row in rows[:2]]
+    with pytest.raises(ValueError, match=r"'.nope' is not a known checkpoint format \(known: .*\.ckpt"):
+        runner.load_policy(str(weights.rename(tmp_path / "policy.nope")))
+
+
 def test_episode_order_changes_nothing(rows, keys):
     reversed_rows = runner.evaluate(SPEC, keys[::-1], workers=1, progress=False)
     assert json.dumps(reversed_rows[::-1]) == json.dumps(rows)
