@@ -133,8 +133,10 @@ class _Environment(control.Environment):
             return spec
         keys = sorted(spec)  # `control.flatten_observation`'s order for a plain dict, as get_observation returns
         parts = [spec[key] for key in keys]
-        bound = lambda part, attr, unbounded: np.broadcast_to(  # noqa: E731
-            getattr(part, attr, unbounded), part.shape).ravel()
+
+        def bound(part, attr, unbounded):  # an unbounded Array has no minimum/maximum
+            return np.broadcast_to(getattr(part, attr, unbounded), part.shape).ravel()
+
         return {control.FLAT_OBSERVATION_KEY: specs.BoundedArray(
             (sum(int(np.prod(part.shape)) for part in parts),), np.result_type(*(part.dtype for part in parts)),
             np.concatenate([bound(part, "minimum", -np.inf) for part in parts]),
@@ -150,16 +152,16 @@ def _make_factory(task_name: str):
             raise ValueError(f"task_kwargs: unknown {', '.join(map(repr, unknown))}; valid: data_dir, split, seed, "
                              f"episode_ids, shuffle and the TaskConfig fields {', '.join(fields)}")
         config = dataclasses.replace(VARIANTS[task_name][1], **config_overrides)
-        source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
-        task = SocialNav(config, source, seed=seed, shuffle=shuffle)
-        physics = Physics.for_scene(task.first_scene_model())
-        # The task ends episodes at config.max_steps itself (discount 1: truncation), so that a success on
-        # the last step still counts as termination; dm_control's own time limit is off.
         if "time_limit" in (environment_kwargs or {}):
             raise ValueError(f"environment_kwargs time_limit={environment_kwargs['time_limit']!r}: socialnav tasks "
                              f"end episodes themselves, at max_steps control steps (now {config.max_steps}, "
                              f"{config.max_steps * constants.CONTROL_DT:g} s), with their metrics; set "
                              f"task_kwargs={{'max_steps': N}} instead")
+        source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
+        task = SocialNav(config, source, seed=seed, shuffle=shuffle)
+        physics = Physics.for_scene(task.first_scene_model())
+        # The task ends episodes at config.max_steps itself (discount 1: truncation), so that a success on
+        # the last step still counts as termination; dm_control's own time limit is off.
         env_kwargs = dict(time_limit=float("inf"), control_timestep=constants.CONTROL_DT)
         env_kwargs.update(environment_kwargs or {})
         env = _Environment(physics, task, **env_kwargs)
@@ -233,10 +235,8 @@ class Physics(_MjPhysics):
         """`get_state`/`set_state`: dm_control's (qpos, qvel, act) and the people's mocap poses, so that a
         restored state renders and collides with the people where they were. The task's own state (the
         people's plans, the odometry, the episode record) is not part of it."""
-        mocap = [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1)]
-        assert all(np.shares_memory(m, self.data.ptr.mocap_pos) or np.shares_memory(m, self.data.ptr.mocap_quat)
-                   for m in mocap), "set_state writes through these views"
-        return super()._physics_state_items() + mocap
+        # Flat views (set_state copies into them): the arrays are C-contiguous, so reshape does not copy.
+        return super()._physics_state_items() + [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1)]
 
     def _bind_scene(self, scene: SceneModel) -> None:
         """The scene's accessors, ids and rollout buffers, for a model of that scene (``scene.model`` or a copy)."""
