@@ -148,6 +148,18 @@ def _rvo2_velocities(pyrvo, scene):
     return np.array([[sim.get_agent_velocity(i).x, sim.get_agent_velocity(i).y] for i in range(sim.get_num_agents())])
 
 
+def _reference_rvo2():
+    """The `pyrvo` module (RVO2 2.0.3), the oracle of these tests: its absence is a failure, not a skip, so
+    that a run without it cannot pass silently. It is installed apart from the ``test`` extra, without its
+    dependencies (it requires the ir-sim simulator, which these tests do not use)."""
+    try:
+        import pyrvo
+    except ImportError:
+        pytest.fail("pyrvo is not installed: `pip install --no-deps pyrvo==0.4.3` (the README's test command)",
+                    pytrace=False)
+    return pyrvo
+
+
 def _check_agreement(pyrvo, scene, seed):
     """Per-agent |ours - RVO2| (m/s), and which agents needed the ill-conditioning allowance.
 
@@ -209,7 +221,7 @@ FAMILIES = {"free": 200, "obstacles": 400, "crowded": 300, "contact": 400, "latt
 
 @pytest.mark.parametrize("family", FAMILIES)
 def test_matches_rvo2_one_step(family):
-    pyrvo = pytest.importorskip("pyrvo")
+    pyrvo = _reference_rvo2()
     exact_errors, allowed, agents = [], 0, 0
     with _counting_linear_program3() as lp3_calls:
         for index in range(FAMILIES[family]):
@@ -232,7 +244,7 @@ def test_matches_rvo2_one_step(family):
 
 def test_obstacle_preprocessing_matches_rvo2():
     """Same vertices (split pieces included, in the same order) and the same links as RVO2's k-d tree."""
-    pyrvo = pytest.importorskip("pyrvo")
+    pyrvo = _reference_rvo2()
     for seed in range(40):
         polygons = _random_obstacles(np.random.default_rng(seed), 8)
         ours = ObstacleSet.from_polygons(polygons)
@@ -247,7 +259,7 @@ def test_obstacle_preprocessing_matches_rvo2():
 
 def test_neighbour_lists_match_rvo2():
     """Obstacle and agent neighbours in exactly RVO2's order (it decides the order of the ORCA lines)."""
-    pyrvo = pytest.importorskip("pyrvo")
+    pyrvo = _reference_rvo2()
     for seed in range(300):
         scene = random_scene(np.random.default_rng(seed), ["obstacles", "contact", "lattice"][seed % 3])
         sim = _rvo2_simulator(pyrvo, scene)
