@@ -58,12 +58,30 @@ PRESETS: Mapping[str, RewardConfig] = {
 }
 
 
-def get_reward_config(name: str) -> RewardConfig:
-    """The preset called ``name``; raises ValueError listing the valid names."""
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise ValueError(f"unknown reward preset {name!r}; valid presets: {sorted(PRESETS)}") from None
+def get_reward_config(spec: "str | RewardConfig | Mapping[str, float]") -> RewardConfig:
+    """The coefficients ``spec`` names: a preset name (`PRESETS`), a `RewardConfig`, or a mapping of
+    `RewardConfig` fields that replace Falcon's (``{"success": 5.0}``). Raises ValueError naming an unknown
+    preset or field, or a coefficient that is not a finite number (an integer for the horizon)."""
+    if isinstance(spec, RewardConfig):
+        return spec
+    if isinstance(spec, str):
+        try:
+            return PRESETS[spec]
+        except KeyError:
+            raise ValueError(f"unknown reward preset {spec!r}; valid presets: {sorted(PRESETS)}") from None
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"a reward is a preset name {sorted(PRESETS)}, a RewardConfig or a mapping of its "
+                         f"fields, got {spec!r}")
+    fields = {f.name: f.type for f in dataclasses.fields(RewardConfig)}
+    for name, value in spec.items():
+        if name not in fields:
+            raise ValueError(f"unknown reward coefficient {name!r}; RewardConfig has {', '.join(fields)}")
+        integral = name == "path_blocking_horizon"
+        if isinstance(value, bool) or not isinstance(value, int if integral else (int, float)) \
+                or not np.isfinite(value):
+            raise ValueError(f"reward coefficient {name!r} must be {'an integer' if integral else 'a finite number'}"
+                             f", got {value!r}")
+    return RewardConfig(**spec)
 
 
 def progress_reward(cfg: RewardConfig, prev_geodesic: float, geodesic: float) -> float:

@@ -46,7 +46,8 @@ class TaskConfig:
     lidar_beams: int = 0                  # > 0 adds a planar 360° lidar scan in state mode (LIDAR_HEIGHT up)
     human_sensor_range: float = 10.0      # m, people farther away are not in the state observation
     protocol: str = "robosense"           # success and PSC definitions (mjsocial.metrics.PROTOCOLS)
-    reward: str = "falcon"                # reward preset (mjsocial.rewards.PRESETS)
+    reward: str | rewards.RewardConfig = "falcon"  # a preset of mjsocial.rewards.PRESETS, a RewardConfig, or
+                                          # a dict of its coefficients over Falcon's ({"success": 5.0})
     humans: bool = True                   # False removes every person (for oracle / ablations)
     robot_visible: bool = True            # whether people see the robot as an ORCA agent
     base: str = "diffdrive"               # "diffdrive" (physical) or "planar" (idealised)
@@ -103,9 +104,12 @@ class TaskConfig:
         if not noise.is_zero and self.odometry != "wheels":
             raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r} is noise on wheel travel: it "
                              f"needs odometry='wheels' (the GPS+compass is {self.odometry!r})")
-        if self.reward not in rewards.PRESETS:
-            raise ValueError(f"TaskConfig.reward: unknown preset {self.reward!r}; expected one of "
-                             f"{sorted(rewards.PRESETS)}")
+        try:
+            coefficients = rewards.get_reward_config(self.reward)
+        except ValueError as err:
+            raise ValueError(f"TaskConfig.reward: {err}") from None
+        if not isinstance(self.reward, str):  # kept as its coefficients: hashable, and in full in results files
+            object.__setattr__(self, "reward", coefficients)
 
 
 # Task variants, one row each (name, tags, config); `load` builds any of them.
@@ -384,7 +388,7 @@ class SocialNav(base.Task):
         self.seed = 0 if seed is None else int(seed)
         self.shuffle = shuffle
         self.protocol = get_protocol(config.protocol)
-        self.reward_config = rewards.PRESETS[config.reward]
+        self.reward_config = rewards.get_reward_config(config.reward)
         self._scene_models: dict[str, SceneModel] = {}
         self._cameras = {}
         self._controls = {}  # kept ramps, see _ramp_controls

@@ -65,6 +65,25 @@ def test_bad_config_values_are_errors_naming_the_field(case):
         TaskConfig(**kwargs)
 
 
+def test_reward_coefficients_are_config():
+    """A preset name, a RewardConfig, or a dict of coefficients over Falcon's; each term still reported."""
+    from mjsocial.rewards import RewardConfig
+
+    for reward, slack in (("falcon", -0.002), ({"slack": -0.5}, -0.5), (RewardConfig(slack=-0.25), -0.25)):
+        env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "reward": reward})
+        env.reset()
+        env.step(2)
+        assert env.task.reward_terms["slack"] == slack
+        assert env.task.reward_config.success == 10.0 and hash(env.task.config)
+    assert TaskConfig(reward={"success": 5.0}).reward == RewardConfig(success=5.0)   # kept in full for results
+    for bad, message in (({"sucess": 5.0}, "unknown reward coefficient 'sucess'; RewardConfig has progress_weight"),
+                         ({"success": "5"}, "reward coefficient 'success' must be a finite number, got '5'"),
+                         ({"path_blocking_horizon": 2.5}, "'path_blocking_horizon' must be an integer"),
+                         ("dense", "unknown reward preset 'dense'"), (3, "a reward is a preset name")):
+        with pytest.raises(ValueError, match=rf"TaskConfig.reward: .*{message}"):
+            TaskConfig(reward=bad)
+
+
 def test_config_sequences_from_task_kwargs_are_kept_as_tuples():
     config = TaskConfig(area_classes=["medium"], odometry="wheels", odometry_noise=[0.02, 0.001])
     assert config.area_classes == ("medium",) and config.odometry_noise == (0.02, 0.001)
