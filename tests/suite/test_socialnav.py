@@ -353,6 +353,30 @@ def test_a_dm_control_time_limit_is_refused_for_max_steps():
         suite.load("socialnav", "small", environment_kwargs={"time_limit": 10.0})
 
 
+def test_people_avoid_the_robot_at_its_measured_velocity(monkeypatch):
+    """The crowd's ORCA gets the robot's velocity as MuJoCo integrated it over the last physics step (the
+    free joint's displacement over that step, over dt), not the commanded twist or zero."""
+    from mjsocial.humans.crowd import Crowd
+
+    seen = []
+    original = Crowd.step
+    monkeypatch.setattr(Crowd, "step", lambda self, position, velocity: (seen.append(np.array(velocity)),
+                                                                        original(self, position, velocity))[1])
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    env.reset()
+    physics = env.physics
+    qpos = 1 + physics.scene.robot.qpos_adr[0]   # mjSTATE_FULLPHYSICS rows: time, then qpos
+    dt = physics.model.opt.timestep
+    measured = []
+    for action in (1, 1, 1, 2, 1):
+        env.step(action)
+        states = physics.substep_states
+        measured.append((states[-1, qpos:qpos + 2] - states[-2, qpos:qpos + 2]) / dt)
+    # The velocity of step k's start is the one measured at the end of step k - 1.
+    np.testing.assert_allclose(np.array(seen[1:]), np.array(measured[:-1]), rtol=0, atol=1e-9)
+    assert np.linalg.norm(seen[0]) < 1e-3 and max(np.linalg.norm(v) for v in seen) > 0.5   # at rest, then driving
+
+
 def test_physics_copies_and_pickles_keep_their_scene():
     """dm_control's copy() and pickling rebuilt the Physics from its data alone: no scene, no accessors."""
     env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
