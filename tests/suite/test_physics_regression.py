@@ -172,7 +172,8 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
         where = f"{area}/{action} from {np.round(xy, 2)} yaw {np.degrees(yaw):.0f} deg"
         assert (labels == start_label).all(), f"{where}: the centre left its free region at {path[labels != start_label][0]}"
         assert any(contact), f"{where}: drove {WALL_STEPS} steps toward a wall without static contact"
-        # It stops at the wall: the last 10 steps together move it less than 5 cm toward the wall normal.
+        # It is held by the wall: the last 10 steps (2.5 m at full speed) move it less than 0.5 m in all; a
+        # robot that meets the wall at 30 deg may still slide along it.
         assert np.linalg.norm(centres[-1] - centres[-11]) < 0.5, f"{where}: still moving fast after the wall"
 
 
