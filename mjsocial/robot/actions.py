@@ -16,12 +16,12 @@ Discrete (habitat PointNav order):
 ====  ==============  ==============================================  ==========================
 
 The robot has inertia: its wheel commands ramp at `WHEEL_ACCELERATION` (3 m/s²; `TURN_ACCELERATION`
-2 m/s² for the turning share), so a step's motion runs into the next one.
-A FORWARD step from rest has covered 0.10 m when it ends, at 0.75 m/s; followed by STOP it moves 0.246 m
-in all, and a run of FORWARD steps moves 0.249 m per step, 0.15 m behind the commands. A TURN from rest
-has turned 8.8° when it ends and 9.85° at rest. Reaching 0.25 m within the one step from rest would take
-16 m/s², past the ~10 m/s² (friction coefficient ~1 times g) that wheels on a floor can push with. Calibration: ``tests/robot`` and the task's own steps in
-``tests/suite/test_socialnav.py``.
+2 m/s² for the turning share), so a step's motion runs into the next one. A FORWARD step from rest has
+covered 0.10 m when it ends, at 0.75 m/s; followed by STOP it moves 0.246 m in all, and a run of FORWARD
+steps moves 0.249 m per step, 0.15 m behind the commands. A TURN from rest has turned 8.8° when it ends
+and 9.85° at rest. Covering 0.25 m within the one step from rest would take 16 m/s², past the ~10 m/s²
+(friction coefficient ~1 times g) that wheels on a floor can push with. Calibration: ``tests/robot`` and
+the task's own steps in ``tests/suite/test_socialnav.py``.
 
 Continuous: an array of shape (2,), ``(v, omega)`` with ``|v| <= V_MAX`` and ``|omega| <= OMEGA_MAX``
 (both signs allowed: reversing and turning either way).
