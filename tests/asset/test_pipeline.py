@@ -1,10 +1,13 @@
 """The asset pipeline end to end on a tiny scene: decomposition, quality, cache, MJCF."""
 
 import dataclasses
+import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 from mjsocial import constants
 from mjsocial.asset import cache, decompose, quality
@@ -97,6 +100,9 @@ def test_failed_quality_is_retried_finer_and_reported(tmp_path, make_two_rooms):
     attempts = asset.info["attempts"]
     assert len(attempts) == 2
     assert attempts[1]["params"]["threshold"] < attempts[0]["params"]["threshold"]
+    # The finer CoACD parameters are part of each piece's cache key: the retry reuses no piece's hulls.
+    assert attempts[0]["decomposed"] == attempts[0]["pieces"]
+    assert attempts[1]["cached"] == 0 and attempts[1]["decomposed"] == attempts[1]["pieces"]
     assert not asset.quality["ok"]
     assert "steal" in asset.info["quality_problems"][0]
 
@@ -197,3 +203,201 @@ def test_save_load_round_trip(two_rooms_asset, tmp_path):
     (tmp_path / "s" / "scene.json").write_text("{")
     with pytest.raises(FileNotFoundError, match="scene.json"):
         SceneAsset.load(tmp_path / "s")
+
+
+def test_an_edited_array_in_a_valid_zip_fails_its_digest(tmp_path):
+    """An entry rewritten as a well-formed npz whose payload no longer matches its digest is rejected."""
+    path = tmp_path / "a.npz"
+    cache.save_arrays(path, {"x": np.arange(5.0), "y": np.ones((2, 3), np.int32)})
+    with np.load(path) as f:
+        stored = {k: f[k] for k in f.files}
+    stored["x"] = stored["x"] + 1.0                   # same dtype and shape, other values
+    np.savez(path, **stored)
+    assert cache.load_arrays(path) is None
+    stored["x"] = np.arange(5.0).reshape(5, 1)        # same bytes, another shape
+    np.savez(path, **stored)
+    assert cache.load_arrays(path) is None
+    hulls = [(np.eye(3), np.array([[0, 1, 2]], np.int32))]
+    cache.save_hulls(tmp_path / "h.npz", hulls)
+    with np.load(tmp_path / "h.npz") as f:
+        stored = {k: f[k] for k in f.files}
+    stored["vertices"] = stored["vertices"] * 2.0
+    np.savez(tmp_path / "h.npz", **stored)
+    assert cache.load_hulls(tmp_path / "h.npz") is None
+
+
+def test_an_edited_scene_json_fails_its_digest(two_rooms_asset, tmp_path):
+    directory = two_rooms_asset.save(tmp_path / "s")
+    wrapper = json.loads((directory / "scene.json").read_text())
+    assert cache.load_json(directory / "scene.json") == wrapper["content"]
+    wrapper["content"]["floor_height"] = 0.5           # valid JSON, the old sha256 kept
+    (directory / "scene.json").write_text(json.dumps(wrapper))
+    assert cache.load_json(directory / "scene.json") is None
+    with pytest.raises(FileNotFoundError, match="scene.json"):
+        SceneAsset.load(directory)
+
+
+def test_a_file_swapped_for_another_valid_one_is_refused(two_rooms_asset, tmp_path):
+    """navmap.npz replaced by a well-formed one of other content (its own digest correct): scene.json's
+    checksum of the file no longer matches, and the load names the file."""
+    directory = two_rooms_asset.save(tmp_path / "s")
+    nm = two_rooms_asset.navmap
+    cache.save_arrays(directory / "navmap.npz", {"free": ~nm.free, "origin": nm.origin,
+                                                 "resolution": np.array(nm.resolution),
+                                                 "robot_radius": np.array(nm.robot_radius)})
+    assert cache.load_arrays(directory / "navmap.npz") is not None
+    with pytest.raises(ValueError, match="navmap.npz"):
+        SceneAsset.load(directory)
+
+
+def test_another_format_version_is_refused(two_rooms_asset, tmp_path):
+    directory = two_rooms_asset.save(tmp_path / "s")
+    meta = cache.load_json(directory / "scene.json")
+    meta["format_version"] = meta["format_version"] + 1
+    cache.save_json(directory / "scene.json", meta)
+    with pytest.raises(ValueError, match="format_version"):
+        SceneAsset.load(directory)
+
+
+def test_asset_key_covers_floor_height_scan_like_and_solid_parts(make_two_rooms):
+    base = asset_key(make_two_rooms(), AssetParams())
+    assert asset_key(dataclasses.replace(make_two_rooms(), floor_height=0.1), AssetParams()) != base
+    assert asset_key(dataclasses.replace(make_two_rooms(), scan_like=True), AssetParams()) != base
+    # The solids are what a procedural scene decomposes: moving one (the visual mesh unchanged) is new content.
+    moved = make_two_rooms()
+    moved.solid_parts[-1].vertices[:, 0] += 0.5
+    assert asset_key(moved, AssetParams()) != base
+
+
+def test_piece_key_covers_every_coacd_parameter():
+    v, f = np.eye(3), np.array([[0, 1, 2]])
+    params = decompose.DecompositionParams()
+    base = decompose.piece_key(v, f, params.coacd_kwargs(False))
+    assert decompose.piece_key(v, f, params.coacd_kwargs(True)) != base
+    assert decompose.piece_key(v, f, params.finer().coacd_kwargs(False)) != base
+    for name in ("threshold", "resolution", "mcts_nodes", "mcts_iterations", "mcts_max_depth", "max_ch_vertex",
+                 "seed", "preprocess_resolution"):
+        changed = dataclasses.replace(params, **{name: getattr(params, name) * 2 + 1})
+        assert decompose.piece_key(v, f, changed.coacd_kwargs(False)) != base, name
+
+
+def _wall_scene(length=9.0):
+    """A 1 m deep floor strip and a ``length`` m long, 3 m tall wall box standing on it."""
+    floor = trimesh.creation.box(bounds=[[-0.5, -0.5, -0.05], [length + 0.5, 1.5, 0.0]])
+    wall = trimesh.creation.box(bounds=[[0.0, 0.4, 0.0], [length, 0.6, 3.0]])
+    return trimesh.util.concatenate([floor, wall]), wall
+
+
+def test_surface_pieces_drop_the_floor_crop_at_the_collision_top_and_tile():
+    mesh, _ = _wall_scene()
+    params = decompose.DecompositionParams()           # tile 4 m, collision top 2 m, floor layer 3 cm
+    pieces = decompose.surface_pieces(mesh, 0.0, params)
+    assert pieces
+    lo = np.min([v.min(axis=0) for v, _ in pieces], axis=0)
+    hi = np.max([v.max(axis=0) for v, _ in pieces], axis=0)
+    # The wall from the floor up to 2 m along its whole length; nothing of the floor strip.
+    np.testing.assert_allclose([lo[0], hi[0], lo[1], hi[1]], [0.0, 9.0, 0.4, 0.6], atol=1e-9)
+    assert lo[2] == pytest.approx(0.0) and hi[2] == pytest.approx(2.0)
+    for v, f in pieces:
+        assert np.all(v[f][..., 2].max(axis=1) > 0.03)  # no floor-layer face
+        extent = v.max(axis=0) - v.min(axis=0)
+        assert extent[0] <= 4.0 + 1e-9 and extent[1] <= 4.0 + 1e-9
+    assert len(pieces) == 3                             # ceil(9 / 4) tiles along the wall
+
+
+def test_solid_pieces_crop_and_tile():
+    _, wall = _wall_scene()
+    pieces = decompose.solid_pieces([wall], 0.0, decompose.DecompositionParams())
+    assert len(pieces) == 3
+    for v, _ in pieces:
+        extent = v.max(axis=0) - v.min(axis=0)
+        assert extent[0] <= 4.0 + 1e-6 and v[:, 2].max() == pytest.approx(2.0, abs=1e-6)
+    assert sum(trimesh.Trimesh(v, f).volume for v, f in pieces) == pytest.approx(9.0 * 0.2 * 2.0, rel=1e-5)
+
+
+def test_floor_box_covers_the_scene(two_rooms_asset):
+    """The floor box spans at least the scene's 8 m x 5 m footprint (and at most a few cells more)."""
+    model = two_rooms_asset.spec(visual=False).compile()
+    floor = model.geom("floor")
+    pos, size = model.geom_pos[floor.id], model.geom_size[floor.id]
+    for axis, extent in ((0, 8.0), (1, 5.0)):
+        lo, hi = pos[axis] - size[axis], pos[axis] + size[axis]
+        assert lo <= 0.0 and hi >= extent, (axis, lo, hi)
+        assert lo >= -0.5 and hi <= extent + 0.5, (axis, lo, hi)
+
+
+def test_collision_bits_follow_the_robot_collision_table(two_rooms_asset):
+    """Floor and hulls have contype = conaffinity = 1 (mjsocial.robot.model's table): a robot-like body
+    (contype 1, conaffinity 3) touches a wall, a body with a human's bits (contype 2, conaffinity 0) does not
+    (free bodies: MuJoCo never collides mocap bodies with the static world, whatever the bits)."""
+    spec = two_rooms_asset.spec(visual=False)
+    for name, y, (ct, ca) in (("robot_like", 3.5, (1, 3)), ("human_like", 4.5, (2, 0))):
+        body = spec.worldbody.add_body(name=name, pos=[4.0, y, 1.0])   # inside the middle wall
+        body.add_freejoint()
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.3, 0.5, 0], contype=ct,
+                      conaffinity=ca)
+    model = spec.compile()
+    for i in range(model.ngeom):
+        name = model.geom(i).name
+        if name == "floor" or name.startswith("hull_"):
+            assert (model.geom_contype[i], model.geom_conaffinity[i]) == (1, 1), name
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    pairs = [{model.geom(c.geom1).name, model.geom(c.geom2).name} for c in data.contact[:data.ncon]]
+    scene = lambda names: any(n == "floor" or n.startswith("hull_") for n in names)
+    assert any("robot_like" in p and scene(p) for p in pairs)
+    assert not any("human_like" in p and scene(p) for p in pairs)
+
+
+def test_occupancy_band_is_measured_from_the_floor_height(two_rooms_asset, make_two_rooms):
+    """The same rooms 2 m higher up (floor at z = 2): the table (0.75 m tall) still blocks, the rooms are free."""
+    from mjsocial.asset import scene_asset
+
+    up = np.array([0.0, 0.0, 2.0])
+    scene = make_two_rooms()
+    raised = dataclasses.replace(scene, mesh=scene.mesh.copy().apply_translation(up), floor_height=2.0)
+    hulls = [(v + up, f) for v, f in two_rooms_asset.hulls]
+    params = AssetParams()
+    grid = scene_asset._grid(raised.mesh, params.navmap_resolution)
+    floor = np.ones(grid.shape, bool)
+    for nm in (scene_asset.hull_navmap(hulls, raised, params, grid, floor),
+               scene_asset.original_navmap(raised, params, grid, floor)):
+        assert nm.is_navigable([2.0, 1.5]) and nm.is_navigable([6.0, 2.5])
+        assert not nm.is_navigable([1.75, 4.0]) and not nm.is_navigable([4.0, 1.0])
+
+
+SHIPPED = Path(__file__).resolve().parents[2] / "assets" / "splits"
+
+
+def test_shipped_scene_seeds_are_the_split_bases_plus_the_index():
+    """train, val and test draw scenes from disjoint seed ranges (0, 1e6, 2e6 + index), as the shipped
+    scenes record in their source."""
+    from mjsocial import dataset
+
+    bases = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+    dirs = sorted((SHIPPED / "scenes").iterdir())
+    assert len(dirs) == 9
+    for d in dirs:
+        split, index, _ = d.name.split("-")
+        seed = json.loads((d / "scene.json").read_text())["content"]["info"]["source"]["seed"]
+        assert seed == bases[split] + int(index) == dataset.scene_seed(split, int(index)), d.name
+    ranges = [(dataset.scene_seed(s, 0), dataset.scene_seed(s, 999_999)) for s in ("train", "val", "test")]
+    assert all(a[1] < b[0] for a, b in zip(ranges, ranges[1:]))
+
+
+def test_scene_summaries_of_the_shipped_scenes():
+    """`scenes info`'s rows, against the figures in each scene.json read directly."""
+    from mjsocial import dataset
+
+    rows = {r["scene"]: r for r in dataset.read_summaries(SHIPPED)}
+    assert len(rows) == 9
+    for name, row in rows.items():
+        info = json.loads((SHIPPED / "scenes" / name / "scene.json").read_text())["content"]["info"]
+        q = info["quality"]
+        area = info["floor_area"]
+        assert row["stolen_floor_pct"] == round(100 * q["stolen_floor"], 2), name
+        assert 0.0 < row["stolen_floor_pct"] <= 3.0, name      # within the 3 % limit, in percent
+        assert row["doorways"] == f"{q['doorways_passable']}/{q['doorways_total']}", name
+        assert row["area_m2"] == round(area, 1)
+        assert row["class"] == ("small" if area < 40 else "medium" if area < 80 else "large") == name.split("-")[2]
+        assert row["hulls"] == info["num_hulls"] and row["quality_ok"] is True

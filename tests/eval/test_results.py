@@ -236,3 +236,53 @@ def test_the_chart_draws_fractions_and_clips_nothing():
     assert leaderboard._y(0.0) - leaderboard._y(1.0) == leaderboard.PLOT_HEIGHT
     with pytest.raises(AssertionError, match="outside"):
         leaderboard.bar_chart([_board_entry("percent", 65.6, None, None)])
+
+
+def _board_rows(board):
+    return [line.split(" | ") for line in board.splitlines() if line.startswith("| ") and "---" not in line][1:]
+
+
+def test_reference_rows_totals_agree_with_their_sr_spl_psc(tmp_path):
+    """Each published row's Total is 0.4 SR + 0.3 SPL + 0.3 PSC up to the paper's 4-digit rounding, so a
+    mistyped SR, SPL or PSC shows; the Falcon baseline is the paper's SR 0.54 row."""
+    board = leaderboard.compare([_fake_results(tmp_path, "only", 1.0)], reference=True)
+    reference = [r for r in _board_rows(board) if r[0] == "| †"]
+    assert len(reference) == 4
+    for row in reference:
+        sr, spl, psc, hcoll, total = (float(c) for c in row[2:7])
+        assert total == pytest.approx(0.4 * sr + 0.3 * spl + 0.3 * psc, abs=2e-4), row[1]
+        assert 0.0 < hcoll < 1.0
+    falcon = next(r for r in reference if r[1] == "Falcon (baseline) †")
+    assert float(falcon[2]) == 0.54 and "rank 16" in falcon[9]
+
+
+def test_reference_rows_add_no_mismatch_notes(tmp_path):
+    """The published rows differ from ours in task and split by construction; the notes compare only the
+    measured rows."""
+    alike = [_fake_results(tmp_path, "a", 1.0), _fake_results(tmp_path, "b", 0.0)]
+    board = leaderboard.compare(alike, reference=True)
+    assert "†" in board and "Note:" not in board
+
+
+def test_rows_of_different_splits_get_a_note():
+    def entry(name, split):
+        return leaderboard.Entry(name, {k: (0.5, 0.4, 0.6) for k, _ in results.MAIN_METRICS}, "robosense", "all",
+                                 split, 4, "x")
+
+    assert "Note:" not in leaderboard.markdown_table([entry("a", "val"), entry("b", "val")])
+    board = leaderboard.markdown_table([entry("a", "val"), entry("b", "test")])
+    assert "differ in split (test, val)" in board
+
+
+def test_reference_bars_are_pale_and_measured_bars_full_colour():
+    measured = _board_entry("ours", 0.8, 0.7, 0.9)
+    reference = dataclasses.replace(_board_entry("theirs", 0.8, None, None), reference=True)
+    sr = np.array(leaderboard.BAR_COLOURS[0])
+    # A pixel inside the first group's SR bar, left of its whisker.
+    row = (leaderboard._y(0.8) + leaderboard._y(0.0)) // 2
+    column = leaderboard.LEFT + leaderboard.GROUP_GAP // 2 + 1
+    assert np.array_equal(leaderboard.bar_chart([measured])[row, column], sr)
+    image = leaderboard.bar_chart([reference])
+    pixel = image[row, column].astype(int)
+    assert np.all(pixel - sr >= 0.5 * (255 - sr)) and np.all(pixel < 255), pixel   # over halfway to white, not white
+    assert not (image[leaderboard.TOP:] == sr).all(axis=-1).any()   # only the legend (above the plot) is full colour

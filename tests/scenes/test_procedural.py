@@ -176,3 +176,93 @@ def test_import_mjsocial_stays_cheap():
     code = "import sys, mjsocial; print('trimesh' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_floor_area_is_the_rooms_plus_the_door_gaps():
+    """The interior is rooms plus interior walls; the floor area leaves out the walls but not their door
+    gaps, so it is the sum of the room rectangles and the gaps' footprints."""
+    for cls in AREA_CLASSES:
+        for seed in range(6):
+            plan = generate_plan(np.random.default_rng(seed), cls)
+            rooms = sum((r.rect.x1 - r.rect.x0) * (r.rect.y1 - r.rect.y0) for r in plan.rooms)
+            gaps = sum((d.gap.x1 - d.gap.x0) * (d.gap.y1 - d.gap.y0) for d in plan.doors)
+            assert plan.floor_area == pytest.approx(rooms + gaps, abs=1e-6), (cls, seed)
+
+
+def _furnished(seed, cls):
+    """The plan and the placed furniture of ``generate_apartment(seed, cls)`` (same random streams)."""
+    from mjsocial.scenes import procedural
+
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[0])
+    plan = generate_plan(rng, cls)
+    return plan, procedural.furnish(plan, rng)
+
+
+def test_furniture_keeps_clear_of_doors_walls_and_other_pieces():
+    """Every piece lies in one room at least 2 cm from its walls (0.9 m for free-standing tables), at least
+    10 cm from every other piece, and outside each doorway's approach: the gap widened by 0.1 m along the
+    wall and reaching 1 m out from both wall faces."""
+    wall_gap, piece_gap, free_margin, clearance = 0.02, 0.10, 0.90, 1.0
+    for cls in AREA_CLASSES:
+        for seed in range(12):
+            plan, pieces = _furnished(seed, cls)
+            assert pieces, (cls, seed)
+            rects = [p.footprint() for p in pieces]
+            for piece, (x0, y0, x1, y1) in zip(pieces, rects):
+                where = (cls, seed, piece.name)
+                rooms = [r.rect for r in plan.rooms if r.rect.x0 <= x0 and x1 <= r.rect.x1
+                         and r.rect.y0 <= y0 and y1 <= r.rect.y1]
+                assert len(rooms) == 1, where
+                room = rooms[0]
+                to_walls = min(x0 - room.x0, room.x1 - x1, y0 - room.y0, room.y1 - y1)
+                assert to_walls >= wall_gap - 1e-9, where
+                if piece.name in ("dining_set", "table", "coffee_table"):
+                    assert to_walls >= free_margin - 1e-9, where
+                for door in plan.doors:
+                    (cx, cy), width = door.doorway.center, door.doorway.width
+                    across, along = INTERIOR_WALL / 2 + clearance, width / 2 + 0.1
+                    hx, hy = (across, along) if door.doorway.normal[0] != 0 else (along, across)
+                    apart = x1 <= cx - hx or cx + hx <= x0 or y1 <= cy - hy or cy + hy <= y0
+                    assert apart, (where, door.doorway.center)
+            for a in range(len(rects)):
+                for b in range(a + 1, len(rects)):
+                    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = rects[a], rects[b]
+                    gap = max(bx0 - ax1, ax0 - bx1, by0 - ay1, ay0 - by1)
+                    assert gap >= piece_gap - 1e-9, (cls, seed, pieces[a].name, pieces[b].name, gap)
+
+
+def test_placed_turns_counter_clockwise_after_mirroring_in_x():
+    """A 2 m x 1 m piece with its back panel at y = 0 and an arm at x = 0: turned k quarter turns counter-
+    clockwise its back faces the south, east, north, west wall in turn (as `_candidate` assumes)."""
+    back = [0.0, 0.0, 0.0, 2.0, 0.05, 2.0]
+    arm = [0.0, 0.0, 0.0, 0.2, 1.0, 0.6]
+    seat = [0.0, 0.0, 0.0, 2.0, 1.0, 0.4]
+    piece = furniture.Piece("test", (np.array([[b[:3], b[3:]] for b in (back, arm, seat)]),))
+    # (turns, mirror) -> expected (x0, y0, x1, y1) of the back panel and of the arm, placed at (10, 20).
+    expected = {
+        (0, False): ((10.0, 20.0, 12.0, 20.05), (10.0, 20.0, 10.2, 21.0)),
+        (1, False): ((10.95, 20.0, 11.0, 22.0), (10.0, 20.0, 11.0, 20.2)),   # back on the east side
+        (2, False): ((10.0, 20.95, 12.0, 21.0), (11.8, 20.0, 12.0, 21.0)),   # back on the north side
+        (3, False): ((10.0, 20.0, 10.05, 22.0), (10.0, 21.8, 11.0, 22.0)),   # back on the west side
+        (0, True): ((10.0, 20.0, 12.0, 20.05), (11.8, 20.0, 12.0, 21.0)),    # arm moved to the other end
+        (1, True): ((10.95, 20.0, 11.0, 22.0), (10.0, 21.8, 11.0, 22.0)),
+    }
+    for (turns, mirror), (want_back, want_arm) in expected.items():
+        placed = piece.placed(turns, (10.0, 20.0), mirror)
+        boxes = placed.parts[0]
+        got = [(lo[0], lo[1], hi[0], hi[1]) for lo, hi in boxes[:2]]
+        np.testing.assert_allclose(got, [want_back, want_arm], atol=1e-9, err_msg=str((turns, mirror)))
+        np.testing.assert_allclose(boxes[:, :, 2], piece.parts[0][:, :, 2])     # heights unchanged
+
+
+def test_scan_noise_has_the_documented_spread():
+    """Vertices on the floor slab's top (z = 0, normal +z) are displaced in z by Gaussian noise of
+    std 2.5 mm clipped at +-5 mm: the clipped spread is ~2.3 mm, never above 5 mm."""
+    mesh = generate_apartment(2, "small", scan_like=True).mesh
+    z = mesh.vertices[:, 2]
+    floor = z[np.abs(z) < 0.0055]
+    assert len(floor) > 5000
+    rng = np.random.default_rng(0)
+    expected = np.clip(rng.normal(0.0, 0.0025, 1_000_000), -0.005, 0.005).std()
+    assert 0.8 * expected < floor.std() < 1.2 * expected
+    assert np.abs(floor).max() <= 0.0055

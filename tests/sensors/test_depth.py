@@ -8,7 +8,7 @@ import pytest
 
 import sensor_scenes as scenes
 from mjsocial.constants import DEPTH_MAX
-from mjsocial.sensors.depth import DepthCamera, fovy_for_hfov, hfov_from_fovy
+from mjsocial.sensors.depth import DepthCamera, falcon_depth_camera, fovy_for_hfov, hfov_from_fovy
 
 
 def _agreement(img, ref):
@@ -127,3 +127,15 @@ def test_out_buffer_and_bad_arguments(scene, camera):
         DepthCamera(model, "no_such_camera")
     with pytest.raises(ValueError, match="near"):
         DepthCamera(model, scenes.CAMERA, near=0.0)
+
+
+def test_falcon_preset_is_256_area_pooled_to_128(scene):
+    """Falcon's observation: 256² rendered, each 2 x 2 block averaged (area interpolation), 10 m clip."""
+    model, data = scene
+    with DepthCamera(model, scenes.CAMERA, width=256, height=256, far=10.0) as full:
+        big = full.render(data)[..., 0].astype(np.float64)
+    expected = (big[0::2, 0::2] + big[0::2, 1::2] + big[1::2, 0::2] + big[1::2, 1::2]) / 4.0
+    with falcon_depth_camera(model, scenes.CAMERA) as cam:
+        img = cam.render(data)
+    assert img.shape == (128, 128, 1) and cam.far == 10.0
+    np.testing.assert_allclose(img[..., 0], expected, atol=1e-6)
