@@ -139,3 +139,23 @@ def test_falcon_preset_is_256_area_pooled_to_128(scene):
         img = cam.render(data)
     assert img.shape == (128, 128, 1) and cam.far == 10.0
     np.testing.assert_allclose(img[..., 0], expected, atol=1e-6)
+
+
+@pytest.mark.parametrize("task", ["medium", "falcon"])
+def test_task_depth_matches_multiray_in_a_shipped_scene(task):
+    """The observation itself, in a shipped scene with its people (the synthetic scene above aside): the
+    CoACD hulls are hidden, the visual mesh and the capsules are seen. Falcon's 256² render is area-pooled
+    to 128², so its reference is the 256² ray depth pooled the same way."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", task, task_kwargs={"seed": 0})
+    env.reset()
+    for action in (1, 1, 2, 1):
+        observation = env.step(action).observation
+    physics, camera = env.physics, env.task._sensors(env.physics.scene)[0]
+    size = camera.width * camera.pool
+    ref, geomid = scenes.ray_depth(physics.model.ptr, physics.data.ptr, physics.scene.robot.camera_name, size,
+                                   size, camera.hidden_groups, DEPTH_MAX)
+    ref = ref.reshape(camera.height, camera.pool, camera.width, camera.pool).mean(axis=(1, 3))
+    assert _agreement(observation["depth"][..., 0], ref) >= 0.99
+    assert (geomid >= 0).mean() > 0.5 and np.ptp(ref) > 0.05   # the scene is in view, over 0.5 m of depth
