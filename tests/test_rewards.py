@@ -114,3 +114,23 @@ def test_bad_input_names_the_field(field, value, match):
 def test_config_rejects_nonpositive_lengths():
     with pytest.raises(ValueError, match="proximity_distance"):
         dataclasses.replace(RewardConfig(), proximity_distance=0.0)
+
+
+def test_total_is_the_sum_of_every_term_path_blocking_included():
+    """A step with every term nonzero: the total adds them all, each rebuilt from Falcon's numbers."""
+    robot = np.array([3.0, -1.0])
+    futures = np.stack([FAR, FAR])
+    futures[0, 1] = robot + [0.0, 0.02]          # human 0 on the robot at k = 1: -0.0005 / 2
+    terms = _step(prev_geodesic=6.0, geodesic=5.8, success=True, static_collision=True, human_collision=True,
+                  human_distances=np.array([1.0, 5.0]), human_future_positions=futures, robot_position=robot,
+                  goal_distance=5.8)
+    expected = {"progress": 1.5 * 0.2, "slack": -0.002, "success": 10.0, "static_collision": -0.005,
+                "human_collision": -0.015, "proximity": -0.003 * math.exp(-0.5), "path_blocking": -0.0005 / 2}
+    for name, value in expected.items():
+        assert terms[name] == pytest.approx(value), name
+    assert terms["total"] == pytest.approx(sum(expected.values()))
+    unchecked = rewards.reward_terms(RewardConfig(), prev_geodesic=6.0, geodesic=5.8, success=True,
+                                     static_collision=True, human_collision=True,
+                                     human_distances=np.array([1.0, 5.0]), human_future_positions=futures,
+                                     robot_position=robot, goal_distance=5.8)
+    assert unchecked["total"] == pytest.approx(sum(expected.values()))

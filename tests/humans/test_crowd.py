@@ -9,7 +9,7 @@ import pytest
 import shapely
 
 from mjsocial.asset.navmap import NavMap
-from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, PHYSICS_DT, ROBOT_RADIUS
+from mjsocial.constants import CONTROL_DT, GROUP_HUMANS, HUMAN_HEIGHT, HUMAN_RADIUS, PHYSICS_DT, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import Crowd, CrowdParams, Humans, ObstacleSet, add_humans, wall_polygons
 
@@ -189,6 +189,21 @@ def test_a_person_blocked_from_its_waypoint_moves_on(corridor):
     assert trace[:, 0, 0].max() > 10.0
 
 
+def test_people_pause_only_at_their_waypoints_not_when_they_re_plan(corridor):
+    """The robot stands on the first waypoint: the person re-plans and gives it up without stopping there;
+    it stands still only on reaching a stop of its tour (within reach_tolerance of it)."""
+    stops = np.array([(1.5, 1.5), (6.0, 1.5), (10.5, 1.5)])
+    crowd = _crowd(corridor, [_human(*stops)], stuck_time=2.0, pause=(1.0, 2.0))
+    paused_at = []
+    for _ in range(100):
+        crowd.step(np.array([6.0, 1.5]), (0.0, 0.0))
+        if crowd.paused[0]:
+            paused_at.append(crowd.positions[0])
+    assert paused_at  # it did reach the far waypoint and pause there
+    gaps = np.linalg.norm(np.array(paused_at)[:, None] - stops[None], axis=2).min(axis=1)
+    assert gaps.max() <= CrowdParams().reach_tolerance + 1e-9
+
+
 def test_bad_input_raises(two_rooms):
     navmap, obstacles = two_rooms
     with pytest.raises(ValueError, match=r"human 1: waypoint 1 \[0.2, 0.2\] .* not on the scene's navigable map"):
@@ -251,6 +266,23 @@ def test_mocap_people_collide_with_the_robot_only():
         humans.set_poses(data, np.zeros((7, 2)), np.zeros(7))
 
 
+def test_people_stand_on_the_given_floor_overlap_without_contact_and_render_in_their_group():
+    """On a floor 0.4 m up the capsule spans z in [0.4, 0.4 + HUMAN_HEIGHT]; two people overlapping each
+    other (ORCA's job to prevent) make no MuJoCo contact; every capsule is in geom group GROUP_HUMANS."""
+    model, data = _model(3)
+    humans = Humans(model)
+    floor = 0.4
+    humans.set_poses(data, [[3.0, 3.0], [3.2, 3.0], [3.1, 3.1]], [0.0, 1.0, 2.0], floor_height=floor)
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0  # far from the robot, into each other
+    for geom in humans.geom_ids:
+        half_length = model.geom_size[geom, 1]
+        assert data.geom_xpos[geom, 2] - half_length - HUMAN_RADIUS == pytest.approx(floor)
+        assert data.geom_xpos[geom, 2] + half_length + HUMAN_RADIUS == pytest.approx(floor + HUMAN_HEIGHT)
+        assert model.geom_group[geom] == GROUP_HUMANS
+    np.testing.assert_allclose(humans.positions(data), [[3.0, 3.0], [3.2, 3.0], [3.1, 3.1]])
+
+
 def test_add_humans_checks_its_arguments():
     spec = mujoco.MjSpec()
     add_humans(spec, 2)
@@ -258,3 +290,149 @@ def test_add_humans_checks_its_arguments():
         add_humans(spec, 1)
     with pytest.raises(ValueError, match="count"):
         add_humans(mujoco.MjSpec(), -1)
+
+
+# --- Mutation-audit additions: behaviours the module docstring promises, checked from first principles ----
+
+
+@pytest.fixture(scope="module")
+def open_room():
+    """A 10 m x 10 m empty room, x and y in [0.5, 10.5]."""
+    free = np.zeros((220, 220), dtype=bool)
+    free[10:210, 10:210] = True
+    navmap = _navmap(free)
+    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+
+
+def test_speed_factor_is_drawn_per_person_and_scales_the_robot_speed(two_rooms):
+    navmap, obstacles = two_rooms
+    for robot_speed in (1.0, 2.0):
+        crowd = Crowd(navmap, _six(), np.random.default_rng(3), robot_speed, CrowdParams(), obstacles)
+        factors = crowd.speeds / robot_speed
+        assert np.all((factors >= 0.8) & (factors <= 1.2))
+        # One episode, six people: six draws from U(0.8, 1.2), not one factor shared by everyone.
+        assert len(np.unique(factors)) == 6 and np.ptp(factors) > 0.05
+
+
+def _pause_lengths(crowd, steps):
+    """Lengths (control steps) of person 0's completed pauses over ``steps`` steps."""
+    lengths, run = [], 0
+    for _ in range(steps):
+        standing = bool(crowd.paused[0])
+        crowd.step(FAR, (0.0, 0.0))
+        if standing:
+            run += 1
+        elif run:
+            lengths.append(run)
+            run = 0
+    return lengths
+
+
+def test_each_waypoint_pause_is_a_fresh_draw(corridor):
+    """U(pause) at every waypoint: a person's pauses differ from one waypoint to the next."""
+    crowd = _crowd(corridor, [_human((3.0, 1.5), (5.0, 1.5), (7.0, 1.5))], pause=(0.0, 3.0), speed_factor=(1.0, 1.0))
+    lengths = _pause_lengths(crowd, 200)
+    assert len(lengths) >= 6
+    assert all(1 <= k <= math.ceil(3.0 / CONTROL_DT) for k in lengths), lengths
+    assert len(set(lengths)) >= 3, lengths
+
+
+def test_a_pausing_person_stands_still_and_keeps_its_heading(two_rooms):
+    """While pausing the preferred velocity is zero (no symmetry-breaking nudge) and the yaw is kept."""
+    crowd = _crowd(two_rooms, [_human((1.0, 1.0), (3.0, 4.0), (1.0, 3.0))], pause=(1.0, 2.0), perturbation=0.05)
+    checked = 0
+    for _ in range(120):
+        standing, before, yaw_before = bool(crowd.paused[0]), crowd.positions[0], crowd.yaws[0]
+        crowd.step(FAR, (0.0, 0.0))
+        if standing:
+            assert np.array_equal(crowd.positions[0], before) and crowd.yaws[0] == yaw_before
+            assert np.array_equal(crowd.velocities[0], [0.0, 0.0])
+            checked += 1
+    assert checked >= 8 and abs(math.sin(crowd.yaws[0])) > 0.1  # paused several times, not facing +x
+
+
+def test_yaw_relaxes_toward_the_walking_direction_with_its_time_constant(open_room):
+    """Walking straight along +y from a start facing +x: the heading error decays as exp(-t / tau)."""
+    tau = 0.3
+    crowd = _crowd(open_room, [HumanSpec([5.025, 2.025, 0.0], 0.0, [[5.025, 9.025, 0.0], [5.025, 2.025, 0.0]])],
+                   perturbation=0.0,
+                   yaw_time_constant=tau)
+    for k in range(1, 9):
+        crowd.step(FAR, (0.0, 0.0))
+        vx, vy = crowd.velocities[0]
+        assert abs(vx) < 1e-9 and vy > 0.5  # walking along +y
+        expected = math.pi / 2 * (1.0 - math.exp(-k * CONTROL_DT / tau))
+        assert crowd.yaws[0] == pytest.approx(expected, abs=1e-9), k
+
+
+def test_substep_yaws_turn_the_short_way_across_pi(corridor):
+    """A person facing just past -pi turns toward ~+pi: the substep yaws stay near pi, never sweeping
+    through 0 the long way round."""
+    crowd = _crowd(corridor, [HumanSpec([10.0, 1.0, 0.0], -3.0, [[2.0, 1.4, 0.0], [10.0, 1.0, 0.0]])],
+                   perturbation=0.0)
+    crossed = False
+    for _ in range(8):
+        yaw_before = crowd.yaws[0]
+        crowd.step(FAR, (0.0, 0.0))
+        _, yaws = crowd.poses_at_substeps(SUBSTEPS)
+        crossed |= np.sign(yaw_before) != np.sign(crowd.yaws[0])
+        # every substep within the short arc between the two poses, all of it near pi
+        short = abs(math.remainder(crowd.yaws[0] - yaw_before, 2 * math.pi))
+        for yaw in yaws[:, 0]:
+            assert abs(math.remainder(yaw - yaw_before, 2 * math.pi)) <= short + 1e-12
+            assert abs(math.remainder(yaw - math.pi, 2 * math.pi)) < 0.2
+    assert crossed  # the heading did go across +-pi
+
+
+def test_people_keep_their_orca_distance_from_a_robot_driving_at_them(corridor):
+    """The robot drives head-on down the corridor; people, seeing its real velocity and taking all the
+    avoidance, never come closer than their radius plus the robot's ORCA radius (less 1 cm)."""
+    params = CrowdParams()
+    for speed in (0.5, 1.0):
+        crowd = _crowd(corridor, [_human((1.5, 1.5), (10.5, 1.5), (10.0, 1.5))])
+        robot, velocity = np.array([9.0, 1.5]), np.array([-speed, 0.0])
+        closest = math.inf
+        for _ in range(40):
+            crowd.step(robot, velocity)
+            robot = robot + velocity * CONTROL_DT
+            closest = min(closest, float(np.linalg.norm(crowd.positions[0] - robot)))
+        assert closest >= params.radius + params.robot_radius - 0.01, speed
+        assert crowd.positions[0, 0] > 10.0  # and it got past
+
+
+def test_planned_positions_stand_at_a_waypoint_whose_pause_is_not_drawn_yet(corridor):
+    """1 m legs at 0.25 m per step and 0.5 s pauses: 4 steps walking, 2 standing, 4 walking, then standing
+    at the second waypoint to the end of the horizon (its pause is drawn only when that leg begins)."""
+    crowd = _crowd(corridor, [_human((2.0, 1.5), (3.0, 1.5), (4.0, 1.5))], speed_factor=(1.0, 1.0),
+                   pause=(0.5, 0.5), perturbation=0.0)
+    plan = crowd.planned_positions(20)[0]
+    x = np.r_[2.0 + 0.25 * np.arange(1, 5), 3.0, 3.0, 3.0 + 0.25 * np.arange(1, 5), np.full(10, 4.0)]
+    np.testing.assert_allclose(plan, np.stack([x, np.full(20, 1.5)], axis=1), atol=1e-9)
+
+
+def _closest_within(relative, velocity, horizon):
+    """Smallest |relative + velocity t| over t in [0, horizon] (m)."""
+    speed_sq = velocity @ velocity
+    t = 0.0 if speed_sq == 0.0 else min(max(-(relative @ velocity) / speed_sq, 0.0), horizon)
+    return float(np.linalg.norm(relative + velocity * t))
+
+
+@pytest.mark.parametrize("start, robot_velocity", [
+    ((9.5, 5.5), lambda k: (-1.0, 0.0)),                                               # head-on
+    ((6.5, 5.5), lambda k: (-0.5 * math.cos(0.3 * k), 0.5 * math.sin(0.3 * k))),       # turning near them
+    ((5.5, 5.6), lambda k: (0.0, 0.0)),                                                # standing in the way
+], ids=["head_on", "turning", "standing"])
+def test_people_take_all_of_the_avoidance_of_the_robot(open_room, start, robot_velocity):
+    """The robot does not reciprocate, so each person's own new velocity must avoid it for the whole ORCA
+    time horizon: relative to the robot going on at its velocity, the straight line from the positions at
+    the start of the step stays at least the person's radius plus the robot's ORCA radius away."""
+    params = CrowdParams()
+    crowd = _crowd(open_room, [_human((1.5, 5.5), (9.5, 5.5), (1.5, 5.5))])
+    robot = np.array(start)
+    for k in range(40):
+        velocity = np.array(robot_velocity(k))
+        before = crowd.positions[0]
+        crowd.step(robot, velocity)
+        clearance = _closest_within(before - robot, crowd.velocities[0] - velocity, params.time_horizon)
+        assert clearance >= params.radius + params.robot_radius - 1e-6, k
+        robot = robot + velocity * CONTROL_DT

@@ -121,3 +121,20 @@ def test_small_sets(polygons):
     assert obstacles.neighbours(np.zeros((0, 2)), np.zeros(0)) == []
     expected = [[0]] if polygons else [[]]  # below the segment: it sees edge 0 (left to right) from outside
     assert obstacles.neighbours(np.array([[0.5, -0.5]]), np.array([1.0])) == expected
+
+
+def test_convexity_flags_follow_rvo2_straight_vertices_included():
+    """RVO2's ``isConvex = leftOf(previous, vertex, next) >= 0``: a vertex in the middle of a straight edge
+    counts as convex, a reflex corner does not."""
+    square_with_midpoint = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    assert ObstacleSet.from_polygons([square_with_midpoint]).convex[:5].tolist() == [True] * 5
+    ell = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]])  # reflex at (1, 1)
+    assert ObstacleSet.from_polygons([ell]).convex[:6].tolist() == [True, True, True, False, True, True]
+
+
+def test_a_polygon_without_area_is_refused():
+    with pytest.raises(ValueError, match=r"obstacles\[0\] must be counter-clockwise \(signed area 0"):
+        ObstacleSet.from_polygons([np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])])
+    clockwise_square = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]])       # 2 m x 2 m
+    with pytest.raises(ValueError, match=r"obstacles\[1\] must be counter-clockwise \(signed area -4 m"):
+        ObstacleSet.from_polygons([np.array([[0.0, 0.0], [1.0, 0.0]]), clockwise_square])

@@ -72,3 +72,19 @@ def test_follow_all_reports_arrival_and_stuck():
                            np.array([True, True]), 0.1, 0.25, 8.0)
     assert events.tolist() == [pf.ARRIVED, pf.STUCK]
     assert stalled[1] == pytest.approx(8.15)
+
+
+def test_stall_clock_runs_until_the_path_shrinks_by_the_tolerance():
+    """Only progress of at least ``tolerance`` (0.1 m) restarts the stall clock; after exactly
+    ``stuck_time`` (8 s) without it the person is STUCK."""
+    # All at (0.45, 0) heading for corner 0: remaining 0.55 + 2 + 2 = 4.55 m.
+    positions = np.full((3, 2), [0.45, 0.0])
+    corners, offsets = pf.pack([L_PATH] * 3)
+    corner = np.zeros(3, dtype=np.int64)
+    best = np.array([4.6, 4.7, 4.6])           # shrunk by 0.05 m (< 0.1), by 0.15 m (>= 0.1), by 0.05 m
+    stalled = np.array([1.0, 1.0, 7.75])
+    events = pf.follow_all(positions, positions.copy(), corner.copy(), corners, offsets, corner, best, stalled,
+                           np.ones(3, dtype=bool), 0.1, 0.25, 8.0)
+    assert stalled.tolist() == [1.25, 0.0, 8.0]
+    assert best == pytest.approx([4.6, 4.55, 4.6])
+    assert events.tolist() == [0, 0, pf.STUCK]

@@ -37,6 +37,7 @@ def test_continuous_twist_accepts_bounds():
 @pytest.mark.parametrize("bad, match", [
     ([np.nan, 0.0], "v must be finite.*nan"),
     ([0.0, np.inf], "omega must be finite.*inf"),
+    ([0.0, np.nan], "omega must be finite.*nan"),
     ([V_MAX + 1e-6, 0.0], "v must be .*1.000001"),
     ([0.0, -OMEGA_MAX - 0.1], "omega must be .*-1.6"),
     ([1.0], r"shape \(2,\).*\(1,\)"),

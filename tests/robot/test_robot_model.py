@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mjsocial.constants import CAMERA_HEIGHT, GROUP_ROBOT, PHYSICS_DT, ROBOT_RADIUS
-from mjsocial.robot import BASES, Robot, add_robot, camera_fovy_deg
+from mjsocial.robot import BASES, Robot, add_robot, camera_fovy_deg, twist_ramp
 from robot_world import flat_world, step
 
 GEOM = mujoco.mjtObj.mjOBJ_GEOM
@@ -140,3 +140,60 @@ def test_velocity_is_in_robot_frame(base):
     assert yaw_rate == pytest.approx(0.0, abs=0.01)
     assert robot.pose(data)[1] > 0.3
     assert robot.world_velocity(data) == pytest.approx([0.0, 0.5], abs=0.01)   # facing +y: world +y
+
+
+# --- Mutation-audit additions: the wheel-command ramp, the actuator controls, the robot-frame velocity ------
+
+
+def test_twist_ramp_changes_each_rim_speed_at_its_acceleration_then_holds():
+    """15 substeps of 1/60 s, track 0.3 m. v moves 3 m/s^2 x 1/60 s = 0.05 m/s per substep; omega's rim share
+    (omega x 0.15 m) moves 2 m/s^2 x 1/60 s, i.e. omega moves (2 / 60) / 0.15 = 0.2222 rad/s per substep.
+    Substep k (1-based) has had k increments; each part stops at its target."""
+    dt, track, k = 1.0 / 60.0, 0.3, np.arange(1, 16)
+    # FORWARD after a left turn: v up from 0 (not reached in one step), omega down from 0.7 to 0 by substep 4.
+    ramp = twist_ramp((0.0, 0.7), (1.0, 0.0), 15, dt, track)
+    assert ramp.shape == (15, 2)
+    assert ramp[:, 0] == pytest.approx(0.05 * k)
+    assert ramp[:, 1] == pytest.approx(np.maximum(0.7 - (2.0 / 60.0 / 0.15) * k, 0.0))
+    assert ramp[3:, 1].tolist() == [0.0] * 12                     # held exactly at the target
+    # Braking from full speed while turning right: v down by 0.05 per substep; omega from +0.2 to -0.5.
+    ramp = twist_ramp((1.0, 0.2), (0.0, -0.5), 15, dt, track)
+    assert ramp[:, 0] == pytest.approx(1.0 - 0.05 * k)
+    assert ramp[:, 1] == pytest.approx(np.maximum(0.2 - (2.0 / 60.0 / 0.15) * k, -0.5))
+    # Other accelerations as given, and no change where the twist part does not change.
+    ramp = twist_ramp((0.5, -0.3), (0.5, 0.3), 4, 0.1, 0.4, acceleration=1.0, turn_acceleration=0.5)
+    assert ramp[:, 0].tolist() == [0.5] * 4
+    assert ramp[:, 1] == pytest.approx([-0.3 + 0.25, -0.3 + 0.5, 0.3, 0.3])   # 0.5 / 0.2 = 2.5 rad/s^2
+    assert twist_ramp((0.2, 0.1), (0.2, 0.1), 3, dt, track).tolist() == [[0.2, 0.1]] * 3
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_controls_map_twists_to_each_actuator(base):
+    """diffdrive: wheel radius 0.1 m, track 0.3 m, so (v, omega) -> ((v - 0.15 omega) / 0.1, (v + 0.15 omega) /
+    0.1) on (left, right); planar: (forward, lateral, yaw) = (v, 0, omega)."""
+    _, _, robot = flat_world(base)
+    twists = np.array([[0.5, 1.0], [1.0, 0.0], [0.0, -0.7], [-0.4, 0.2]])
+    controls = robot.controls(twists)
+    if base == "diffdrive":
+        assert robot.actuator_names == ("robot/left_wheel", "robot/right_wheel")
+        assert controls == pytest.approx(np.array([[3.5, 6.5], [10.0, 10.0], [1.05, -1.05], [-4.3, -3.7]]))
+    else:
+        assert robot.actuator_names == ("robot/forward", "robot/lateral", "robot/yaw")
+        assert controls == pytest.approx(np.array([[0.5, 0, 1.0], [1.0, 0, 0.0], [0.0, 0, -0.7], [-0.4, 0, 0.2]]))
+
+
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("yaw, world, expected", [
+    (math.pi / 2, (-0.2, 0.5), (0.5, 0.2)),      # facing +y: forward is +y, left is -x
+    (math.pi, (0.3, 0.4), (-0.3, -0.4)),         # facing -x: forward is -x, left is -y
+    (-math.pi / 2, (0.3, 0.0), (0.0, 0.3)),      # facing -y: left is +x
+])
+def test_velocity_rotates_the_world_velocity_into_the_robot_frame(base, yaw, world, expected):
+    model, data, robot = flat_world(base)
+    robot.set_pose(data, 0.0, 0.0, yaw)
+    if base == "diffdrive":
+        data.qvel[robot.dof_adr[0]:robot.dof_adr[0] + 2] = world
+    else:
+        data.qvel[robot.dof_adr[0]], data.qvel[robot.dof_adr[1]] = world
+    assert robot.velocity(data) == pytest.approx([*expected, 0.0], abs=1e-12)
+    assert robot.world_velocity(data) == pytest.approx(world)
