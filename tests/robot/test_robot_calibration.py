@@ -2,7 +2,8 @@
 
 Tolerances from the issue: FORWARD 0.25 m +- 10 %, TURN 10 deg +- 10 %, a 10 s arc within 10 cm of the ideal
 unicycle. A step's displacement is measured from rest to rest (the step, then STOP until the robot is still):
-at the end of one FORWARD step from rest the robot is still moving and has covered ~0.16 m.
+at the end of one FORWARD step from rest the robot is still moving and has covered ~0.16 m here, where the
+wheel speeds are set at once (the task ramps them, `twist_ramp`: 0.10 m; see `mjsocial.robot.actions`).
 """
 
 import math
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from mjsocial.constants import CONTROL_DT, FORWARD_STEP, ROBOT_RADIUS, TURN_ANGLE_DEG
-from mjsocial.robot import BASES, OMEGA_MAX, V_MAX, DiscreteAction
+from mjsocial.robot import BASES, OMEGA_MAX, V_MAX, DiscreteAction, twist_ramp
 from robot_world import act, flat_world, reset, step, yaw_diff
 
 A = DiscreteAction
@@ -76,6 +77,30 @@ def test_arc_tracks_unicycle(base, v, omega):
     worst = 0.0
     for k in range(1, 41):
         step(model, data, CONTROL_DT)
+        ideal = _ideal(pose0, v, omega, k * CONTROL_DT)
+        worst = max(worst, float(np.linalg.norm(robot.pose(data)[:2] - ideal[:2])))
+    assert worst < 0.10
+    assert abs(math.degrees(yaw_diff(robot.pose(data)[2], ideal[2]))) < 3.0
+
+
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("v, omega", [(V_MAX, -OMEGA_MAX), (0.5, 0.3), (-0.5, 0.8)])
+def test_arc_through_the_tasks_ramped_commands_tracks_unicycle(base, v, omega):
+    """As the continuous tasks command a twist: the first control step ramps the wheels from rest
+    (`twist_ramp`, per physics step), then 10 s hold it; the robot stays within 10 cm of the unicycle."""
+    model, data, robot = flat_world(base)
+    dt = model.opt.timestep
+    substeps = round(CONTROL_DT / dt)
+
+    def drive(previous):
+        for row in robot.controls(twist_ramp(previous, (v, omega), substeps, dt, robot.wheel_track)):
+            data.ctrl[list(robot.actuator_ids)] = row
+            mujoco.mj_step(model, data)
+
+    drive((0.0, 0.0))
+    pose0, worst = robot.pose(data), 0.0
+    for k in range(1, 41):
+        drive((v, omega))
         ideal = _ideal(pose0, v, omega, k * CONTROL_DT)
         worst = max(worst, float(np.linalg.norm(robot.pose(data)[:2] - ideal[:2])))
     assert worst < 0.10
