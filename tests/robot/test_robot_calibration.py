@@ -2,7 +2,7 @@
 
 Tolerances from the issue: FORWARD 0.25 m +- 10 %, TURN 10 deg +- 10 %, a 10 s arc within 10 cm of the ideal
 unicycle. A step's displacement is measured from rest to rest (the step, then STOP until the robot is still):
-at the end of one FORWARD step from rest the robot is still moving and has covered ~0.16 m here, where the
+at the end of one FORWARD step from rest the robot is still moving and has covered ~0.14 m here, where the
 wheel speeds are set at once (the task ramps them, `twist_ramp`: 0.10 m; see `mjsocial.robot.actions`).
 """
 
