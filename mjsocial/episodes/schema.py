@@ -51,6 +51,7 @@ import numpy as np
 
 from mjsocial.asset.cache import atomic_write_bytes
 from mjsocial.asset.navmap import NavMap
+from mjsocial.checks import is_finite, is_real
 from mjsocial.constants import HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import Episode, HumanSpec
 
@@ -156,16 +157,6 @@ def _short(value) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _is_finite(value) -> bool:
-    """A JSON number that is a finite float: not NaN, not ±Infinity, not an integer beyond float's range."""
-    try:
-        return math.isfinite(value)
-    except OverflowError:  # a Python int of more than ~309 digits
-        return False
 
 
 class _Fields:
@@ -191,25 +182,25 @@ class _Fields:
         return value
 
     def number(self, value, field: str) -> float:
-        if not _is_number(value):
+        if not is_real(value):
             raise self.error(field, f"expected a number, got {_short(value)}")
-        if not _is_finite(value):
+        if not is_finite(value):
             raise self.error(field, f"not finite: {_short(value)}")
         return float(value)
 
     def position(self, value, field: str) -> np.ndarray:
         """A Habitat-frame [x, y, z] list -> MuJoCo (3,) metres."""
-        if not isinstance(value, list) or len(value) != 3 or not all(_is_number(v) for v in value):
+        if not isinstance(value, list) or len(value) != 3 or not all(is_real(v) for v in value):
             raise self.error(field, f"expected [x, y, z], 3 numbers in metres (Habitat frame), got {_short(value)}")
-        if not all(_is_finite(v) for v in value):
+        if not all(is_finite(v) for v in value):
             raise self.error(field, f"not finite: {_short(value)}")
         return from_habitat(value)
 
     def yaw(self, field: str) -> float:
         value = self.get(self.raw, field, field)
-        if not isinstance(value, list) or len(value) != 4 or not all(_is_number(v) for v in value):
+        if not isinstance(value, list) or len(value) != 4 or not all(is_real(v) for v in value):
             raise self.error(field, f"expected a quaternion [x, y, z, w], got {_short(value)}")
-        if not all(_is_finite(v) for v in value):
+        if not all(is_finite(v) for v in value):
             raise self.error(field, f"not finite: {_short(value)}")
         try:
             return rotation_to_yaw(value)
@@ -262,24 +253,7 @@ def _parse_humans(fields: _Fields, info: dict) -> list[HumanSpec]:
             raise fields.error(f"info.{stray[0]}", f"waypoints must be numbered 1..K without gaps, "
                                                    f"but human_{i}_waypoint_{k}_position is missing")
         humans.append(HumanSpec(start_position=start, start_yaw=yaw, waypoints=np.stack(waypoints)))
-    beyond = sorted((int(m[1]), key) for key in info if (m := re.match(r"human_(\d+)_", key)) and int(m[1]) >= num)
-    if beyond:
-        raise fields.error(f"info.{beyond[0][1]}", f"a field of person {beyond[0][0]}, but info.human_num is {num} "
-                                                   f"(people 0..{num - 1}): the people would be dropped")
     return humans
-
-
-def _check_carried(fields: _Fields, value, field: str) -> None:
-    """Fields kept as they are (unknown info keys, extra top-level keys) must be writable JSON again:
-    no NaN or ±Infinity anywhere inside."""
-    if isinstance(value, float) and not math.isfinite(value):
-        raise fields.error(field, f"not finite: {value!r}")
-    if isinstance(value, dict):
-        for key, item in value.items():
-            _check_carried(fields, item, f"{field}.{key}")
-    elif isinstance(value, list):
-        for index, item in enumerate(value):
-            _check_carried(fields, item, f"{field}[{index}]")
 
 
 def _parse_episode(raw, index: int, source) -> Episode:
@@ -302,10 +276,6 @@ def _parse_episode(raw, index: int, source) -> Episode:
         raise fields.error("info.geodesic_distance", f"must be > 0 m (SPL divides by it), got {geodesic!r}")
     humans = _parse_humans(fields, info)
     extra = {k: v for k, v in raw.items() if k not in _TOP_LEVEL_FIELDS}
-    for key, value in info.items():
-        _check_carried(fields, value, f"info.{key}")
-    for key, value in extra.items():
-        _check_carried(fields, value, key)
     return Episode(episode_id=episode_id, scene_id=scene_id, start_position=start, start_yaw=yaw,
                    goal_position=goal, goal_radius=radius, geodesic_distance=geodesic, humans=humans,
                    info=info, extra=extra)
@@ -391,12 +361,28 @@ def _generated_info_keys(episode: Episode) -> list[str]:
     return taken
 
 
+def _check_writable(episode: Episode, value, field: str) -> None:
+    """Carried fields (unknown info keys, extra top-level keys; habitat's encoder writes NaN and Infinity)
+    must be finite to be written as strict JSON: a ValueError naming the episode and the field if not."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"episode {episode.episode_id!r} of {episode.scene_id!r}: field '{field}' is {value!r}, "
+                         f"which strict JSON cannot hold; remove or replace it before writing")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_writable(episode, item, f"{field}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _check_writable(episode, item, f"{field}[{index}]")
+
+
 def episode_to_json(episode: Episode) -> dict:
     """One episode as the JSON object of the Social-HM3D schema (Habitat frame)."""
     taken = _generated_info_keys(episode) + sorted(set(episode.extra) & set(_TOP_LEVEL_FIELDS))
     if taken:
         raise ValueError(f"episode {episode.episode_id!r}: info/extra field {taken[0]!r} is written from the "
                          f"episode's own fields; remove it")
+    for field, value in [*((f"info.{k}", v) for k, v in episode.info.items()), *episode.extra.items()]:
+        _check_writable(episode, value, field)
     info = dict(episode.info)
     info["geodesic_distance"] = episode.geodesic_distance
     info["human_num"] = episode.num_humans

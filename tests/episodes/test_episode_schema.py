@@ -172,14 +172,6 @@ BAD_EPISODES = {
     "waypoint gap": (_edit(lambda r: r["info"].update(human_0_waypoint_4_position=[0.0, 0.0, 0.0])),
                      "info.human_0_waypoint_4_position", "without gaps"),
     "zero geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=0.0)), "info.geodesic_distance", "> 0 m"),
-    "human_num too small": (_edit(lambda r: r["info"].update(human_num=0)),
-                            "info.human_0_waypoint_0_position", "but info.human_num is 0"),
-    "a person past human_num": (_edit(lambda r: r["info"].update(human_3_waypoint_0_position=[0.0, 0.0, 0.0])),
-                                "info.human_3_waypoint_0_position", "a field of person 3, but info.human_num is 1"),
-    "NaN in carried info": (_edit(lambda r: r["info"].update(note={"w": [1.0, float("nan")]})),
-                            "info.note.w[1]", "not finite"),
-    "Infinity in an extra field": (_edit(lambda r: r.update(shortest_paths=[[float("inf")]])),
-                                   "shortest_paths[0][0]", "not finite"),
     # JSON integers have no range: these are past float's and would raise a bare OverflowError
     "400-digit start": (_edit(lambda r: r.update(start_position=[10**400, 0.0, 0.0])), "start_position", "not finite"),
     "400-digit geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=10**400)),
@@ -197,6 +189,26 @@ def test_bad_episode_names_file_episode_and_field(tmp_path, case):
     message = str(e.value)
     assert str(path) in message and "episode '7' (#1)" in message
     assert f"field '{field}'" in message and problem in message
+
+
+def test_fields_habitat_readers_ignore_are_carried_and_non_finite_ones_refused_when_written(tmp_path):
+    """A person's fields past human_num (Falcon reads people 0..human_num-1; generators that retry with
+    fewer people leave them) and NaN/Infinity (habitat's encoder writes them) load and are kept; writing
+    them back refuses only what strict JSON cannot hold, naming the episode and the field."""
+    raw = _raw_episode()
+    raw["info"]["human_3_waypoint_0_position"] = [0.0, 0.0, 0.0]
+    raw["info"]["euclidean_distance"] = float("nan")
+    raw["shortest_paths"] = [[float("inf")]]
+    [episode] = read_episode_file(_write_raw(tmp_path / "carried.json.gz", [raw]))
+    assert episode.num_humans == 1 and episode.info["human_3_waypoint_0_position"] == [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match=r"episode '7' of .*: field 'info.euclidean_distance' is nan, which strict"):
+        write_episode_file(tmp_path / "out.json.gz", [episode])
+    del episode.info["euclidean_distance"]
+    with pytest.raises(ValueError, match=r"field 'shortest_paths\[0\]\[0\]' is inf"):
+        write_episode_file(tmp_path / "out.json.gz", [episode])
+    episode.extra["shortest_paths"] = [[1.5]]
+    [again] = read_episode_file(write_episode_file(tmp_path / "out.json.gz", [episode]))
+    assert again.info["human_3_waypoint_0_position"] == [0.0, 0.0, 0.0] and again.num_humans == 1
 
 
 def test_episode_without_id_is_named_by_index(tmp_path):
