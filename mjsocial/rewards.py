@@ -21,6 +21,8 @@ from typing import Mapping
 
 import numpy as np
 
+from mjsocial import checks
+
 
 @dataclasses.dataclass(frozen=True)
 class RewardConfig:
@@ -77,11 +79,10 @@ def get_reward_config(spec: "str | RewardConfig | Mapping[str, float]") -> Rewar
         if name not in fields:
             raise ValueError(f"unknown reward coefficient {name!r}; RewardConfig has {', '.join(fields)}")
         integral = name == "path_blocking_horizon"
-        if isinstance(value, bool) or not isinstance(value, int if integral else (int, float)) \
-                or not np.isfinite(value):
+        if not (checks.is_integer(value) if integral else checks.is_finite(value)):
             raise ValueError(f"reward coefficient {name!r} must be {'an integer' if integral else 'a finite number'}"
                              f", got {value!r}")
-    return RewardConfig(**spec)
+    return RewardConfig(**{name: int(v) if name == "path_blocking_horizon" else float(v) for name, v in spec.items()})
 
 
 def progress_reward(cfg: RewardConfig, prev_geodesic: float, geodesic: float) -> float:

@@ -9,6 +9,7 @@
 """
 
 from mjsocial.robot.actions import (
+    DISCRETE_TWISTS,
     FORWARD_SPEED,
     NUM_DISCRETE_ACTIONS,
     OMEGA_MAX,
@@ -39,8 +40,8 @@ from mjsocial.robot.odometry import MODES as ODOMETRY_MODES
 from mjsocial.robot.odometry import Odometry, OdometryNoise, integrate_unicycle
 
 __all__ = [
-    "ASSET_DIR", "BASES", "COLLISION_BIT_HUMAN", "COLLISION_BIT_SCENE", "DiscreteAction", "FORWARD_SPEED",
-    "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot", "TURN_RATE",
+    "ASSET_DIR", "BASES", "COLLISION_BIT_HUMAN", "COLLISION_BIT_SCENE", "DISCRETE_TWISTS", "DiscreteAction",
+    "FORWARD_SPEED", "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot", "TURN_RATE",
     "V_MAX", "add_robot", "camera_fovy_deg", "check_twist", "configure_physics", "continuous_twist",
     "discrete_action", "discrete_twist", "integrate_unicycle", "robot_xml_path", "twist_ramp", "wheel_speeds",
     "TURN_ACCELERATION", "WHEEL_ACCELERATION",

@@ -58,7 +58,8 @@ class DiscreteAction(enum.IntEnum):
 
 NUM_DISCRETE_ACTIONS = len(DiscreteAction)
 
-_DISCRETE_TWISTS = {
+#: The twist ``(v m/s, omega rad/s)`` each discrete action holds for its control step.
+DISCRETE_TWISTS = {
     DiscreteAction.STOP: (0.0, 0.0),
     DiscreteAction.MOVE_FORWARD: (FORWARD_SPEED, 0.0),
     DiscreteAction.TURN_LEFT: (0.0, TURN_RATE),
@@ -84,7 +85,7 @@ def discrete_action(action) -> DiscreteAction:
 
 def discrete_twist(action) -> tuple[float, float]:
     """The twist ``(v [m/s], omega [rad/s])`` of discrete action ``action`` (validated by `discrete_action`)."""
-    return _DISCRETE_TWISTS[discrete_action(action)]
+    return DISCRETE_TWISTS[discrete_action(action)]
 
 
 def continuous_twist(action) -> tuple[float, float]:

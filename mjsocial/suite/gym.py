@@ -37,7 +37,7 @@ import numpy as np
 from dm_env import specs
 from gymnasium import spaces
 
-from mjsocial import constants, suite
+from mjsocial import checks, constants, suite
 
 ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
 
@@ -92,8 +92,8 @@ class SocialNavEnv(gymnasium.Env):
                              f"{self.metadata['render_modes']}")
         self.dm_env = dm_env
         self.render_mode = render_mode
-        if (not isinstance(render_size, (tuple, list)) or len(render_size) != 2
-                or not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n > 0 for n in render_size)):
+        if (isinstance(render_size, str) or np.ndim(render_size) != 1 or len(render_size) != 2
+                or not all(checks.is_integer(n) and n > 0 for n in render_size)):
             raise ValueError(f"render_size must be (width, height), two integers > 0 in pixels, got {render_size!r}")
         self.render_size = tuple(int(n) for n in render_size)
         self.observation_space = spec_to_space(dm_env.observation_spec())

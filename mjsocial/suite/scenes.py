@@ -101,7 +101,9 @@ class EpisodeSource:
             raise FileNotFoundError(f"{split_dir}: no such split directory (found: {', '.join(found) or 'nothing'})")
         if isinstance(area_classes, str):
             raise ValueError(f"area_classes must be a sequence of classes, got the string {area_classes!r}")
-        if isinstance(episode_ids, (str, bytes)) or (episode_ids is not None and not len(episode_ids)):
+        if episode_ids is not None and not isinstance(episode_ids, (str, bytes)):
+            episode_ids = list(episode_ids)   # a tuple, an array, an iterator
+        if isinstance(episode_ids, (str, bytes)) or episode_ids == []:
             raise ValueError(f"episode_ids must be a non-empty list of episode ids or (scene_id, episode_id) "
                              f"pairs, got {episode_ids!r}")
         episodes: list[Episode] = []
@@ -141,13 +143,15 @@ class EpisodeSource:
             by_id.setdefault(e.episode_id, []).append(e)
         chosen = []
         for key in episode_ids:
-            if isinstance(key, (tuple, list)):
-                found = [index[tuple(key)]] if tuple(key) in index else []
-                elsewhere = [k for k in other_classes if k == tuple(key)]
+            pair = isinstance(key, (tuple, list)) or (isinstance(key, np.ndarray) and key.ndim == 1)
+            if pair:
+                key = tuple(str(k) for k in key)
+                found = [index[key]] if key in index else []
             else:
+                key = str(key) if isinstance(key, np.str_) else key
                 found = by_id.get(key, [])
-                elsewhere = [k for k in other_classes if k[1] == key]
-            if not found and elsewhere:
+            elsewhere = [] if found else [k for k in other_classes if (k if pair else k[1]) == key]
+            if elsewhere:
                 raise ValueError(f"episode {key!r} of split {split!r} is in scene {elsewhere[0][0]!r}, a "
                                  f"{other_classes[elsewhere[0]]} scene: not one of this task's area classes "
                                  f"{tuple(area_classes)}")

@@ -21,17 +21,22 @@ from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
-from mjsocial import constants, rewards
+from mjsocial import checks, constants, rewards
 from mjsocial.episodes import stable_hash
 from mjsocial.humans.crowd import Crowd, CrowdParams
 from mjsocial.metrics import get_protocol
-from mjsocial.robot import (NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteAction, Odometry, OdometryNoise,
-                            continuous_twist, discrete_action, discrete_twist, twist_ramp)
+from mjsocial.robot import (DISCRETE_TWISTS, NUM_DISCRETE_ACTIONS, OMEGA_MAX, V_MAX, DiscreteAction, Odometry,
+                            OdometryNoise, continuous_twist, discrete_action, twist_ramp)
 from mjsocial.suite import observations
 from mjsocial.suite.recorder import EpisodeRecorder
 from mjsocial.suite.scenes import EpisodeSource, SceneModel
 
 SUITE = containers.TaggedTasks()
+
+
+def _is_sequence(value) -> bool:
+    """A tuple, list or 1-D numpy array: what task_kwargs give for a TaskConfig tuple."""
+    return isinstance(value, (tuple, list)) or (isinstance(value, np.ndarray) and value.ndim == 1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,17 +70,19 @@ class TaskConfig:
                                    ("odometry", self.odometry, ("ground_truth", "wheels"))):
             if value not in valid:
                 raise ValueError(f"TaskConfig.{name}: unknown value {value!r}; expected one of {valid}")
-        if isinstance(self.area_classes, str) or not isinstance(self.area_classes, (tuple, list)) \
-                or not self.area_classes:
+        # Sequences and numpy scalars from task_kwargs are kept as plain tuples, floats and bools (frozen,
+        # hashable, and written to results files as they read).
+        if isinstance(self.area_classes, str) or not _is_sequence(self.area_classes) or not len(self.area_classes):
             raise ValueError(f"TaskConfig.area_classes must be a non-empty tuple of area classes "
                              f"{constants.AREA_CLASSES}, got {self.area_classes!r}")
         for c in self.area_classes:
             if c not in constants.AREA_CLASSES:
                 raise ValueError(f"TaskConfig.area_classes: unknown class {c!r}; expected {constants.AREA_CLASSES}")
-        object.__setattr__(self, "area_classes", tuple(self.area_classes))  # a list from task_kwargs, frozen
+        object.__setattr__(self, "area_classes", tuple(str(c) for c in self.area_classes))
         for name in ("humans", "robot_visible"):
-            if not isinstance(getattr(self, name), bool):
+            if not checks.is_bool(getattr(self, name)):
                 raise ValueError(f"TaskConfig.{name} must be True or False, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, bool(getattr(self, name)))
         protocol = get_protocol(self.protocol)
         if protocol.requires_stop and self.action == "continuous":
             raise ValueError(f"protocol {self.protocol!r} needs a STOP action; continuous tasks have none "
@@ -83,24 +90,26 @@ class TaskConfig:
         for name, least in (("depth_size", 1), ("depth_pool", 1), ("lidar_beams", 0), ("max_steps", 1),
                             ("future_horizon", 1), ("max_humans", 0)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            if not checks.is_integer(value) or value < least:
                 raise ValueError(f"TaskConfig.{name} must be an integer >= {least}, got {value!r}")
-        if (isinstance(self.human_sensor_range, bool) or not isinstance(self.human_sensor_range, (int, float))
-                or not self.human_sensor_range > 0 or not math.isfinite(self.human_sensor_range)):
+            object.__setattr__(self, name, int(value))
+        if not checks.is_finite(self.human_sensor_range) or not self.human_sensor_range > 0:
             raise ValueError(f"TaskConfig.human_sensor_range must be a finite number > 0 m, got "
                              f"{self.human_sensor_range!r}")
+        object.__setattr__(self, "human_sensor_range", float(self.human_sensor_range))
         if self.lidar_beams and self.observation != "state":
             raise ValueError(f"TaskConfig.lidar_beams={self.lidar_beams} needs observation='state' (the depth "
                              f"tasks have no lidar)")
         noise = self.odometry_noise
-        if isinstance(noise, str) or not isinstance(noise, (tuple, list)) or len(noise) != 2:
+        if isinstance(noise, str) or not _is_sequence(noise) or len(noise) != 2 \
+                or not all(checks.is_real(v) for v in noise):
             raise ValueError(f"TaskConfig.odometry_noise must be (multiplicative, additive m), two numbers >= 0, "
                              f"got {noise!r}")
         try:
-            noise = OdometryNoise(*noise)
+            noise = OdometryNoise(*(float(v) for v in noise))
         except ValueError as err:
             raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r}: {err}") from None
-        object.__setattr__(self, "odometry_noise", tuple(self.odometry_noise))
+        object.__setattr__(self, "odometry_noise", (noise.multiplicative, noise.additive))
         if not noise.is_zero and self.odometry != "wheels":
             raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r} is noise on wheel travel: it "
                              f"needs odometry='wheels' (the GPS+compass is {self.odometry!r})")
@@ -356,8 +365,7 @@ class Physics(_MjPhysics):
 
 
 def _check_seed(seed) -> None:
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
-                             or not 0 <= seed < 2**32):
+    if seed is not None and (not checks.is_integer(seed) or not 0 <= seed < 2**32):
         raise ValueError(f"seed must be None or an integer in [0, 2**32), got {seed!r}")
 
 
@@ -408,7 +416,7 @@ class SocialNav(base.Task):
         """Make ``source.episodes[index]`` the next episode (in-order tasks only)."""
         if self.shuffle:
             raise ValueError("this task draws episodes at random (shuffle=True); it has no episode order to set")
-        if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)):
+        if not checks.is_integer(index):
             raise ValueError(f"episode index must be an integer, got {index!r}")
         if not 0 <= index < len(self.source.episodes):
             raise ValueError(f"episode index {index} out of range; this task has {len(self.source.episodes)} episodes")
@@ -516,7 +524,7 @@ class SocialNav(base.Task):
     def before_step(self, action, physics):
         if self.config.action == "discrete":
             chosen = discrete_action(action)  # validates: one integer id in [0, 4), also as a (1,) array
-            v, omega = discrete_twist(chosen)
+            v, omega = DISCRETE_TWISTS[chosen]
             self.stop_called = chosen == DiscreteAction.STOP
         else:
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds

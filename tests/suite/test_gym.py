@@ -169,6 +169,9 @@ def test_reset_options_select_an_episode(discrete_env):
 def test_bad_render_size_is_an_error(size):
     with pytest.raises(ValueError, match=r"render_size must be \(width, height\), two integers > 0"):
         SocialNavEnv("medium_state", render_mode="rgb_array", render_size=size)
+    env = SocialNavEnv("medium_state", render_mode="rgb_array", render_size=np.array([64, 48]))  # numpy is fine
+    assert env.render_size == (64, 48) and all(type(n) is int for n in env.render_size)
+    env.close()
 
 
 def test_flat_observation_is_one_vector_in_dm_controls_order():

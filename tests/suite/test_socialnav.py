@@ -1,5 +1,6 @@
 """The socialnav dm_control domain: loading, specs, actions, termination, rewards, errors."""
 
+import dataclasses
 import gzip
 import json
 import pickle
@@ -88,6 +89,29 @@ def test_config_sequences_from_task_kwargs_are_kept_as_tuples():
     config = TaskConfig(area_classes=["medium"], odometry="wheels", odometry_noise=[0.02, 0.001])
     assert config.area_classes == ("medium",) and config.odometry_noise == (0.02, 0.001)
     hash(config)  # still hashable: a frozen dataclass of tuples
+
+
+def test_config_takes_numpy_values_and_keeps_them_as_plain_python():
+    """What a sweep script builds with numpy: accepted as before the type checks, stored as Python values
+    (results files write them as JSON)."""
+    config = TaskConfig(area_classes=np.array(["medium"]), humans=np.False_, robot_visible=np.True_,
+                        human_sensor_range=np.float32(5.0), odometry="wheels", odometry_noise=np.array([0.02, 0.0]),
+                        max_steps=np.int64(9), reward={"success": np.float32(5.0), "path_blocking_horizon": np.int64(3)})
+    assert config == TaskConfig(area_classes=("medium",), humans=False, robot_visible=True, human_sensor_range=5.0,
+                                odometry="wheels", odometry_noise=(0.02, 0.0), max_steps=9,
+                                reward={"success": 5.0, "path_blocking_horizon": 3})
+    values = [config.humans, config.human_sensor_range, config.max_steps, *config.odometry_noise,
+              config.reward.success, config.reward.path_blocking_horizon]
+    assert [type(v) for v in values] == [bool, float, int, float, float, float, int]
+    json.dumps(dataclasses.asdict(config))
+
+
+def test_episode_ids_may_be_any_iterable_of_ids_or_pairs():
+    first = suite.socialnav.EpisodeSource(None, "val").episodes[:2]
+    ids = [e.episode_id for e in first]
+    for given in (tuple(ids), iter(ids), np.array(ids), [(e.scene_id, e.episode_id) for e in first],
+                  np.array([(e.scene_id, e.episode_id) for e in first])):
+        assert suite.socialnav.EpisodeSource(None, "val", episode_ids=given).episodes == first
 
 
 @pytest.mark.parametrize("seed", [-1, 2**32, 1.5, True])
