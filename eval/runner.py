@@ -203,9 +203,13 @@ def _checkpoint_entry_points() -> dict:
 def checkpoint_loader(suffix: str) -> Callable[[Path, int], Policy] | None:
     """The loader of checkpoint files ending in ``suffix``: one registered in `CHECKPOINT_LOADERS`, else one
     declared in the `CHECKPOINT_LOADER_GROUP` entry points of the installed packages; None if neither has it."""
-    if suffix in CHECKPOINT_LOADERS:
-        return CHECKPOINT_LOADERS[suffix]
     entry_point = _checkpoint_entry_points().get(suffix)
+    if suffix in CHECKPOINT_LOADERS:
+        if entry_point is not None:   # spawned workers would see only the entry point
+            raise ValueError(f"checkpoint format {suffix!r} is both registered in CHECKPOINT_LOADERS and declared "
+                             f"as the entry point {entry_point.value!r}: evaluation workers would load it with "
+                             f"the entry point; keep one")
+        return CHECKPOINT_LOADERS[suffix]
     if entry_point is None:
         return None
     try:
@@ -217,11 +221,16 @@ def checkpoint_loader(suffix: str) -> Callable[[Path, int], Policy] | None:
 
 def _import_user_module(name: str):
     """Import ``name`` as ``python -m`` would find it, the current directory first: the ``mjsocial`` console
-    script does not put it on ``sys.path`` (spawned workers inherit the parent's ``sys.path``)."""
+    script does not put it on ``sys.path``. The directory is on ``sys.path`` only for this import (each
+    evaluation worker imports the module itself, from the same directory)."""
     cwd = os.getcwd()
-    if cwd not in sys.path and "" not in sys.path:
-        sys.path.insert(0, cwd)
-    return importlib.import_module(name)
+    if cwd in sys.path or "" in sys.path:
+        return importlib.import_module(name)
+    sys.path.insert(0, cwd)
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(cwd)
 
 
 def _takes_seed(factory) -> bool:

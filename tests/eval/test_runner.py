@@ -63,6 +63,10 @@ def test_a_checkpoint_format_declared_as_an_entry_point_loads_in_spawned_workers
     assert [[row[m] for m in metrics] for row in got] == [[row[m] for m in metrics] for row in rows[:2]]
     with pytest.raises(ValueError, match=r"'.nope' is not a known checkpoint format \(known: .*\.ckpt"):
         runner.load_policy(str(weights.rename(tmp_path / "policy.nope")))
+    monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".ckpt", lambda path, seed: None)
+    with pytest.raises(ValueError, match=r"'.ckpt' is both registered .* and declared as the entry point "
+                                         r"'ckpt_format:load'"):
+        runner.checkpoint_loader(".ckpt")
 
 
 def test_episode_order_changes_nothing(rows, keys):
@@ -119,6 +123,7 @@ def test_policy_specs_resolve_and_bad_ones_are_errors(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.path", [p for p in sys.path if p not in ("", str(tmp_path))])
     assert runner.load_policy("policy_here:make").name == "goal_seeker"
+    assert str(tmp_path) not in sys.path   # only for the import: later imports do not look here first
 
     monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".bin", lambda path, seed: eval_policies.GoalSeeker(seed))
     info = runner.policy_info(str(weights))
