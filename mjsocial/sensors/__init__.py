@@ -10,7 +10,8 @@ Importing this package validates ``MUJOCO_GL`` (value, and that its library is i
 imported: ``import mujoco`` itself fails on a bad value or a missing OSMesa, with a less helpful message. The backend is resolved (EGL probe, OSMesa fallback)
 when the first renderer is created; mjsocial's renderers do not depend on import order. Programs that also
 render through ``mujoco.Renderer`` or dm_control should call ``mjsocial.sensors.gl.setup()`` before
-importing those (``import mjsocial.suite`` does so for dm_control when ``MUJOCO_GL`` is unset). Worker processes must be started with ``spawn`` or ``forkserver``: forking after GL use
+importing those (``import mjsocial.suite`` does so for dm_control on a headless machine: ``MUJOCO_GL`` and
+``DISPLAY`` unset). Worker processes must be started with ``spawn`` or ``forkserver``: forking after GL use
 hangs.
 """
 

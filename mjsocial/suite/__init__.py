@@ -9,18 +9,22 @@ Tasks (``ALL_TASKS``) come from `mjsocial.suite.socialnav.VARIANTS`: one per are
 continuous-action variants (``*_continuous``) and state-observation variants (``*_state``).
 ``task_kwargs``: ``data_dir`` (a split directory; default the shipped ``assets/splits``), ``split``,
 ``seed``, ``episode_ids``, ``shuffle``, and any `TaskConfig` field (e.g. ``humans=False``).
-``environment_kwargs`` go to `dm_control.rl.control.Environment`.
+``environment_kwargs`` go to `dm_control.rl.control.Environment`, except a ``control_timestep`` other than
+0.25 s and a ``time_limit`` (the task ends its episodes at ``max_steps``).
 """
 
 from __future__ import annotations
 
-from mjsocial.sensors import gl
+import os
 
 # dm_control picks its renderer when `dm_control.mujoco` is first imported; with MUJOCO_GL unset it tries
-# GLFW first, which warns on a headless machine and leaves `physics.render` without a display. Resolving
-# the backend first (EGL, else OSMesa; `gl.backend`) makes dm_control render through the one mjsocial's
-# sensors use. A machine with neither can still run the state tasks, which render nothing.
-if gl.requested_backend() is None:
+# GLFW first, which on a headless machine warns and leaves `physics.render` without a display. There, the
+# backend is resolved first (EGL, else OSMesa; `gl.backend`, a subprocess probe) so that dm_control renders
+# through the one mjsocial's sensors use. With a display, or MUJOCO_GL set, nothing changes (GLFW stays
+# dm_control's choice on a desktop, for its viewer). A machine with no backend still runs the state tasks.
+if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY"):
+    from mjsocial.sensors import gl
+
     try:
         gl.setup()
     except gl.GLBackendError:

@@ -41,6 +41,10 @@ def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glf
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["egl", "egl"]
     assert "GLFW" not in proc.stderr, proc.stderr
+    # With a display (a desktop) or MUJOCO_GL set, the import resolves nothing: dm_control keeps its choice.
+    code = "import os; from mjsocial import suite; print(os.environ.get('MUJOCO_GL'))"
+    assert _run(code, MUJOCO_GL=None, PYOPENGL_PLATFORM=None, DISPLAY=":0").stdout.split() == ["None"]
+    assert _run(code, MUJOCO_GL="glfw").stdout.split() == ["glfw"]
 
 
 def test_requested_backend_parsing(monkeypatch):
