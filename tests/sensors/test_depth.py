@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sensor_scenes as scenes
-from mjsocial.constants import DEPTH_MAX
+from mjsocial.constants import DEPTH_MAX, GROUP_COLLISION, GROUP_ROBOT
 from mjsocial.sensors.depth import DepthCamera, falcon_depth_camera, fovy_for_hfov, hfov_from_fovy
 
 
@@ -141,21 +141,28 @@ def test_falcon_preset_is_256_area_pooled_to_128(scene):
     np.testing.assert_allclose(img[..., 0], expected, atol=1e-6)
 
 
-@pytest.mark.parametrize("task", ["medium", "falcon"])
-def test_task_depth_matches_multiray_in_a_shipped_scene(task):
+# Views where the CoACD hulls, if shown, would change over 1 % of the pixels (they hug most walls closely).
+@pytest.mark.parametrize("task, actions", [("medium", (1, 1, 2, 1)), ("falcon", (3,) * 9)])
+def test_task_depth_matches_multiray_in_a_shipped_scene(task, actions):
     """The observation itself, in a shipped scene with its people (the synthetic scene above aside): the
-    CoACD hulls are hidden, the visual mesh and the capsules are seen. Falcon's 256² render is area-pooled
-    to 128², so its reference is the 256² ray depth pooled the same way."""
+    CoACD hulls and the robot are hidden, the visual mesh and the capsules are seen. Falcon's 256² render is
+    area-pooled to 128², so its reference is the 256² ray depth pooled the same way."""
     from mjsocial import suite
 
     env = suite.load("socialnav", task, task_kwargs={"seed": 0})
     env.reset()
-    for action in (1, 1, 2, 1):
+    for action in actions:
         observation = env.step(action).observation
     physics, camera = env.physics, env.task._sensors(env.physics.scene)[0]
     size = camera.width * camera.pool
-    ref, geomid = scenes.ray_depth(physics.model.ptr, physics.data.ptr, physics.scene.robot.camera_name, size,
-                                   size, camera.hidden_groups, DEPTH_MAX)
-    ref = ref.reshape(camera.height, camera.pool, camera.width, camera.pool).mean(axis=(1, 3))
+
+    def reference(hidden):
+        ref, geomid = scenes.ray_depth(physics.model.ptr, physics.data.ptr, physics.scene.robot.camera_name, size,
+                                       size, hidden, DEPTH_MAX)
+        return ref.reshape(camera.height, camera.pool, camera.width, camera.pool).mean(axis=(1, 3)), geomid
+
+    ref, geomid = reference((GROUP_ROBOT, GROUP_COLLISION, 4, 5))   # what the camera must not see
     assert _agreement(observation["depth"][..., 0], ref) >= 0.99
+    with_hulls, _ = reference((GROUP_ROBOT, 4, 5))   # the comparison can tell: hulls in view would not agree
+    assert _agreement(observation["depth"][..., 0], with_hulls) < 0.99
     assert (geomid >= 0).mean() > 0.5 and np.ptp(ref) > 0.05   # the scene is in view, over 0.5 m of depth
