@@ -116,8 +116,8 @@ def _add_scenes(sub) -> None:
     s = p.add_subparsers(dest="scenes_command", required=True)
     b = s.add_parser("build", help="generate scenes, decompose them with CoACD, sample episodes")
     b.add_argument("--split", required=True, choices=("train", "val", "test"))
-    b.add_argument("--num-scenes", type=int, default=3, help="procedural scenes to build (default 3)")
-    b.add_argument("--episodes-per-scene", type=int, default=10)
+    b.add_argument("--num-scenes", type=integer(1), default=3, help="procedural scenes to build (default 3)")
+    b.add_argument("--episodes-per-scene", type=integer(1), default=10)
     b.add_argument("--out", required=True, help="output directory (DIR/scenes, DIR/<split>)")
     b.add_argument("--area-classes", nargs="+", default=["small", "medium", "large"],
                    choices=("small", "medium", "large"), help="cycled through scene by scene")
@@ -126,7 +126,7 @@ def _add_scenes(sub) -> None:
     b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),
                    help="up axis of --mesh files (auto: y for glTF, z otherwise)")
     b.add_argument("--seed", type=seed, default=0, help="episode sampling seed")
-    b.add_argument("--workers", type=int, default=2, help="parallel CoACD processes")
+    b.add_argument("--workers", type=integer(1), default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "
                                                       "or ~/.cache/mjsocial)")
     b.set_defaults(func=_scenes_build)

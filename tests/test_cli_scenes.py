@@ -120,9 +120,12 @@ def test_an_output_path_in_the_way_is_refused_before_building(tmp_path, capsys, 
     assert capsys.readouterr().err == f"mjsocial: error: --out {tmp_path}/F: exists and is not a directory\n"
 
 
-def test_a_negative_seed_is_refused_as_the_command_line_is_parsed(tmp_path, capsys):
-    """Not when the first scene's episodes are sampled, after its CoACD decomposition."""
+@pytest.mark.parametrize("flag, value, bound", [("--seed", "-1", "in [0, 4294967295]"), ("--num-scenes", "0", ">= 1"),
+                                               ("--episodes-per-scene", "0", ">= 1"), ("--workers", "0", ">= 1")])
+def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(tmp_path, capsys, flag, value, bound):
+    """Not when the first scene's episodes are sampled, after its CoACD decomposition, nor by SplitSpec in
+    words that name its field instead of the flag."""
     with pytest.raises(SystemExit):
-        cli.main(["scenes", "build", "--split", "val", "--seed", "-1", "--out", str(tmp_path / "o")])
-    assert capsys.readouterr().err.splitlines()[-1].endswith("argument --seed: must be an integer in [0, 4294967295], got -1")
+        cli.main(["scenes", "build", "--split", "val", flag, value, "--out", str(tmp_path / "o")])
+    assert capsys.readouterr().err.splitlines()[-1].endswith(f"argument {flag}: must be an integer {bound}, got {value}")
     assert not (tmp_path / "o").exists()
