@@ -60,11 +60,16 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(tmp_path / "missing.glb"),
                      "--out", str(tmp_path / "o")]) == 2
     assert "missing.glb" in capsys.readouterr().err
-    assert cli.main(["scenes", "build", "--split", "val", "--workers", "0", "--out", str(tmp_path / "o")]) == 2
-    assert "workers must be an integer >= 1, got 0" in capsys.readouterr().err
-    for flag in ("--num-scenes", "--episodes-per-scene"):
-        assert cli.main(["scenes", "build", "--split", "val", flag, "0", "--out", str(tmp_path / "o")]) == 2
-        assert f"SplitSpec.{flag[2:].replace('-', '_')} must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_split_spec_and_build_split_refuse_bad_counts_naming_the_field(tmp_path):
+    """The library's own checks, for callers that do not go through the command line."""
+    for field in ("num_scenes", "episodes_per_scene"):
+        with pytest.raises(ValueError, match=f"SplitSpec.{field} must be an integer >= 1, got 0"):
+            dataset.SplitSpec(split="val", **{field: 0})
+    with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
+        dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val"), workers=0)
     assert not (tmp_path / "o").exists()
 
 
