@@ -67,9 +67,10 @@ def test_split_spec_and_build_split_refuse_bad_counts_naming_the_field(tmp_path)
     """The library's own checks, for callers that do not go through the command line."""
     for field in ("num_scenes", "episodes_per_scene"):
         with pytest.raises(ValueError, match=f"SplitSpec.{field} must be an integer >= 1, got 0"):
-            dataset.SplitSpec(split="val", **{field: 0})
+            dataset.SplitSpec(split="val", **{"num_scenes": 1, "episodes_per_scene": 1, field: 0})
     with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
-        dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val"), workers=0)
+        dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=1),
+                            workers=0)
     assert not (tmp_path / "o").exists()
 
 
