@@ -22,27 +22,35 @@ def _navmap(free):
     return NavMap(free=free, origin=(0.0, 0.0), resolution=RES, robot_radius=ROBOT_RADIUS)
 
 
+def _scene(free):
+    """The navigability map of ``free`` and the ORCA obstacles of its walls."""
+    navmap = _navmap(free)
+    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+
+
+def _room(rows: int, cols: int, wall: int = 10):
+    """A ``rows`` x ``cols``-cell map with a ``wall``-cell blocked border: free cells, to edit further."""
+    free = np.zeros((rows, cols), dtype=bool)
+    free[wall:rows - wall, wall:cols - wall] = True
+    return free
+
+
 @pytest.fixture(scope="module")
 def corridor():
     """An 11 m x 2 m corridor, x in [0.5, 11.5], y in [0.5, 2.5]."""
-    free = np.zeros((60, 240), dtype=bool)
-    free[10:50, 10:230] = True
-    navmap = _navmap(free)
-    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+    return _scene(_room(60, 240))
 
 
 @pytest.fixture(scope="module")
 def two_rooms():
     """Rooms x in [0.5, 4.5] and [4.65, 8.5], y in [0.5, 4.5], a 0.15 m wall with a 0.9 m door at
     y in [2.0, 2.9], a stub wall meeting it in a T, and a table in the left room."""
-    free = np.zeros((100, 180), dtype=bool)
-    free[10:90, 10:170] = True
+    free = _room(100, 180)
     free[10:90, 90:93] = False        # the wall
     free[40:58, 90:93] = True         # the door
     free[70:73, 93:120] = False       # the stub wall
     free[20:35, 30:50] = False        # the table
-    navmap = _navmap(free)
-    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+    return _scene(free)
 
 
 def _human(start, *waypoints):
@@ -292,16 +300,13 @@ def test_add_humans_checks_its_arguments():
         add_humans(mujoco.MjSpec(), -1)
 
 
-# --- Mutation-audit additions: behaviours the module docstring promises, checked from first principles ----
+# --- Behaviours the module docstring promises, each rebuilt from first principles --------------------------
 
 
 @pytest.fixture(scope="module")
 def open_room():
     """A 10 m x 10 m empty room, x and y in [0.5, 10.5]."""
-    free = np.zeros((220, 220), dtype=bool)
-    free[10:210, 10:210] = True
-    navmap = _navmap(free)
-    return navmap, ObstacleSet.from_polygons(wall_polygons(navmap))
+    return _scene(_room(220, 220))
 
 
 def test_speed_factor_is_drawn_per_person_and_scales_the_robot_speed(two_rooms):
