@@ -220,17 +220,14 @@ def checkpoint_loader(suffix: str) -> Callable[[Path, int], Policy] | None:
 
 
 def _import_user_module(name: str):
-    """Import ``name`` as ``python -m`` would find it, the current directory first: the ``mjsocial`` console
-    script does not put it on ``sys.path``. The directory is on ``sys.path`` only for this import (each
-    evaluation worker imports the module itself, from the same directory)."""
+    """Import ``name`` from the installed packages or the current directory: the ``mjsocial`` console script
+    does not put the directory on ``sys.path`` as ``python -m`` does. It is appended, so installed packages
+    keep precedence, and it stays: the policy's factory, its ``act`` or a checkpoint unpickler may import
+    the module's siblings later (spawned workers inherit the parent's ``sys.path``)."""
     cwd = os.getcwd()
-    if cwd in sys.path or "" in sys.path:
-        return importlib.import_module(name)
-    sys.path.insert(0, cwd)
-    try:
-        return importlib.import_module(name)
-    finally:
-        sys.path.remove(cwd)
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.append(cwd)
+    return importlib.import_module(name)
 
 
 def _takes_seed(factory) -> bool:

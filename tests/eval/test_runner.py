@@ -118,12 +118,15 @@ def test_policy_specs_resolve_and_bad_ones_are_errors(tmp_path, monkeypatch):
 
     # A policy module in the current directory, run through the `mjsocial` console script, whose sys.path
     # does not hold the current directory (python -m and pytest put it there as "").
-    (tmp_path / "policy_here.py").write_text("from eval_policies import GoalSeeker\n"
-                                             "def make(seed):\n    return GoalSeeker(seed)\n")
+    # Its factory imports a sibling module only when called, as a checkpoint unpickler would.
+    (tmp_path / "policy_here.py").write_text("def make(seed):\n    import policy_sibling\n"
+                                             "    return policy_sibling.make(seed)\n")
+    (tmp_path / "policy_sibling.py").write_text("from eval_policies import GoalSeeker\n"
+                                                "def make(seed):\n    return GoalSeeker(seed)\n")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.path", [p for p in sys.path if p not in ("", str(tmp_path))])
     assert runner.load_policy("policy_here:make").name == "goal_seeker"
-    assert str(tmp_path) not in sys.path   # only for the import: later imports do not look here first
+    assert sys.path[-1] == str(tmp_path)   # after the installed packages, which keep precedence
 
     monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".bin", lambda path, seed: eval_policies.GoalSeeker(seed))
     info = runner.policy_info(str(weights))
