@@ -41,11 +41,21 @@ class RewardConfig:
     social_goal_distance: float = 2.0     # m; proximity and path blocking apply only while the goal is farther
 
     def __post_init__(self):
+        # Kept as plain Python numbers (numpy ones too are accepted): the config is hashed, compared, and
+        # written to results files.
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if field.name == "path_blocking_horizon":
+                if not checks.is_integer(value) or value < 1:
+                    raise ValueError(f"RewardConfig.path_blocking_horizon must be an integer >= 1, got {value!r}")
+                object.__setattr__(self, field.name, int(value))
+                continue
+            if not checks.is_finite(value):
+                raise ValueError(f"RewardConfig.{field.name} must be a finite number, got {value!r}")
+            object.__setattr__(self, field.name, float(value))
         for name in ("proximity_distance", "path_blocking_radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"RewardConfig.{name} must be > 0 m, got {getattr(self, name)!r}")
-        if self.path_blocking_horizon < 1:
-            raise ValueError(f"RewardConfig.path_blocking_horizon must be >= 1, got {self.path_blocking_horizon!r}")
 
 
 _NO_SHAPING = dict(progress_weight=0.0, slack=0.0, static_collision=0.0, human_collision=0.0,
@@ -74,15 +84,11 @@ def get_reward_config(spec: "str | RewardConfig | Mapping[str, float]") -> Rewar
     if not isinstance(spec, Mapping):
         raise ValueError(f"a reward is a preset name {sorted(PRESETS)}, a RewardConfig or a mapping of its "
                          f"fields, got {spec!r}")
-    fields = {f.name: f.type for f in dataclasses.fields(RewardConfig)}
-    for name, value in spec.items():
+    fields = [f.name for f in dataclasses.fields(RewardConfig)]
+    for name in spec:
         if name not in fields:
             raise ValueError(f"unknown reward coefficient {name!r}; RewardConfig has {', '.join(fields)}")
-        integral = name == "path_blocking_horizon"
-        if not (checks.is_integer(value) if integral else checks.is_finite(value)):
-            raise ValueError(f"reward coefficient {name!r} must be {'an integer' if integral else 'a finite number'}"
-                             f", got {value!r}")
-    return RewardConfig(**{name: int(v) if name == "path_blocking_horizon" else float(v) for name, v in spec.items()})
+    return RewardConfig(**spec)
 
 
 def progress_reward(cfg: RewardConfig, prev_geodesic: float, geodesic: float) -> float:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mjsocial import checks
 from mjsocial.frames import wrap_angle
 from mjsocial.robot.model import Robot
 
@@ -53,8 +54,9 @@ class OdometryNoise:
     def __post_init__(self):
         for field in ("multiplicative", "additive"):
             value = getattr(self, field)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            if not (checks.is_finite(value) and value >= 0.0):
                 raise ValueError(f"OdometryNoise.{field} must be a finite number >= 0, got {value!r}")
+            object.__setattr__(self, field, float(value))
 
     @property
     def is_zero(self) -> bool:

@@ -101,12 +101,11 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.lidar_beams={self.lidar_beams} needs observation='state' (the depth "
                              f"tasks have no lidar)")
         noise = self.odometry_noise
-        if isinstance(noise, str) or not _is_sequence(noise) or len(noise) != 2 \
-                or not all(checks.is_real(v) for v in noise):
+        if isinstance(noise, str) or not _is_sequence(noise) or len(noise) != 2:
             raise ValueError(f"TaskConfig.odometry_noise must be (multiplicative, additive m), two numbers >= 0, "
                              f"got {noise!r}")
         try:
-            noise = OdometryNoise(*(float(v) for v in noise))
+            noise = OdometryNoise(*noise)
         except ValueError as err:
             raise ValueError(f"TaskConfig.odometry_noise={self.odometry_noise!r}: {err}") from None
         object.__setattr__(self, "odometry_noise", (noise.multiplicative, noise.additive))

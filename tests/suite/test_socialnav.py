@@ -56,6 +56,9 @@ BAD_CONFIGS = {
     "negative noise": (dict(odometry="wheels", odometry_noise=(-0.1, 0.0)),
                        r"TaskConfig.odometry_noise=\(-0.1, 0.0\): OdometryNoise.multiplicative must be"),
     "noise on ground truth": (dict(odometry_noise=(0.02, 0.0)), "needs odometry='wheels'"),
+    "400-digit noise": (dict(odometry="wheels", odometry_noise=(10**400, 0.0)),
+                        "OdometryNoise.multiplicative must be a finite number >= 0"),
+    "noise a bool": (dict(odometry="wheels", odometry_noise=(True, 0.0)), "OdometryNoise.multiplicative must be"),
 }
 
 
@@ -77,9 +80,12 @@ def test_reward_coefficients_are_config():
         assert env.task.reward_terms["slack"] == slack
         assert env.task.reward_config.success == 10.0 and hash(env.task.config)
     assert TaskConfig(reward={"success": 5.0}).reward == RewardConfig(success=5.0)   # kept in full for results
+    numpy_made = TaskConfig(reward=RewardConfig(success=np.float32(5.0), path_blocking_horizon=np.int64(3)))
+    assert type(numpy_made.reward.success) is float and type(numpy_made.reward.path_blocking_horizon) is int
     for bad, message in (({"sucess": 5.0}, "unknown reward coefficient 'sucess'; RewardConfig has progress_weight"),
-                         ({"success": "5"}, "reward coefficient 'success' must be a finite number, got '5'"),
-                         ({"path_blocking_horizon": 2.5}, "'path_blocking_horizon' must be an integer"),
+                         ({"success": "5"}, "RewardConfig.success must be a finite number, got '5'"),
+                         ({"slack": float("nan")}, "RewardConfig.slack must be a finite number, got nan"),
+                         ({"path_blocking_horizon": 2.5}, "RewardConfig.path_blocking_horizon must be an integer"),
                          ("dense", "unknown reward preset 'dense'"), (3, "a reward is a preset name")):
         with pytest.raises(ValueError, match=rf"TaskConfig.reward: .*{message}"):
             TaskConfig(reward=bad)
@@ -96,13 +102,15 @@ def test_config_takes_numpy_values_and_keeps_them_as_plain_python():
     (results files write them as JSON)."""
     config = TaskConfig(area_classes=np.array(["medium"]), humans=np.False_, robot_visible=np.True_,
                         human_sensor_range=np.float32(5.0), odometry="wheels", odometry_noise=np.array([0.02, 0.0]),
-                        max_steps=np.int64(9), reward={"success": np.float32(5.0), "path_blocking_horizon": np.int64(3)})
+                        max_steps=np.int64(9),
+                        reward={"success": np.float32(5.0), "path_blocking_horizon": np.int64(3)})
     assert config == TaskConfig(area_classes=("medium",), humans=False, robot_visible=True, human_sensor_range=5.0,
                                 odometry="wheels", odometry_noise=(0.02, 0.0), max_steps=9,
                                 reward={"success": 5.0, "path_blocking_horizon": 3})
-    values = [config.humans, config.human_sensor_range, config.max_steps, *config.odometry_noise,
-              config.reward.success, config.reward.path_blocking_horizon]
-    assert [type(v) for v in values] == [bool, float, int, float, float, float, int]
+    values = [config.humans, config.robot_visible, config.human_sensor_range, config.max_steps,
+              *config.odometry_noise, config.reward.success, config.reward.path_blocking_horizon,
+              *config.area_classes]
+    assert [type(v) for v in values] == [bool, bool, float, int, float, float, float, int, str]
     json.dumps(dataclasses.asdict(config))
 
 
