@@ -157,8 +157,6 @@ def _short(value) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-
-
 class _Fields:
     """Reads the fields of one episode, raising errors that name the file, the episode and the field."""
 
@@ -370,7 +368,7 @@ def _check_writable(episode: Episode, value, field: str) -> None:
     if isinstance(value, dict):
         for key, item in value.items():
             _check_writable(episode, item, f"{field}.{key}")
-    elif isinstance(value, list):
+    elif isinstance(value, (list, tuple)):
         for index, item in enumerate(value):
             _check_writable(episode, item, f"{field}[{index}]")
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 import enum
 import math
 import numbers
+import types
 
 import numpy as np
 
@@ -58,13 +59,13 @@ class DiscreteAction(enum.IntEnum):
 
 NUM_DISCRETE_ACTIONS = len(DiscreteAction)
 
-#: The twist ``(v m/s, omega rad/s)`` each discrete action holds for its control step.
-DISCRETE_TWISTS = {
+#: The twist ``(v m/s, omega rad/s)`` each discrete action holds for its control step (read-only).
+DISCRETE_TWISTS = types.MappingProxyType({
     DiscreteAction.STOP: (0.0, 0.0),
     DiscreteAction.MOVE_FORWARD: (FORWARD_SPEED, 0.0),
     DiscreteAction.TURN_LEFT: (0.0, TURN_RATE),
     DiscreteAction.TURN_RIGHT: (0.0, -TURN_RATE),
-}
+})
 
 
 def discrete_action(action) -> DiscreteAction:

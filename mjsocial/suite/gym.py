@@ -92,8 +92,8 @@ class SocialNavEnv(gymnasium.Env):
                              f"{self.metadata['render_modes']}")
         self.dm_env = dm_env
         self.render_mode = render_mode
-        if (isinstance(render_size, str) or np.ndim(render_size) != 1 or len(render_size) != 2
-                or not all(checks.is_integer(n) and n > 0 for n in render_size)):
+        if (not isinstance(render_size, (tuple, list, np.ndarray)) or np.asarray(render_size, object).ndim != 1
+                or len(render_size) != 2 or not all(checks.is_integer(n) and n > 0 for n in render_size)):
             raise ValueError(f"render_size must be (width, height), two integers > 0 in pixels, got {render_size!r}")
         self.render_size = tuple(int(n) for n in render_size)
         self.observation_space = spec_to_space(dm_env.observation_spec())

@@ -145,7 +145,7 @@ class EpisodeSource:
         for key in episode_ids:
             pair = isinstance(key, (tuple, list)) or (isinstance(key, np.ndarray) and key.ndim == 1)
             if pair:
-                key = tuple(str(k) for k in key)
+                key = tuple(str(k) if isinstance(k, np.str_) else k for k in key)
                 found = [index[key]] if key in index else []
             else:
                 key = str(key) if isinstance(key, np.str_) else key

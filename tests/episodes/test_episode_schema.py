@@ -176,7 +176,8 @@ BAD_EPISODES = {
     "400-digit start": (_edit(lambda r: r.update(start_position=[10**400, 0.0, 0.0])), "start_position", "not finite"),
     "400-digit geodesic": (_edit(lambda r: r["info"].update(geodesic_distance=10**400)),
                            "info.geodesic_distance", "not finite"),
-    "400-digit rotation": (_edit(lambda r: r.update(start_rotation=[0, 0, 0, 10**400])), "start_rotation", "not finite"),
+    "400-digit rotation": (_edit(lambda r: r.update(start_rotation=[0, 0, 0, 10**400])), "start_rotation",
+                           "not finite"),
 }
 
 
@@ -207,6 +208,10 @@ def test_fields_habitat_readers_ignore_are_carried_and_non_finite_ones_refused_w
     with pytest.raises(ValueError, match=r"field 'shortest_paths\[0\]\[0\]' is inf"):
         write_episode_file(tmp_path / "out.json.gz", [episode])
     episode.extra["shortest_paths"] = [[1.5]]
+    episode.info["set_in_python"] = (1.0, float("-inf"))   # a tuple, not only JSON's lists
+    with pytest.raises(ValueError, match=r"field 'info.set_in_python\[1\]' is -inf"):
+        write_episode_file(tmp_path / "out.json.gz", [episode])
+    del episode.info["set_in_python"]
     [again] = read_episode_file(write_episode_file(tmp_path / "out.json.gz", [episode]))
     assert again.info["human_3_waypoint_0_position"] == [0.0, 0.0, 0.0] and again.num_humans == 1
 

@@ -165,12 +165,16 @@ def test_reset_options_select_an_episode(discrete_env):
             discrete_env.reset(options={"episode_index": bad})
 
 
-@pytest.mark.parametrize("size", [(320.7, 240), (0, 240), (320,), "320x240", (True, 240)])
+@pytest.mark.parametrize("size", [(320.7, 240), (0, 240), (320,), "320x240", (True, 240), (64, (48,))])
 def test_bad_render_size_is_an_error(size):
     with pytest.raises(ValueError, match=r"render_size must be \(width, height\), two integers > 0"):
         SocialNavEnv("medium_state", render_mode="rgb_array", render_size=size)
-    env = SocialNavEnv("medium_state", render_mode="rgb_array", render_size=np.array([64, 48]))  # numpy is fine
+
+
+def test_render_size_may_be_numpy_and_is_kept_as_ints():
+    env = SocialNavEnv("medium_state", render_mode="rgb_array", render_size=np.array([64, 48]))
     assert env.render_size == (64, 48) and all(type(n) is int for n in env.render_size)
+    assert env.reset(seed=0) and env.render().shape == (48, 64, 3)
     env.close()
 
 
@@ -185,7 +189,8 @@ def test_flat_observation_is_one_vector_in_dm_controls_order():
     for step in range(3):
         vector, dictionary = flat.step(FORWARD)[0], plain.step(FORWARD)[0]
         assert vector in flat.observation_space
-        np.testing.assert_array_equal(vector["observations"], np.concatenate([dictionary[k].ravel() for k in sorted(dictionary)]))
+        expected = np.concatenate([dictionary[k].ravel() for k in sorted(dictionary)])
+        np.testing.assert_array_equal(vector["observations"], expected)
     flat.close(), plain.close()
 
 
