@@ -133,5 +133,6 @@ def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(tmp_path,
     words that name its field instead of the flag."""
     with pytest.raises(SystemExit):
         cli.main(["scenes", "build", "--split", "val", flag, value, "--out", str(tmp_path / "o")])
-    assert capsys.readouterr().err.splitlines()[-1].endswith(f"argument {flag}: must be an integer {bound}, got {value}")
+    last_line = capsys.readouterr().err.splitlines()[-1]
+    assert last_line.endswith(f"argument {flag}: must be an integer {bound}, got {value}")
     assert not (tmp_path / "o").exists()

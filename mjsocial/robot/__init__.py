@@ -41,7 +41,8 @@ from mjsocial.robot.odometry import Odometry, OdometryNoise, integrate_unicycle
 
 __all__ = [
     "ASSET_DIR", "BASES", "COLLISION_BIT_HUMAN", "COLLISION_BIT_SCENE", "DISCRETE_TWISTS", "DiscreteAction",
-    "FORWARD_SPEED", "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot", "TURN_RATE",
+    "FORWARD_SPEED", "NUM_DISCRETE_ACTIONS", "ODOMETRY_MODES", "OMEGA_MAX", "Odometry", "OdometryNoise", "Robot",
+    "TURN_RATE",
     "V_MAX", "add_robot", "camera_fovy_deg", "check_twist", "configure_physics", "continuous_twist",
     "discrete_action", "discrete_twist", "integrate_unicycle", "robot_xml_path", "twist_ramp", "wheel_speeds",
     "TURN_ACCELERATION", "WHEEL_ACCELERATION",

@@ -7,12 +7,12 @@
 - :mod:`mjsocial.sensors.gl`: the offscreen GL backend (``MUJOCO_GL`` = egl | osmesa).
 
 Importing this package validates ``MUJOCO_GL`` (value, and that its library is installed) before mujoco is
-imported: ``import mujoco`` itself fails on a bad value or a missing OSMesa, with a less helpful message. The backend is resolved (EGL probe, OSMesa fallback)
-when the first renderer is created; mjsocial's renderers do not depend on import order. Programs that also
-render through ``mujoco.Renderer`` or dm_control should call ``mjsocial.sensors.gl.setup()`` before
-importing those (``import mjsocial.suite`` does so for dm_control on a headless machine: ``MUJOCO_GL`` and
-``DISPLAY`` unset). Worker processes must be started with ``spawn`` or ``forkserver``: forking after GL use
-hangs.
+imported: ``import mujoco`` itself fails on a bad value or a missing OSMesa, with a less helpful message.
+The backend is resolved (EGL probe, OSMesa fallback) when the first renderer is created; mjsocial's
+renderers do not depend on import order. Programs that also render through ``mujoco.Renderer`` or
+dm_control should call ``mjsocial.sensors.gl.setup()`` before importing those (``import mjsocial.suite``
+does so for dm_control on a headless machine: ``MUJOCO_GL`` and ``DISPLAY`` unset). Worker processes must
+be started with ``spawn`` or ``forkserver``: forking after GL use hangs.
 """
 
 from mjsocial.sensors import gl

@@ -83,7 +83,8 @@ def test_table_has_the_paper_columns_and_the_extras(evaluation):
 def test_read_results_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no results.json"):
         results.read_results(tmp_path)
-    (tmp_path / results.RESULTS_FILE).write_text(json.dumps({"format": results.RESULTS_FORMAT, "policy": {"name": "x"}}))
+    document = {"format": results.RESULTS_FORMAT, "policy": {"name": "x"}}
+    (tmp_path / results.RESULTS_FILE).write_text(json.dumps(document))
     with pytest.raises(ValueError, match="missing field 'protocol.name'"):
         results.read_results(tmp_path)
     (tmp_path / results.RESULTS_FILE).write_bytes(b"\xff\xfe{")
@@ -120,10 +121,12 @@ BAD_RESULTS = {
                    "'summary.metrics.success.mean': expected a fraction in [0, 1], got 65.6"),
     "negative bound": (_set("summary.metrics.human_collision.ci_low", -0.1),
                        "'summary.metrics.human_collision.ci_low': expected a fraction in [0, 1], got -0.1"),
-    "bound above 1": (_set("summary.metrics.total.ci_high", 1.5), "'summary.metrics.total.ci_high': expected a fraction"),
+    "bound above 1": (_set("summary.metrics.total.ci_high", 1.5),
+                      "'summary.metrics.total.ci_high': expected a fraction"),
     "swapped bounds": (_set("summary.metrics.spl.ci_low", 1.0),
                        "fields 'summary.metrics.spl': expected ci_low <= mean <= ci_high, got ci_low 1.0, mean 0."),
-    "mean outside": (_set("summary.metrics.psc.mean", 0.1), "'summary.metrics.psc': expected ci_low <= mean <= ci_high"),
+    "mean outside": (_set("summary.metrics.psc.mean", 0.1),
+                     "'summary.metrics.psc': expected ci_low <= mean <= ci_high"),
     "format 99": (_set("format", 99), "field 'format': expected 1 (the results format this mjsocial reads), got 99"),
     "format text": (_set("format", "one"), "field 'format': expected int, got 'one'"),
     "format true": (_set("format", True), "field 'format': expected int, got True"),
