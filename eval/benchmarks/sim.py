@@ -4,12 +4,13 @@
 
 Cases (targets on a 2-core machine, from the simulation issue):
 - ``depth``: one env, a medium scene with 4 people, 128² depth, a fixed random policy: steps/s (>= 300),
-  the split of each step into physics, crowd (the people's step: ORCA, walking, planning their legs),
-  render and the rest, and the step's cost relative to the depth render alone (<= 1.5). The render
-  alone is timed on the views the block's steps rendered (every 10th, re-rendered from its saved state
-  right after the block), since what is in view sets the cost (one view of the medium scene costs 0.37
-  to 1.34 ms): the ratio is the median over blocks of a block's mean step time over the mean render
-  time of its own views, both measured within seconds of each other on this shared machine;
+  the split of each step into physics, crowd (the people's step: ORCA, walking, planning their legs; ORCA
+  alone, which runs compiled inside it, is timed apart as ``orca_alone_ms``), render and the rest, and
+  the step's cost relative to the depth render alone (<= 1.5). The render alone is timed on the views
+  the block's steps rendered (every 10th, re-rendered from its saved state right after the block), since
+  what is in view sets the cost (one view of the medium scene costs 0.37 to 1.34 ms): the ratio is the
+  median over blocks of a block's mean step time over the mean render time of its own views, both
+  measured within seconds of each other on this shared machine;
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
@@ -127,7 +128,18 @@ def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict
             "ratio_step_ms": 1e3 / rates[at_ratio],
             "ratio_render_alone_ms": statistics.mean(render_blocks[at_ratio]),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
-            "scene": task.episode.scene_id, "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
+            "scene": task.episode.scene_id, "orca_alone_ms": _orca_alone_ms(task.episode.scene_id),
+            "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
+
+
+def _orca_alone_ms(scene_id: str) -> float:
+    """ORCA's share of the crowd figure: ms per call of `orca_step` for 5 people and the robot among this
+    scene's walls (`eval.benchmarks.orca`, on random states). It runs inside the compiled crowd step, which
+    the in-step timers cannot split."""
+    from eval.benchmarks import orca
+    from mjsocial.episodes import scene_name
+
+    return orca.bench_calls(scene_name(scene_id), states=16, calls=10, blocks=3)["orca_step"]["median_us"] / 1e3
 
 
 def _record_views(camera, every: int) -> list:
@@ -209,7 +221,8 @@ def bench_state(steps: int, blocks: int) -> dict:
         reset_ms.append((time.perf_counter() - t) * 1e3)
     return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
             "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
-            "humans": len(env.task.crowd.positions), "targets": {"steps_per_s": 3000}}
+            "humans": len(env.task.crowd.positions), "scene": env.task.episode.scene_id,
+            "orca_alone_ms": _orca_alone_ms(env.task.episode.scene_id), "targets": {"steps_per_s": 3000}}
 
 
 def run(steps: int, blocks: int, workers: int) -> dict:
@@ -219,6 +232,12 @@ def run(steps: int, blocks: int, workers: int) -> dict:
             f"state_{workers}_workers": bench_workers(STATE_TASK, steps, workers)}
 
 
+def _split(case: dict) -> str:
+    parts = {k: f"{k} {v:.3f}" for k, v in case["split_ms"].items()}
+    parts["crowd"] += f" (of it ORCA, alone: {case['orca_alone_ms']:.3f})"
+    return ", ".join(parts.values())
+
+
 def table(results: dict) -> str:
     d, s = results["depth"], results["state"]
     dw, sw = (next(v for k, v in results.items() if k.startswith(f"{case}_") and k.endswith("_workers"))
@@ -226,11 +245,11 @@ def table(results: dict) -> str:
     lines = [f"depth 128², {d['humans']} people: {d['steps_per_s']:.0f} steps/s (target 300); "
              f"step {d['step_ms']:.2f} ms; {d['step_over_render']:.2f} x the render alone (target 1.5; "
              f"step {d['ratio_step_ms']:.2f} ms over render alone {d['ratio_render_alone_ms']:.2f} ms)",
-             "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in d["split_ms"].items()),
+             "  split ms: " + _split(d),
              f"  {dw['workers']} workers: {dw['total_steps_per_s']:.0f} steps/s in total",
              f"state, {s['humans']} people: {s['steps_per_s']:.0f} steps/s (target 3000); "
              f"reset {s['reset_ms']:.1f} ms (first {s['first_reset_s']:.2f} s, env build {s['env_build_s']:.2f} s)",
-             "  split ms: " + ", ".join(f"{k} {v:.3f}" for k, v in s["split_ms"].items()),
+             "  split ms: " + _split(s),
              f"  {sw['workers']} workers: {sw['total_steps_per_s']:.0f} steps/s in total"]
     return "\n".join(lines)
 

@@ -31,11 +31,14 @@ def test_depth_and_state_cases_report_their_figures():
     assert set(state["split_ms"]) == {"physics", "crowd", "rest"}   # nothing rendered
     assert sum(state["split_ms"].values()) == pytest.approx(1e3 / state["steps_per_s"], rel=1e-9)
     assert state["reset_ms"] > 0 and state["first_reset_s"] > 0 and state["env_build_s"] > 0
+    for case in (depth, state):   # ORCA's part of the crowd figure, timed alone on the case's own scene
+        assert 0 < case["orca_alone_ms"] < 1.0
 
     workers = {"workers": 2, "total_steps_per_s": 1234.0}
     table = sim.table({"depth": depth, "depth_2_workers": workers, "state": state, "state_2_workers": workers})
     assert f"{depth['steps_per_s']:.0f} steps/s" in table and f"{state['steps_per_s']:.0f} steps/s" in table
     assert "2 workers: 1234 steps/s in total" in table
+    assert f"(of it ORCA, alone: {state['orca_alone_ms']:.3f})" in table
 
 
 def test_render_benchmark_compares_the_procedural_and_scan_like_meshes():
