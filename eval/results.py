@@ -20,10 +20,10 @@ import csv
 import dataclasses
 import io
 import json
-import math
 from pathlib import Path
 from typing import Sequence
 
+from mjsocial import checks
 from mjsocial.asset.cache import atomic_write_bytes
 
 #: The seed paper's columns: (metric key, column title).
@@ -181,7 +181,7 @@ def _field(file: Path, document, *keys: str, kind: type | tuple, required: bool 
             return None
         value = value[key]
     numeric = kind == (int, float)
-    if isinstance(value, bool) or not isinstance(value, kind) or (numeric and not math.isfinite(value)):
+    if not (checks.is_finite(value) if numeric else isinstance(value, kind) and not checks.is_bool(value)):
         expected = "a finite number" if numeric else kind.__name__
         raise ValueError(f"{file}: field {'.'.join(keys)!r}: expected {expected}, got {value!r:.80}")
     return value

@@ -108,6 +108,7 @@ BAD_RESULTS = {
                   "'summary.metrics.success.mean': expected a finite number"),
     "text bound": (_set("summary.metrics.total.ci_high", "0.9"), "'summary.metrics.total.ci_high'"),
     "NaN mean": (_set("summary.metrics.spl.mean", float("nan")), "'summary.metrics.spl.mean'"),
+    "400-digit mean": (_set("summary.metrics.spl.mean", 10**400), "'summary.metrics.spl.mean': expected a finite"),
     "no metric": (lambda d: d["summary"]["metrics"].pop("psc"), "missing field 'summary.metrics.psc.mean'"),
     "metrics a list": (_set("summary.metrics", []), "'summary.metrics': expected an object"),
     "policy a string": (_set("policy", "orca"), "'policy': expected an object"),
