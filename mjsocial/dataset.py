@@ -17,7 +17,7 @@ import logging
 import time
 from pathlib import Path
 
-from mjsocial import constants
+from mjsocial import checks, constants
 from mjsocial.asset import cache
 from mjsocial.asset.scene_asset import AssetParams, SceneAsset, build_scene_asset
 
@@ -50,7 +50,7 @@ class SplitSpec:
     def __post_init__(self):
         for name in ("num_scenes", "episodes_per_scene"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if not checks.is_integer(value) or value < 1:
                 raise ValueError(f"SplitSpec.{name} must be an integer >= 1, got {value!r}")
 
 
@@ -69,7 +69,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     from mjsocial.episodes import sample_episodes, write_split
     from mjsocial.scenes import generate_apartment, load_mesh_file, mesh_scene_name
 
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if not checks.is_integer(workers) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     for c in spec.area_classes:
         if c not in constants.AREA_CLASSES:
