@@ -8,9 +8,10 @@ episode files is converted at the file boundary (`mjsocial.episodes.schema`), ne
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
+
+from mjsocial.checks import is_finite
 
 
 def _point(name: str, value) -> np.ndarray:
@@ -21,9 +22,14 @@ def _point(name: str, value) -> np.ndarray:
 
 
 def _angle(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value):
+    if not is_finite(value):
         raise ValueError(f"{name} must be a finite number of radians, got {value!r}")
+    return float(value)
+
+
+def _distance(name: str, value) -> float:
+    if not is_finite(value) or value < 0:
+        raise ValueError(f"{name} must be a finite number of metres >= 0, got {value!r}")
     return float(value)
 
 
@@ -93,14 +99,8 @@ class Episode:
         self.goal_position = _point("Episode.goal_position", self.goal_position)
         self.start_yaw = _angle("Episode.start_yaw", self.start_yaw)
         if self.goal_radius is not None:
-            self.goal_radius = float(self.goal_radius)
-            if not self.goal_radius >= 0 or not math.isfinite(self.goal_radius):
-                raise ValueError(f"Episode.goal_radius must be a finite number of metres >= 0, "
-                                 f"got {self.goal_radius!r}")
-        self.geodesic_distance = float(self.geodesic_distance)
-        if not self.geodesic_distance >= 0 or not math.isfinite(self.geodesic_distance):
-            raise ValueError(f"Episode.geodesic_distance must be a finite number of metres >= 0, "
-                             f"got {self.geodesic_distance!r}")
+            self.goal_radius = _distance("Episode.goal_radius", self.goal_radius)
+        self.geodesic_distance = _distance("Episode.geodesic_distance", self.geodesic_distance)
         if not all(isinstance(h, HumanSpec) for h in self.humans):
             raise ValueError("Episode.humans must be a list of HumanSpec")
         self.humans = list(self.humans)

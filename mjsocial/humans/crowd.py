@@ -42,6 +42,7 @@ import numba
 import numpy as np
 
 from mjsocial.asset.navmap import NavMap
+from mjsocial.checks import is_finite, is_integer
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import path_following
@@ -108,7 +109,7 @@ class Crowd:
 
     def __init__(self, navmap: NavMap, humans: Sequence[HumanSpec], rng: np.random.Generator,
                  robot_speed: float, params: CrowdParams, obstacles: ObstacleSet | Sequence):
-        if not (math.isfinite(robot_speed) and robot_speed > 0):
+        if not (is_finite(robot_speed) and robot_speed > 0):
             raise ValueError(f"robot_speed must be a positive number of m/s, got {robot_speed!r}")
         if not all(isinstance(h, HumanSpec) for h in humans):
             raise ValueError("humans must be a sequence of HumanSpec")
@@ -270,7 +271,7 @@ class Crowd:
           positions: (substeps, N, 2) world x, y, m.
           yaws: (substeps, N) rad, turning the short way round.
         """
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        if not is_integer(substeps) or substeps < 1:
             raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
         return _interpolate_poses(self._previous, self._position, self._previous_yaw, self._yaw, int(substeps))
 
@@ -280,7 +281,7 @@ class Crowd:
         Its own walk along its path at its speed, pauses included, with no one to avoid. A pause not drawn
         yet (at the end of the leg after the current one) counts as standing there to the horizon.
         """
-        if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+        if not is_integer(horizon) or horizon < 1:
             raise ValueError(f"horizon must be a whole number >= 1, got {horizon!r}")
         plan = np.empty((self.count, horizon, 2))
         filled = path_following.walk_ahead_all(self._position, self._corners, self._offsets, self._corner,

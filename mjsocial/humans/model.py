@@ -21,6 +21,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjsocial.checks import is_integer
 from mjsocial.constants import COLLISION_BIT_HUMAN, GROUP_HUMANS, HUMAN_HEIGHT, HUMAN_RADIUS
 
 __all__ = ["PARK_DEPTH", "Humans", "add_humans"]
@@ -46,7 +47,7 @@ def add_humans(spec: mujoco.MjSpec, count: int, prefix: str = "human") -> None:
       count: number of people, >= 0 (the most any episode of the task needs).
       prefix: name prefix; must not clash with existing bodies.
     """
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+    if not is_integer(count) or count < 0:
         raise ValueError(f"count must be a whole number >= 0 of people, got {count!r}")
     if not isinstance(prefix, str) or not prefix:
         raise ValueError(f"prefix must be a non-empty string, got {prefix!r}")

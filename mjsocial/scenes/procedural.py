@@ -13,6 +13,7 @@ import numpy as np
 import trimesh
 from scipy import ndimage
 
+from mjsocial.checks import is_integer
 from mjsocial.constants import AREA_CLASSES, ROBOT_HEIGHT, STEP_HEIGHT
 from mjsocial.scenes import furniture, scan
 from mjsocial.scenes.floorplan import INTERIOR_WALL, Plan, Rect, generate_plan
@@ -41,7 +42,7 @@ def generate_apartment(seed: int, area_class: str = "medium", scan_like: bool = 
                 the result is not watertight and has ``solid_parts=None``.
     name:       scene name; default ``apt-{area_class}-{seed}`` (``-scan`` appended if scan-like).
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
     if area_class not in AREA_CLASSES:
         raise ValueError(f"area_class must be one of {AREA_CLASSES}, got {area_class!r}")

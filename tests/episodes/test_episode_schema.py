@@ -265,6 +265,16 @@ def _episode(**changes):
     return Episode(**base)
 
 
+@pytest.mark.parametrize("field, value", [("goal_radius", "0.2"), ("goal_radius", True), ("goal_radius", -0.1),
+                                          ("geodesic_distance", 10 ** 400), ("geodesic_distance", float("nan")),
+                                          ("start_yaw", 10 ** 400), ("start_yaw", np.bool_(True))])
+def test_episode_fields_of_the_wrong_kind_are_named(field, value):
+    """Strings, flags and integers past float's range are refused by name, not converted or overflowed."""
+    with pytest.raises(ValueError, match=rf"Episode\.{field} must be a finite number"):
+        _episode(**{field: value})
+    assert _episode(goal_radius=np.float32(0.5), geodesic_distance=np.int64(6)).geodesic_distance == 6.0
+
+
 def test_valid_episode_passes(two_rooms):
     validate_episodes([_episode()], two_rooms, 0.0, "val.json.gz")
 
