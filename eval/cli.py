@@ -31,8 +31,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--split", default="val", help="val, test, or a directory written by `mjsocial scenes build`")
     p.add_argument("--split-name", help="the split folder to use when the directory holds several")
     p.add_argument("--protocol",
-                   help="robosense (seed paper: 1.0 m, PSC 0.5 m) or falcon (Falcon's code: STOP within 0.2 m "
-                        "geodesic, PSC 1.0 m); default the task's: falcon for --task falcon, else robosense")
+                   help="robosense (seed paper: within 1.0 m, PSC a 0.5 m gap between bodies, 1.05 m between centres) "
+                        "or falcon (Falcon's code: STOP within 0.2 m geodesic, PSC 1.0 m between centres); "
+                        "default the task's: falcon for --task falcon, else robosense")
     p.add_argument("--episodes", type=integer(1), help="evaluate the first N episodes of the split (default all)")
     p.add_argument("--seed", type=seed, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "

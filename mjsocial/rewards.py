@@ -119,6 +119,9 @@ def human_collision_reward(cfg: RewardConfig, human_collision: bool) -> float:
 def proximity_reward(cfg: RewardConfig, human_distances: np.ndarray) -> float:
     """Sum over humans closer than ``proximity_distance`` of ``proximity * exp(-d / proximity_distance)``.
 
+    Falcon's code (``exp(-distance / facing_human_dis)``); the seed paper writes ``exp(-d)``, whose decay
+    length is 1 m instead of 2 m.
+
     Args:
       human_distances: (N,) robot-centre to human-centre distances in metres; ``inf`` for an absent human.
         Falcon measures them between the two base positions, along the navmesh geodesic when a path exists
@@ -134,7 +137,8 @@ def path_blocking_reward(cfg: RewardConfig, robot_position: np.ndarray, human_fu
     For each human, take the first predicted point k (0-based, k = 0 is the next one) whose centre is within
     ``path_blocking_radius`` of the robot's centre, and add ``path_blocking / (k + 1)``; later points of the
     same human are not counted. This is Falcon's loop (``1.0 / (1 + t)`` and ``break``), not the seed paper's
-    formula, which sums every matching point with weight 1 / (k - t + 1).
+    formula, which sums every matching point with weight 1 / (k - t + 1) over k = t+1 .. t+H: there the next
+    point weighs 1/2, here 1.
 
     Args:
       robot_position: (2,) robot centre, world XY, metres.

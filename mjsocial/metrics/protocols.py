@@ -5,8 +5,9 @@ Every results table names its protocol. Both protocols share the metric definiti
 
 ``robosense`` follows the seed paper's words (``reference/seed-paper.tex.txt``, "Evaluation Metrics"):
 "the agent reaches within 1.0 meter of the goal position" and "at least 0.5 meters separation from all
-humans". The paper does not mention STOP, so none is required: success is judged on the robot's Euclidean
-distance to the goal when the episode ends (by STOP, by the step limit, or by a collision).
+humans". The paper does not mention STOP, so none is required and STOP does not end the episode: the
+episode succeeds, and ends, at the first step whose end finds the robot's centre within 1.0 m (Euclidean)
+of the goal with no person touched. An episode that ends otherwise (a person touched, the step limit) fails.
 The 0.5 m is read as the gap between the robot's body and a person's, i.e. a centre-to-centre threshold
 of 0.5 + 0.25 (robot radius) + 0.3 (person radius) = 1.05 m: read as a centre distance it would lie
 inside the contact distance (0.55 m), so PSC could never fall below 1 without a collision, which already
@@ -40,8 +41,9 @@ class Protocol:
 
     Attributes:
       name: the protocol's name, printed in every results table.
-      requires_stop: success needs the episode's last action to be STOP.
-      success_distance: m; success needs the robot's final distance to the goal to be below this.
+      requires_stop: success needs the episode's last action to be STOP, and STOP ends the episode;
+        without it the episode ends, a success, as soon as the robot is within ``success_distance``.
+      success_distance: m; success needs the robot's distance to the goal to be below this.
       success_distance_kind: which distance to the goal: straight line ("euclidean") or along the
         navigability map ("geodesic"), both from the robot's centre to the goal point.
       psc_threshold: m, centre-to-centre; a step is compliant if every human is at least this far away.
