@@ -282,7 +282,8 @@ class Physics(_MjPhysics):
                            sensordata=np.zeros((1, nstep, model.nsensordata)), ctrl=rows[:, :nu],
                            mocap_pos=rows[:, nu:nu + 3 * nmocap].reshape(nstep, nmocap, 3),
                            mocap_quat=rows[:, nu + 3 * nmocap:].reshape(nstep, nmocap, 4))
-            assert np.shares_memory(buffers["mocap_quat"], controls), "the views must write into the controls"
+            assert nmocap == 0 or np.shares_memory(buffers["mocap_quat"], controls), \
+                "the views must write into the controls"
             self._buffers[nstep] = buffers
         return self._buffers[nstep]
 

@@ -182,6 +182,21 @@ def test_state_mode_lidar_sees_the_walls_at_its_height():
         assert np.mean(np.abs(marched - scan) < 0.1) >= 0.8
 
 
+@pytest.mark.parametrize("task", ["medium", "medium_state"])
+def test_a_model_without_people_steps(task):
+    """max_humans=0 compiles a model with no mocap bodies at all (humans=False keeps the capsules, unused)."""
+    env = suite.load("socialnav", task, task_kwargs={"seed": 0, "max_humans": 0})
+    env.reset()
+    assert env.physics.model.ptr.nmocap == 0
+    start = env.physics.robot_pose()
+    for _ in range(3):
+        timestep = env.step(int(DiscreteAction.MOVE_FORWARD))
+    assert np.linalg.norm(env.physics.robot_pose()[:2] - start[:2]) > 0.4
+    assert env.task.privileged_observation(env.physics)["human_count"] == 0
+    if task == "medium_state":
+        assert timestep.observation["humans"].shape == (0, 5)
+
+
 def test_oracle_path_following_succeeds_without_people():
     env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "humans": False})
     env.reset()
