@@ -2,7 +2,7 @@
 
     mjsocial video --task medium --episodes 2 --policy scripted --out videos/
 
-Writes ``OUT/{task}_{episode_id}.mp4`` (or ``.gif`` with ``--format gif``) per episode, in the split's
+Writes ``OUT/{task}_{episode_id}.mp4`` (``.webm`` or ``.gif`` with ``--format``) per episode, in the split's
 episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Frames: see
 `mjsocial.video`. The scripted policy reports its goal distance and heading error, drawn in the signals
 strip.
@@ -104,7 +104,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
                    help="end episodes after this many control steps (the task's limit; default 500)")
     p.add_argument("--camera", default="follow",
                    help="'follow' (behind and above the robot) or a model camera, e.g. robot/depth")
-    p.add_argument("--format", default="mp4", choices=("mp4", "gif"))
+    p.add_argument("--format", default="mp4", choices=("mp4", "webm", "gif"))
 
 
 def run(args) -> int:

@@ -38,7 +38,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from mjsocial import constants
+from mjsocial import checks, constants
 
 __all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "depth_panel", "draw_text", "read_video",
            "record_episode", "text_size", "topdown_map", "write_video"]
@@ -290,10 +290,13 @@ class FollowCamera:
 
     distance: m from the look-at point; elevation: degrees (< 0 looks down; steep views see over the
     walls of narrow rooms); lookat_height: m above the robot's floor position.
+
+    The default, 4 m at -80°, shows the robot at the start of each of the 45 first episodes of the shipped
+    splits; at 5 m and -65° the wall behind a robot starting near one hid it in 6 of them.
     """
 
-    distance: float = 5.0
-    elevation: float = -65.0
+    distance: float = 4.0
+    elevation: float = -80.0
     lookat_height: float = 0.5
 
     def place(self, camera, pose, floor_height: float = 0.0) -> None:
@@ -473,7 +476,8 @@ class EpisodeVideo:
 
     @property
     def metrics(self) -> dict:
-        """The episode's metrics: final if it ended, else so far (`SocialNav.metrics`)."""
+        """The episode's metrics: final if it ended, else so far (`SocialNav.metrics`; ValueError before the
+        first step)."""
         task = self.env.task
         return task.episode_metrics if task.episode_metrics is not None else task.metrics()
 
@@ -508,22 +512,41 @@ def record_episode(env, policy, *, width: int = 320, height: int = 240, max_step
     return clip
 
 
+#: Video codec by file suffix (ffmpeg encoder names; the ``imageio-ffmpeg`` wheel's ffmpeg has them all).
+CODECS = {".mp4": "h264", ".mkv": "h264", ".mov": "h264", ".avi": "h264", ".webm": "vp9", ".gif": "gif"}
+
+
 def write_video(frames, path, fps: float = 8.0) -> Path:
-    """Write uint8 RGB frames (T, H, W, 3) to ``path``: h264 for ``.mp4`` (or any ffmpeg container), a
-    palette GIF for ``.gif``. Uses the ffmpeg binary of the ``imageio-ffmpeg`` wheel. Returns the path."""
+    """Write uint8 RGB frames (T, H, W, 3) to ``path``, encoded by its suffix (`CODECS`): h264 in .mp4, .mkv,
+    .mov or .avi, VP9 in .webm, a palette GIF in .gif. Uses the ffmpeg binary of the ``imageio-ffmpeg``
+    wheel. Returns the path.
+
+    h264 and VP9 are written as yuv420p, the pixel format players and browsers take, which needs even
+    sizes: frames of odd width or height get one black column or row on the right or at the bottom. The
+    file appears only once complete: an encoder failure leaves nothing at ``path``.
+    """
     import imageio_ffmpeg
     import mediapy
 
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} {frames.shape}")
-    if not fps > 0:
-        raise ValueError(f"fps must be > 0 frames per second, got {fps!r}")
+    if not checks.is_finite(fps) or not fps > 0:
+        raise ValueError(f"fps must be a finite number > 0 of frames per second, got {fps!r}")
     path = Path(path)
+    codec = CODECS.get(path.suffix.lower())
+    if codec is None:
+        raise ValueError(f"{path}: unknown video suffix {path.suffix!r}; use one of {', '.join(CODECS)}")
+    if codec != "gif" and (frames.shape[1] % 2 or frames.shape[2] % 2):
+        frames = np.pad(frames, ((0, 0), (0, frames.shape[1] % 2), (0, frames.shape[2] % 2), (0, 0)))
     path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    codec = "gif" if path.suffix.lower() == ".gif" else "h264"
-    mediapy.write_video(path, frames, fps=fps, codec=codec)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")  # same suffix: ffmpeg picks the container by it
+    try:
+        mediapy.write_video(partial, frames, fps=float(fps), codec=codec)
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
     return path
 
 
@@ -534,7 +557,9 @@ def read_video(path) -> np.ndarray:
     """
     import imageio_ffmpeg
 
-    reader = imageio_ffmpeg.read_frames(str(path))
+    # One frame out per frame stored: ffmpeg's default constant-rate output repeats the frames of a GIF
+    # shorter than its default rate's first second (a 1-frame GIF came back as 13 frames).
+    reader = imageio_ffmpeg.read_frames(str(path), output_params=["-fps_mode", "passthrough"])
     width, height = next(reader)["size"]
     frames = [np.frombuffer(buffer, np.uint8).reshape(height, width, 3) for buffer in reader]
     return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)

@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import pathlib
 import types
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -13,6 +14,7 @@ from dm_env import specs  # noqa: E402
 
 from eval import video_cli  # noqa: E402
 from mjsocial import cli as mjsocial_cli  # noqa: E402
+from mjsocial import constants  # noqa: E402
 from mjsocial import video  # noqa: E402
 from mjsocial.asset.navmap import NavMap  # noqa: E402
 from mjsocial.robot.actions import DiscreteAction  # noqa: E402
@@ -129,7 +131,7 @@ def test_recorded_episode_frames_have_one_layout(clip):
     assert clip.episode_id.startswith("val-000-small")
 
 
-@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+@pytest.mark.parametrize("suffix", [".mp4", ".gif", ".webm"])
 def test_write_video_is_readable(clip, tmp_path, suffix):
     path = video.write_video(clip.frames, tmp_path / f"ep{suffix}", fps=4)
     frames = video.read_video(path)
@@ -140,8 +142,52 @@ def test_write_video_is_readable(clip, tmp_path, suffix):
 def test_write_video_rejects_bad_frames(tmp_path):
     with pytest.raises(ValueError, match="uint8"):
         video.write_video(np.zeros((2, 8, 8, 3), np.float32), tmp_path / "x.mp4", fps=4)
-    with pytest.raises(ValueError, match="fps"):
-        video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=0)
+    for fps in (0, float("inf"), True):
+        with pytest.raises(ValueError, match="fps must be a finite number > 0"):
+            video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=fps)
+    with pytest.raises(ValueError, match=r"x.png: unknown video suffix '.png'; use one of .mp4, "):
+        video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.png", fps=4)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("frames", [1, 2, 5])
+def test_short_videos_read_back_frame_for_frame(tmp_path, frames):
+    """The zero- and one-step episodes (a STOP at once) give 1- and 2-frame files; a GIF of them used to
+    read back as 13 and 26 frames."""
+    clip = np.zeros((frames, 8, 8, 3), np.uint8)
+    clip[..., 0] = (np.arange(frames) * 50)[:, None, None]
+    for suffix in (".gif", ".mp4"):
+        back = video.read_video(video.write_video(clip, tmp_path / f"c{suffix}", fps=8))
+        assert len(back) == frames
+        np.testing.assert_allclose(back[..., 0].mean(axis=(1, 2)), clip[..., 0].mean(axis=(1, 2)), atol=6)
+
+
+def test_odd_frames_are_padded_to_yuv420p_sizes(tmp_path):
+    """h264 in yuv420p needs even sizes; odd frames get a black column and row rather than a yuv444p file
+    that browsers and QuickTime do not play."""
+    frames = np.full((3, 9, 11, 3), 200, np.uint8)
+    back = video.read_video(video.write_video(frames, tmp_path / "odd.mp4", fps=8))
+    assert back.shape == (3, 10, 12, 3)
+    assert back[:, :9, :11].mean() > 180 and back[:, 9:, :].max() < 40 and back[:, :, 11:].max() < 40
+    import subprocess
+    import imageio_ffmpeg
+    probe = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(tmp_path / "odd.mp4")],
+                           capture_output=True, text=True).stderr
+    assert "yuv420p" in probe and "yuv444p" not in probe
+    assert video.read_video(video.write_video(frames, tmp_path / "odd.gif", fps=8)).shape == (3, 9, 11, 3)
+
+
+def test_a_failed_encoding_leaves_no_file(tmp_path, monkeypatch):
+    import mediapy
+
+    def fail(path, frames, **kwargs):
+        pathlib.Path(path).write_bytes(b"half a file")
+        raise RuntimeError("encoder died")
+
+    monkeypatch.setattr(mediapy, "write_video", fail)
+    with pytest.raises(RuntimeError, match="encoder died"):
+        video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=4)
+    assert list(tmp_path.iterdir()) == []
 
 
 def _timestep(rho, phi):
@@ -196,6 +242,43 @@ def test_follow_camera_aims_above_the_robots_floor(floor_height):
     follow.place(camera, (1.0, -2.0, 0.3), floor_height)
     assert camera.lookat.tolist() == pytest.approx([1.0, -2.0, floor_height + follow.lookat_height])
     assert camera.azimuth == pytest.approx(math.degrees(0.3))
+
+
+def test_follow_camera_sees_the_robot_at_the_start_of_each_episode():
+    """At 5 m and -65° a wall behind a robot starting near it hid the robot in 3 of these 10 episodes."""
+    import mujoco
+
+    from mjsocial import suite
+    from mjsocial.sensors import RgbCamera, free_camera
+
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
+    env.reset()
+    model = env.physics.model.ptr
+    without_robot = mujoco.MjvOption()
+    without_robot.geomgroup[constants.GROUP_ROBOT] = 0
+    seen = RgbCamera(model, free_camera(model), 160, 120)
+    hidden = RgbCamera(model, seen.camera, 160, 120, scene_option=without_robot)
+    try:
+        for episode in range(10):
+            if episode:
+                env.reset()
+            video.FollowCamera().place(seen.camera, env.physics.robot_pose(), env.physics.scene.asset.floor_height)
+            data = env.physics.data.ptr
+            robot_pixels = np.any(seen.render(data) != hidden.render(data), axis=-1).sum()
+            assert robot_pixels > 100, (env.task.episode.episode_id, robot_pixels)
+    finally:
+        seen.close()
+        hidden.close()
+
+
+def test_metrics_before_the_first_step_are_refused_by_name():
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "humans": False})
+    clip = video.record_episode(env, lambda timestep: 1, width=32, height=24, max_steps=0)
+    assert len(clip.frames) == 1
+    with pytest.raises(ValueError, match="episode metrics need at least one step; none has been taken"):
+        clip.metrics
 
 
 def test_topdown_map_of_a_map_away_from_the_origin_with_the_robot_facing_north():

@@ -41,10 +41,6 @@ from mjsocial import checks, constants, suite
 
 ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
 
-# Third-person render camera: distance to the point 0.5 m above the robot's floor (m) and the elevation
-# (degrees, < 0 looks down); `mjsocial.video.FollowCamera`.
-_RENDER_CAMERA = dict(distance=4.0, elevation=-60.0)
-
 
 def spec_to_space(spec) -> spaces.Space:
     """The Gymnasium space of a dm_env spec: Discrete, Box (bounded or infinite bounds) or a Dict of them."""
@@ -155,7 +151,7 @@ class SocialNavEnv(gymnasium.Env):
             self._close_renderer()
             width, height = self.render_size
             self._renderer = RgbCamera(model, free_camera(model), width, height)
-        FollowCamera(**_RENDER_CAMERA).place(self._renderer.camera, self.physics.robot_pose(),
+        FollowCamera().place(self._renderer.camera, self.physics.robot_pose(),
                                              self.physics.scene.asset.floor_height)
         return self._renderer.render(self.physics.data.ptr)
 

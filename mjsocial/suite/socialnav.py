@@ -601,6 +601,8 @@ class SocialNav(base.Task):
 
     def metrics(self) -> dict:
         """This episode's metrics so far under the task's protocol (`mjsocial.metrics.episode_metrics`)."""
+        if self.recorder.num_steps == 0:
+            raise ValueError("episode metrics need at least one step; none has been taken since the reset")
         return self.recorder.metrics(self.protocol)
 
     def get_observation(self, physics):
