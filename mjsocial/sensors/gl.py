@@ -68,19 +68,25 @@ class GLBackendError(RuntimeError):
 
 
 def requested_backend() -> str | None:
-    """The backend named by ``MUJOCO_GL`` (lower-cased), or None if unset or empty.
+    """The backend named by ``MUJOCO_GL``, or None if unset or empty.
 
     Raises:
-        GLBackendError: if ``MUJOCO_GL`` names anything but ``egl`` or ``osmesa``.
+        GLBackendError: if ``MUJOCO_GL`` names anything but ``egl`` or ``osmesa``, or names one of them in
+            another spelling (``EGL``, `` egl``): dm_control and ``mujoco`` take only the exact lower-case
+            value, so accepting it here would fail later, in their renderers.
     """
-    value = os.environ.get("MUJOCO_GL", "").strip().lower()
+    raw = os.environ.get("MUJOCO_GL", "")
+    value = raw.strip().lower()
     if not value:
         return None
     if value not in VALID_BACKENDS:
         raise GLBackendError(
-            f"environment variable MUJOCO_GL={os.environ['MUJOCO_GL']!r} is not a valid offscreen backend "
+            f"environment variable MUJOCO_GL={raw!r} is not a valid offscreen backend "
             f"for mjsocial; valid values: {', '.join(VALID_BACKENDS)} (or leave it unset to try "
             f"{' then '.join(DEFAULT_ORDER)})")
+    if raw != value:
+        raise GLBackendError(f"environment variable MUJOCO_GL={raw!r}: write it as {value!r}, in lower case "
+                             f"without spaces; dm_control and mujoco take no other spelling")
     return value
 
 

@@ -29,6 +29,11 @@ if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY"):
         gl.setup()
     except gl.GLBackendError:
         pass  # the depth camera raises this error, with its install hints, when one is made
+elif os.environ.get("MUJOCO_GL", "").strip().lower() in ("egl", "osmesa"):
+    # `import mujoco` (by socialnav) dies deep inside PyOpenGL when the named library is missing: importing
+    # the sensors first checks MUJOCO_GL and raises GLBackendError with install hints. Other values (glfw,
+    # a desktop's choice for dm_control's viewer) are dm_control's business.
+    import mjsocial.sensors  # noqa: F401
 
 from mjsocial.suite import socialnav  # noqa: E402
 

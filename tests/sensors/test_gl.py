@@ -1,5 +1,6 @@
 """GL backend selection (run in subprocesses: the backend is fixed per process)."""
 
+import ctypes.util
 import os
 import subprocess
 import sys
@@ -48,13 +49,31 @@ def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glf
 
 
 def test_requested_backend_parsing(monkeypatch):
-    monkeypatch.setenv("MUJOCO_GL", " EGL ")
+    monkeypatch.setenv("MUJOCO_GL", "egl")
     assert gl.requested_backend() == "egl"
+    for spelling in (" EGL ", "EGL", "egl "):   # dm_control would refuse them, later, in its renderer
+        monkeypatch.setenv("MUJOCO_GL", spelling)
+        with pytest.raises(gl.GLBackendError, match=rf"MUJOCO_GL={spelling!r}: write it as 'egl', in lower case"):
+            gl.requested_backend()
     monkeypatch.setenv("MUJOCO_GL", "")
     assert gl.requested_backend() is None
     monkeypatch.setenv("MUJOCO_GL", "wgl")
     with pytest.raises(gl.GLBackendError, match="valid values: egl, osmesa"):
         gl.requested_backend()
+
+
+def test_importing_the_suite_with_a_missing_named_library_says_how_to_install():
+    """`import mujoco` itself fails without libOSMesa under MUJOCO_GL=osmesa (an AttributeError from
+    PyOpenGL): the suite checks MUJOCO_GL before importing it."""
+    proc = _run("from mjsocial import suite; print('ok')", MUJOCO_GL="osmesa", PYOPENGL_PLATFORM=None)
+    if ctypes.util.find_library("OSMesa") is not None:   # libosmesa6 is installed here
+        assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+    else:
+        assert proc.returncode != 0
+        assert "GLBackendError: MUJOCO_GL=osmesa but libOSMesa is not installed" in proc.stderr
+        assert "apt-get install libosmesa6" in proc.stderr and "AttributeError" not in proc.stderr
+    proc = _run("from mjsocial import suite", MUJOCO_GL="EGL")
+    assert proc.returncode != 0 and "MUJOCO_GL='EGL': write it as 'egl'" in proc.stderr
 
 
 def test_named_backend_that_fails_says_how_to_install():
