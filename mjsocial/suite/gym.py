@@ -25,7 +25,14 @@
 - ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
   follows the robot from behind and above.
 
+- ``close()`` frees the GL contexts (the depth camera's and the renderer's); reset, step and render
+  raise afterwards.
+
 Seeding and episode choice go through the task's `SocialNav.reseed` and `SocialNav.set_next_episode`.
+
+Vector environments: ``gymnasium.vector.AsyncVectorEnv(fns, context="spawn")`` (or ``"forkserver"``).
+Gymnasium's default on Linux is ``fork``, and a process forked after its parent has rendered (a depth
+task's reset, a ``render()``) hangs; ``SyncVectorEnv`` needs no worker processes.
 """
 
 from __future__ import annotations
@@ -97,6 +104,7 @@ class SocialNavEnv(gymnasium.Env):
         self._discrete = isinstance(self.action_space, spaces.Discrete)
         self._renderer = None
         self._needs_reset = True
+        self._closed = False
 
     @property
     def task(self):
@@ -111,6 +119,7 @@ class SocialNavEnv(gymnasium.Env):
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; see the module docstring for ``seed`` and ``options``. Returns (obs, info)."""
+        self._check_open()
         super().reset(seed=seed)
         if seed is not None:
             self._reseed_task(seed)
@@ -126,6 +135,7 @@ class SocialNavEnv(gymnasium.Env):
         ``action``: a discrete id (python or numpy integer, 0-d or 1-element integer array) or a twist
         ``(v m/s, omega rad/s)`` array; an invalid action raises the task's ValueError, nothing is clamped.
         """
+        self._check_open()
         if self._needs_reset:
             raise RuntimeError("call reset() before step(), and again after an episode terminated or truncated")
         timestep = self.dm_env.step(self._task_action(action))
@@ -143,6 +153,7 @@ class SocialNavEnv(gymnasium.Env):
         """An RGB frame, uint8 ``(height, width, 3)``, of the robot seen from behind and above."""
         if self.render_mode != "rgb_array":
             raise RuntimeError(f"render() needs render_mode='rgb_array'; this env has render_mode={self.render_mode!r}")
+        self._check_open()
         from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
         from mjsocial.video import FollowCamera
 
@@ -156,9 +167,16 @@ class SocialNavEnv(gymnasium.Env):
         return self._renderer.render(self.physics.data.ptr)
 
     def close(self):
-        """Free the renderer and the dm_control environment; calling it again does nothing."""
+        """Free the renderers (this one's and the depth camera's) and the dm_control environment; calling it
+        again does nothing. Afterwards reset, step and render raise RuntimeError."""
         self._close_renderer()
         self.dm_env.close()
+        self.task.close()  # also when the wrapped environment is a plain dm_control one
+        self._closed = True
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("this SocialNavEnv is closed; make a new one")
 
     # -- helpers --------------------------------------------------------------------------------------
     def _reseed_task(self, seed: int) -> None:

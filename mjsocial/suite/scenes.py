@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import functools
 from pathlib import Path
 
 import mujoco
@@ -95,6 +94,7 @@ class EpisodeSource:
     def __init__(self, data_dir: str | Path | None, split: str, area_classes=constants.AREA_CLASSES,
                  episode_ids=None):
         self.data_dir = Path(data_dir) if data_dir is not None else DEFAULT_DATA_DIR
+        self._assets: dict[str, SceneAsset] = {}
         split_dir = self.data_dir / split
         if not split_dir.is_dir():
             found = sorted(p.name for p in self.data_dir.iterdir() if p.is_dir()) if self.data_dir.is_dir() else []
@@ -163,10 +163,12 @@ class EpisodeSource:
             chosen.append(found[0])
         return chosen
 
-    @functools.lru_cache(maxsize=None)
     def asset(self, scene_id: str) -> SceneAsset:
-        directory = self.data_dir / "scenes" / scene_name(scene_id)   # as `resolve_scene` looks for it
-        if not (directory / "scene.json").exists():
-            raise FileNotFoundError(f"scene {scene_id!r}: no scene asset at {directory} "
-                                    f"(build it with `mjsocial scenes build`)")
-        return SceneAsset.load(directory)
+        """The scene asset of ``scene_id``, loaded once and kept by this source (and freed with it)."""
+        if scene_id not in self._assets:
+            directory = self.data_dir / "scenes" / scene_name(scene_id)   # as `resolve_scene` looks for it
+            if not (directory / "scene.json").exists():
+                raise FileNotFoundError(f"scene {scene_id!r}: no scene asset at {directory} "
+                                        f"(build it with `mjsocial scenes build`)")
+            self._assets[scene_id] = SceneAsset.load(directory)
+        return self._assets[scene_id]

@@ -137,7 +137,27 @@ VARIANTS = {
 
 class _Environment(control.Environment):
     """dm_control's Environment, with the observation spec flattened too under ``flat_observation=True``:
-    dm_control flattens the observations, but returns a task's own `observation_spec` unflattened."""
+    dm_control flattens the observations, but returns a task's own `observation_spec` unflattened; and a
+    `close` that frees the task's renderers (dm_env's is a no-op), after which reset and step raise."""
+
+    _closed = False
+
+    def close(self):
+        """Free the depth cameras' GL contexts and the task's scene models; calling it again does nothing."""
+        self._closed = True
+        self.task.close()
+
+    def reset(self):
+        self._check_open()
+        return super().reset()
+
+    def step(self, action):
+        self._check_open()
+        return super().step(action)
+
+    def _check_open(self):
+        if self._closed:
+            raise RuntimeError("this socialnav environment is closed; load a new one with mjsocial.suite.load")
 
     def observation_spec(self):
         spec = super().observation_spec()
@@ -432,6 +452,15 @@ class SocialNav(base.Task):
 
     def first_scene_model(self) -> SceneModel:
         return self.scene_model(self.source.episodes[0].scene_id)
+
+    def close(self) -> None:
+        """Free the depth cameras (their GL contexts) and drop the scene models kept for reuse."""
+        for camera, _ in self._cameras.values():
+            if camera is not None:
+                camera.close()
+        self._cameras.clear()
+        self._scene_models.clear()
+        self._controls.clear()
 
     def _sensors(self, scene: SceneModel):
         key = id(scene)

@@ -233,3 +233,61 @@ def test_render_follows_the_robot(discrete_env):
         env.render()
     with pytest.raises(ValueError, match="render_mode"):
         SocialNavEnv.from_dm_env(discrete_env.dm_env, render_mode="human")
+
+
+def test_close_frees_every_gl_context_and_later_use_is_an_error(monkeypatch):
+    """dm_env's close is a no-op: the depth camera's context used to live on after close(), and step,
+    reset and render carried on (render making a new context)."""
+    from mjsocial.sensors import gl
+
+    made = []
+    init = gl.OffscreenContext.__init__
+
+    def recording_init(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        made.append(self)
+
+    monkeypatch.setattr(gl.OffscreenContext, "__init__", recording_init)
+    live = lambda: sum(context.gl is not None for context in made)  # noqa: E731
+
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
+    env.reset()
+    env.step(1)
+    assert live() == 1
+    env.close()
+    env.close()
+    assert live() == 0
+    for use in (env.reset, lambda: env.step(1)):
+        with pytest.raises(RuntimeError, match="this socialnav environment is closed"):
+            use()
+
+    genv = SocialNavEnv("small", task_kwargs={"seed": 0}, render_mode="rgb_array", render_size=(32, 24))
+    genv.reset(seed=0)
+    genv.step(1)
+    genv.render()
+    assert live() == 2
+    genv.close()
+    genv.close()
+    assert live() == 0 and len(made) == 3
+    for use in (genv.reset, lambda: genv.step(1), genv.render):
+        with pytest.raises(RuntimeError, match="this SocialNavEnv is closed"):
+            use()
+    assert len(made) == 3
+
+
+def test_environments_do_not_outlive_their_last_reference():
+    """EpisodeSource.asset was a class-level lru_cache: every source and its scene assets stayed alive for
+    the life of the process (about 6.5 MB per medium environment)."""
+    import gc
+    import weakref
+
+    refs = []
+    for _ in range(3):
+        env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+        env.reset()
+        env.step(1)
+        refs.append((weakref.ref(env.task.source), weakref.ref(env.task.source.asset(env.task.episode.scene_id))))
+        env.close()
+        del env
+    gc.collect()
+    assert [(source(), asset()) for source, asset in refs] == [(None, None)] * 3
