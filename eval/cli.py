@@ -109,7 +109,7 @@ def run(args) -> int:
         if missing:
             print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
             video = 0
-    results.clear_videos(out)   # an earlier evaluation's videos would pass for this one's
+    results.clear_previous(out)   # an earlier evaluation's files would pass for this one's
     start = time.perf_counter()
     rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
     wall_s = time.perf_counter() - start

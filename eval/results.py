@@ -149,8 +149,8 @@ def write_episodes(out_dir: Path, rows: Sequence[dict]) -> None:
 
 def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> Path:
     """Write the evaluation directory (see the module docstring), each file atomically and results.json
-    last, so an interrupted write never leaves a results.json beside other runs' episodes; returns
-    ``out_dir``."""
+    last (`clear_previous` has removed an earlier run's first), so an interrupted write never leaves a
+    results.json beside other runs' episodes; returns ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_episodes(out_dir, rows)
@@ -159,13 +159,16 @@ def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> P
     return out_dir
 
 
-def clear_videos(out_dir: str | Path) -> list[Path]:
-    """Remove the videos a previous evaluation wrote into ``out_dir/videos`` (its ``*.mp4`` files and
-    nothing else), so the directory holds only this run's; returns what was removed."""
-    videos = sorted((Path(out_dir) / "videos").glob("*.mp4"))
-    for path in videos:
+def clear_previous(out_dir: str | Path) -> list[Path]:
+    """Remove what a previous evaluation wrote into ``out_dir``, its results.json first: then a run that
+    fails or is interrupted after this leaves no results.json describing files that are partly another
+    run's. Removes only the evaluation's own files (and the ``*.mp4`` in ``videos/``); returns them."""
+    out_dir = Path(out_dir)
+    removed = [out_dir / name for name in (RESULTS_FILE, TABLE_FILE, EPISODES_JSON, EPISODES_CSV)]
+    removed = [path for path in removed if path.is_file()] + sorted((out_dir / "videos").glob("*.mp4"))
+    for path in removed:
         path.unlink()
-    return videos
+    return removed
 
 
 def _field(file: Path, document, *keys: str, kind: type | tuple, required: bool = True):

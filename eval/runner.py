@@ -29,6 +29,8 @@ import inspect
 import os
 import queue as queue_lib
 import sys
+import threading
+import time
 import traceback
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
@@ -284,13 +286,26 @@ class _EpisodeDriver:
     def __init__(self, env, policy: Policy, seed: int):
         self.env, self.policy, self.seed = env, policy, seed
         self.episode_return = 0.0
+        self.calls = 0  # timesteps handed to the policy's act: the env's and the policy's resets are over
 
     def __call__(self, timestep):
         if timestep.first():
             self.policy.reset(EpisodeContext(self.env, self.seed))
         else:
             self.episode_return += float(timestep.reward)
+        self.calls += 1
         return self.policy.act(timestep.observation)
+
+
+class EpisodeError(RuntimeError):
+    """An episode failed once the policy had started acting: in its ``act``, or stepping the action it chose
+    (an invalid action is the policy's bug too, not bad input to the evaluation). Chained to the error.
+    Errors in the resets (the task's, and the policy's, which may refuse a task it cannot run) are not
+    wrapped: a ValueError there is reported as bad input."""
+
+    def __init__(self, scene_id: str, episode_id: str, step: int, error: BaseException):
+        super().__init__(f"episode {episode_id!r} of scene {scene_id!r} failed at step {step}: "
+                         f"{type(error).__name__}: {error}")
 
 
 def _run_episode(env, driver: _EpisodeDriver) -> None:
@@ -331,10 +346,15 @@ def run_episodes(spec: EvalSpec, episode_ids: Sequence[EpisodeKey], video_ids: S
     rows = []
     for scene_id, episode_id in episode_ids:
         driver = _EpisodeDriver(env, policy, episode_seed(spec.seed, scene_id, episode_id))
-        if (scene_id, episode_id) in record:
-            _record_episode(env, driver, Path(video_dir) / f"{scene_id}_{episode_id}.mp4")
-        else:
-            _run_episode(env, driver)
+        try:
+            if (scene_id, episode_id) in record:
+                _record_episode(env, driver, Path(video_dir) / f"{scene_id}_{episode_id}.mp4")
+            else:
+                _run_episode(env, driver)
+        except Exception as error:
+            if driver.calls == 0:   # in a reset: the episode, its scene, or the policy refusing the task
+                raise
+            raise EpisodeError(scene_id, episode_id, driver.calls - 1, error) from error
         episode = env.task.episode
         if (episode.scene_id, episode.episode_id) != (scene_id, episode_id):
             raise RuntimeError(f"the task ran episode {episode.episode_id!r}, expected {episode_id!r}")
@@ -355,9 +375,11 @@ def episode_row(scene_id: str, episode_id: str, driver: _EpisodeDriver, task) ->
 # ------------------------------------------------------------------------------------------------------
 # Workers
 
-def _worker(spec: EvalSpec, episode_ids, video_ids, video_dir, messages) -> None:
+def _worker(spec: EvalSpec, episode_ids, video_ids, video_dir, messages, parent_pid: int) -> None:
     """A spawned worker: run its episodes, report each row, then "done" (or the error: bad input as its
-    message, to be raised as it would be with one worker; anything else as its traceback)."""
+    message, to be raised as it would be with one worker; anything else as its traceback). It exits when
+    its parent is gone (killed, say, by the OOM killer), rather than computing for no one."""
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
     try:
         run_episodes(spec, episode_ids, video_ids, video_dir, on_episode=lambda row: messages.put(("row", row)))
         messages.put(("done", None))
@@ -365,6 +387,12 @@ def _worker(spec: EvalSpec, episode_ids, video_ids, video_dir, messages) -> None
         messages.put(("bad input", (type(error).__name__, str(error))))
     except BaseException:  # reported to the parent, which raises it
         messages.put(("error", traceback.format_exc()))
+
+
+def _exit_when_orphaned(parent_pid: int, every_s: float = 1.0) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(every_s)
+    os._exit(1)
 
 
 def _chunks(items: Sequence, count: int) -> list[list]:
@@ -404,7 +432,8 @@ def _evaluate_in_workers(spec, episode_ids, workers, video_ids, video_dir, on_ep
 
     context = multiprocessing.get_context("spawn")
     messages = context.Queue()
-    processes = [context.Process(target=_worker, args=(spec, chunk, video_ids, video_dir, messages), daemon=True)
+    processes = [context.Process(target=_worker, args=(spec, chunk, video_ids, video_dir, messages, os.getpid()),
+                                 daemon=True)
                  for chunk in _chunks(episode_ids, workers)]
     for process in processes:
         process.start()

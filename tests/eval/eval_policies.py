@@ -32,3 +32,54 @@ class GoalSeeker(Policy):
 def not_a_policy(seed: int = 0):
     """A factory that returns something other than a Policy (for the error test)."""
     return object()
+
+
+class FailsAtStep3(Policy):
+    """Raises a ValueError of its own at its fourth timestep (step 3): a bug in the policy, not bad input."""
+
+    name = "fails_at_step_3"
+
+    def __init__(self, seed: int = 0):
+        self.calls = 0
+
+    def reset(self, context: EpisodeContext) -> None:
+        self.calls = 0
+
+    def act(self, observation):
+        self.calls += 1
+        if self.calls == 4:
+            np.ones(3) + np.ones(4)   # ValueError: operands could not be broadcast together
+        return int(DiscreteAction.TURN_LEFT)
+
+
+class InvalidAction(Policy):
+    """Chooses action 7, which the task refuses."""
+
+    name = "invalid_action"
+
+    def __init__(self, seed: int = 0):
+        pass
+
+    def reset(self, context: EpisodeContext) -> None:
+        pass
+
+    def act(self, observation):
+        return 7
+
+
+class Slow(Policy):
+    """Turns left, 0.2 s per action: an evaluation that runs for minutes (to be killed by a test)."""
+
+    name = "slow"
+
+    def __init__(self, seed: int = 0):
+        pass
+
+    def reset(self, context: EpisodeContext) -> None:
+        pass
+
+    def act(self, observation):
+        import time
+
+        time.sleep(0.2)
+        return int(DiscreteAction.TURN_LEFT)

@@ -3,9 +3,14 @@
 import contextlib
 import io
 import json
+import os
 import re
 import shlex
 import shutil
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -266,3 +271,79 @@ def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(argv, fla
     assert capsys.readouterr().err.splitlines()[-1].endswith(
         f": error: argument {flag}: must be an integer {bound}, got {got}")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+@pytest.mark.parametrize("policy, step, error", [
+    ("FailsAtStep3", 3, "ValueError: operands could not be broadcast together"),
+    ("InvalidAction", 0, "ValueError: unknown discrete action 7")])
+def test_a_failing_policy_is_reported_with_its_episode_and_traceback(tmp_path, capsys, workers, policy, step,
+                                                                     error):
+    """A policy's own ValueError (or its invalid action) used to be printed as one line of bad input: no
+    episode, no step, no traceback to find the failing line."""
+    out = tmp_path / "run"
+    argv = ["eval", "--policy", f"eval_policies:{policy}", "--episodes", "2", "--max-steps", "10",
+            "--workers", workers, "--out", str(out)]
+    with pytest.raises(RuntimeError) as raised:
+        cli.main(argv)
+    message = str(raised.value)
+    where = rf"episode 'val-000-small_\d+' of scene 'val-000-small' failed at step {step}: {error}"
+    assert re.search(("EpisodeError: " if workers == "2" else "^") + where, message), message
+    if workers == "2":   # the worker's traceback, down to the policy's line
+        assert "Traceback" in message and ("eval_policies.py" in message or policy == "InvalidAction")
+    else:
+        assert isinstance(raised.value, runner.EpisodeError) and isinstance(raised.value.__cause__, ValueError)
+    assert not (out / results.RESULTS_FILE).exists()
+
+
+def test_a_failed_rerun_leaves_no_results_of_the_run_before(tmp_path):
+    """The old results.json used to stay beside the files (videos, episodes) of a run that failed."""
+    out = tmp_path / "run"
+    base = ["--episodes", "1", "--max-steps", "2", "--out", str(out)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(["eval", "--policy", "eval_policies:GoalSeeker", "--video", "1"] + base) == 0
+    assert (out / results.RESULTS_FILE).is_file() and list((out / "videos").glob("*.mp4"))
+    with pytest.raises(RuntimeError, match="failed at step 0"):
+        cli.main(["eval", "--policy", "eval_policies:InvalidAction"] + base)
+    assert sorted(p.name for p in out.iterdir()) == ["videos"] and not list((out / "videos").iterdir())
+
+
+def _running(pid: int) -> bool:
+    """A live process, not a zombie waiting for its (gone) parent to reap it."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _spawned_children(pid: int) -> list[int]:
+    listed = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    children = []
+    for child in map(int, listed.split()):
+        with contextlib.suppress(FileNotFoundError), open(f"/proc/{child}/cmdline") as cmdline:
+            if "spawn_main" in cmdline.read():
+                children.append(child)
+    return children
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    """Spawned workers used to compute on, for no one, after their parent was killed (e.g. OOM)."""
+    code = ("import sys; sys.path[:0] = sys.argv[1:]; from mjsocial import cli; "
+            "cli.main(['eval', '--policy', 'eval_policies:Slow', '--episodes', '4', '--workers', '2', "
+            f"'--out', {str(tmp_path / 'run')!r}])")
+    parent = subprocess.Popen([sys.executable, "-c", code, os.path.dirname(__file__)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while len(workers := _spawned_children(parent.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert len(workers) == 2, "the evaluation did not start its two workers"
+    parent.kill()
+    parent.wait()
+    deadline = time.monotonic() + 15
+    while any(map(_running, workers)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = [pid for pid in workers if _running(pid)]
+    for pid in alive:
+        os.kill(pid, signal.SIGKILL)
+    assert alive == []
