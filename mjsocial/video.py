@@ -398,7 +398,9 @@ class EpisodeVideo:
       env: a socialnav `dm_control.rl.control.Environment`.
       width, height: the RGB panel, pixels; every panel is ``height`` pixels tall.
       camera: ``"follow"`` (a `FollowCamera`), a `FollowCamera`, or the name of a camera in the model
-        (``"robot/depth"`` gives the robot's own view in colour).
+        (``"robot/depth"`` gives the robot's own view in colour). A model camera keeps its vertical field
+        of view: the robot's (fovy 90°) sees 90° across only on a square panel (width = height); on the
+        default 320 × 240 it sees 106° across, more than the depth panel beside it.
       signals: the names in the signals strip and their display ranges, ``{name: (low, high)}``; with
         None, the names the policy reports at the first step, each on a (0, 1) scale. The strip is
         omitted when there are no names.
