@@ -1,5 +1,7 @@
 """Small policies for the evaluation tests, named on the command line as ``eval_policies:<name>``."""
 
+import time
+
 import numpy as np
 
 from eval.policy import EpisodeContext, Policy
@@ -34,10 +36,10 @@ def not_a_policy(seed: int = 0):
     return object()
 
 
-class FailsAtStep3(Policy):
-    """Raises a ValueError of its own at its fourth timestep (step 3): a bug in the policy, not bad input."""
+class _TurnsLeft(Policy):
+    """Turns left at every step, counting its actions since the episode began."""
 
-    name = "fails_at_step_3"
+    name = "turns_left"
 
     def __init__(self, seed: int = 0):
         self.calls = 0
@@ -47,39 +49,35 @@ class FailsAtStep3(Policy):
 
     def act(self, observation):
         self.calls += 1
-        if self.calls == 4:
-            np.ones(3) + np.ones(4)   # ValueError: operands could not be broadcast together
         return int(DiscreteAction.TURN_LEFT)
 
 
-class InvalidAction(Policy):
+class FailsAtStep3(_TurnsLeft):
+    """Raises a ValueError of its own at its fourth timestep (step 3): a bug in the policy, not bad input."""
+
+    name = "fails_at_step_3"
+
+    def act(self, observation):
+        action = super().act(observation)
+        if self.calls == 4:
+            np.ones(3) + np.ones(4)   # ValueError: operands could not be broadcast together
+        return action
+
+
+class InvalidAction(_TurnsLeft):
     """Chooses action 7, which the task refuses."""
 
     name = "invalid_action"
-
-    def __init__(self, seed: int = 0):
-        pass
-
-    def reset(self, context: EpisodeContext) -> None:
-        pass
 
     def act(self, observation):
         return 7
 
 
-class Slow(Policy):
+class Slow(_TurnsLeft):
     """Turns left, 0.2 s per action: an evaluation that runs for minutes (to be killed by a test)."""
 
     name = "slow"
 
-    def __init__(self, seed: int = 0):
-        pass
-
-    def reset(self, context: EpisodeContext) -> None:
-        pass
-
     def act(self, observation):
-        import time
-
         time.sleep(0.2)
-        return int(DiscreteAction.TURN_LEFT)
+        return super().act(observation)
