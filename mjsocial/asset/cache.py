@@ -11,7 +11,6 @@ import hashlib
 import io
 import json
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -48,15 +47,15 @@ def save_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def load_arrays(path: Path) -> dict[str, np.ndarray] | None:
-    """The arrays stored at ``path``, or None if it is missing, truncated or fails its digest."""
+    """The arrays stored at ``path``, or None if it is missing, truncated, damaged or fails its digest."""
     path = Path(path)
     if not path.is_file():
         return None
     try:
         with np.load(path, allow_pickle=False) as f:
             arrays = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
-        return None
+    except Exception:  # noqa: BLE001 -- a damaged zip or .npy header raises many types (NotImplementedError,
+        return None    # tokenize.TokenError, SyntaxError, ...); a cache entry that cannot be read is a miss
     digest = arrays.pop("__digest__", None)
     if digest is None or str(digest) != _digest(arrays):
         return None

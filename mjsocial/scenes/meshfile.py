@@ -152,7 +152,8 @@ def detect_floor_height(mesh: trimesh.Trimesh) -> float:
     if not up.any():
         return float(zmin)
     z, a = centers[up, 2], areas[up]
-    bins = np.floor((z - zmin) / FLOOR_BIN).astype(np.int64)
+    # A triangle's centre can round to just below the mesh's lowest corner: clip, or bincount refuses it.
+    bins = np.maximum(np.floor((z - zmin) / FLOOR_BIN).astype(np.int64), 0)
     best = int(np.argmax(np.bincount(bins, weights=a)))
     sel = np.abs(bins - best) <= 1              # a floor on a bin edge falls into two bins
     if a[sel].sum() < FLOOR_MIN_COVER * extent[0] * extent[1]:

@@ -167,6 +167,28 @@ def test_cache_arrays_round_trip_and_detect_edits(tmp_path):
     assert cache.load_arrays(path) is None
 
 
+def test_any_damaged_byte_makes_a_cache_miss_not_a_crash(tmp_path):
+    """One byte of a zip's central directory or an .npy header used to raise NotImplementedError or
+    tokenize.TokenError out of the build; a cache file that cannot be read is a miss, rebuilt."""
+    path = tmp_path / "a.npz"
+    cache.save_arrays(path, {"vertices": np.arange(12.0).reshape(4, 3), "faces": np.zeros((2, 3), np.int32)})
+    good = path.read_bytes()
+    damaged = {"compression method": good.index(b"PK\x01\x02") + 10, "npy header": good.index(b"{'descr'") + 1}
+    for what, at in damaged.items():
+        for value in {241, ord("("), 0} - {good[at]}:
+            edited = bytearray(good)
+            edited[at] = value
+            path.write_bytes(bytes(edited))
+            assert cache.load_arrays(path) is None, (what, value)
+    rng = np.random.default_rng(0)
+    for at in rng.choice(len(good), size=200, replace=False):   # anywhere else: a miss or the same arrays
+        edited = bytearray(good)
+        edited[at] ^= 0xFF
+        path.write_bytes(bytes(edited))
+        loaded = cache.load_arrays(path)
+        assert loaded is None or np.array_equal(loaded["vertices"], np.arange(12.0).reshape(4, 3))
+
+
 def test_mjcf_collides_with_hulls_and_renders_the_mesh(two_rooms_asset):
     spec = two_rooms_asset.spec()
     model = spec.compile()

@@ -174,3 +174,18 @@ def test_degenerate_mesh_is_refused_before_mujoco(tmp_path, name, vertices, face
     trimesh.Trimesh(vertices, faces, process=False).export(path)
     with pytest.raises(ValueError, match=rf"{re.escape(name)}.*{message}"):
         load_mesh_file(path)
+
+
+@pytest.mark.parametrize("height", np.round(np.arange(-3.0, 3.0, 0.1), 2))
+def test_a_bare_floor_plane_below_its_walls_is_found_at_any_height(tmp_path, height):
+    """A floor that is one upward-facing plane at the mesh's lowest z (a scan's layout): its triangles'
+    centres can round to just below that z, which put them in bin -1 and failed 10 of these 60 heights."""
+    def box(lo, hi):
+        lo, hi = np.array(lo, float), np.array(hi, float)
+        return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+
+    h = float(height)
+    floor = trimesh.Trimesh([[0, 0, h], [5, 0, h], [5, 4, h], [0, 4, h]], [[0, 1, 2], [0, 2, 3]])
+    walls = [box((0, 0, h), (5, 0.1, h + 2.5)), box((0, 3.9, h), (5, 4, h + 2.5)), box((0, 0, h), (0.1, 4, h + 2.5))]
+    trimesh.util.concatenate([floor] + walls).export(tmp_path / "room.obj")
+    assert load_mesh_file(tmp_path / "room.obj").floor_height == pytest.approx(h, abs=1e-9)
