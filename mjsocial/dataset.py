@@ -67,6 +67,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     Returns one summary row per scene (see `scene_summary`).
     """
     from mjsocial.episodes import sample_episodes, write_split
+    from mjsocial.episodes.schema import check_split_target
     from mjsocial.scenes import generate_apartment, load_mesh_file, mesh_scene_name
 
     if not checks.is_integer(workers) or workers < 1:
@@ -86,11 +87,15 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
                 raise ValueError(f"mesh files {taken[name]} and {path} would both be scene {name!r}: rename one")
             taken[name] = path
             sources.append(lambda p=path: load_mesh_file(p, up_axis=up_axis))
+        names = list(taken)
     else:
+        names = []
         for i in range(spec.num_scenes):
             area = spec.area_classes[i % len(spec.area_classes)]
+            names.append(scene_name(spec.split, i, area))
             sources.append(lambda i=i, area=area: generate_apartment(
                 scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
+    check_split_target(out, spec.split, names)   # a clash with an existing split, before any work
 
     episodes_by_scene, rows = {}, []
     for make in sources:

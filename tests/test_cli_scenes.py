@@ -136,3 +136,20 @@ def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(tmp_path,
     last_line = capsys.readouterr().err.splitlines()[-1]
     assert last_line.endswith(f"argument {flag}: must be an integer {bound}, got {value}")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_clash_with_an_existing_split_is_found_before_any_scene_is_built(tmp_path, monkeypatch):
+    """It used to be found when the episodes were written, after every scene's decomposition, with the new
+    scenes already saved beside the old split's."""
+    content = tmp_path / "o" / "val" / "content"
+    content.mkdir(parents=True)
+    (content / "val-000-medium.json.gz").write_bytes(b"")
+
+    def must_not_build(*args, **kwargs):
+        raise AssertionError("a scene was built before the clash was found")
+
+    monkeypatch.setattr(dataset, "build_scene_asset", must_not_build)
+    with pytest.raises(FileExistsError, match=r"holds episode files of other scenes \(val-000-medium.json.gz\)"):
+        dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=1,
+                                                              area_classes=("small",)))
+    assert not (tmp_path / "o" / "scenes").exists()

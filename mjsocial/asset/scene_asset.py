@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
@@ -179,6 +180,16 @@ def _grid(mesh: trimesh.Trimesh, resolution: float) -> occupancy.Grid:
     return occupancy.Grid.covering(mesh.bounds[0, :2], mesh.bounds[1, :2], resolution)
 
 
+def _check_writable(cache_dir: Path) -> None:
+    """OSError naming ``cache_dir`` unless files can be created in it (before a build that must save there)."""
+    try:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=cache_dir).close()
+    except OSError as err:
+        raise OSError(f"cache directory {cache_dir} is not writable ({err.strerror or err}); a scene that is not "
+                      f"cached already needs one: pass another (--cache-dir / cache_dir)") from err
+
+
 def original_navmap(scene: SceneMesh, params: AssetParams, grid: occupancy.Grid,
                     floor: np.ndarray) -> NavMap:
     """Navigability of the original mesh itself (the reference the hulls are measured against)."""
@@ -223,6 +234,11 @@ def build_scene_asset(scene: SceneMesh, params: AssetParams = AssetParams(), cac
     v, f = np.asarray(scene.mesh.vertices), np.asarray(scene.mesh.faces)
     floor = occupancy.floor_cells(v, f, grid, scene.floor_height, params.floor_tolerance, params.floor_gap_closing)
     reference = original_navmap(scene, params, grid, floor)
+    if not reference.navigable.any():   # before the decomposition's minutes, not after them
+        raise ValueError(f"scene {scene.name!r} (source {scene.source}): no floor where the robot fits: the "
+                         f"mesh has no navigable cell at its floor height z = {scene.floor_height:.3f} m. Is it a "
+                         f"single object, or read with the wrong up axis (--up-axis / up_axis)?")
+    _check_writable(cache_dir)
 
     dparams = params.decomposition if scene.solid_parts is not None else params.scan_decomposition
     attempts = []

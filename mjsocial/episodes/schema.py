@@ -409,6 +409,25 @@ def write_episode_file(path: str | Path, episodes: Iterable[Episode]) -> Path:
     return path
 
 
+def check_split_target(directory: str | Path, split: str, scenes: Iterable[str]) -> Path:
+    """The split directory ``directory/split``, once checked to take content files of exactly ``scenes``.
+
+    Raises ValueError for a scene name that cannot be a file name, FileExistsError if ``content/`` already
+    holds files of other scenes (`read_split` would mix them in). `write_split` runs it; run it before
+    building the scenes too, so a clash is found before the work.
+    """
+    scenes = set(scenes)
+    for scene in scenes:
+        if not scene or "/" in scene or "\\" in scene or scene.startswith("."):
+            raise ValueError(f"scene name {scene!r} cannot be a content file name")
+    content = Path(directory) / split / "content"
+    stale = sorted(p.name for p in content.glob("*.json.gz") if p.name[:-len(".json.gz")] not in scenes)
+    if stale:
+        raise FileExistsError(f"{content}: holds episode files of other scenes ({', '.join(stale)}); "
+                              f"write the split to an empty directory or remove them")
+    return Path(directory) / split
+
+
 def write_split(directory: str | Path, split: str, episodes_by_scene: Mapping[str, Sequence[Episode]]) -> Path:
     """Write a split: an empty ``{split}/{split}.json.gz`` and one ``content/{scene}.json.gz`` per scene.
 
@@ -416,15 +435,8 @@ def write_split(directory: str | Path, split: str, episodes_by_scene: Mapping[st
     Raises FileExistsError if ``content/`` already holds files of other scenes (`read_split` would mix
     them in). Returns the split directory.
     """
-    split_dir = Path(directory) / split
+    split_dir = check_split_target(directory, split, episodes_by_scene)
     content = split_dir / "content"
-    for scene in episodes_by_scene:
-        if not scene or "/" in scene or "\\" in scene or scene.startswith("."):
-            raise ValueError(f"scene name {scene!r} cannot be a content file name")
-    stale = sorted(p.name for p in content.glob("*.json.gz") if p.name[:-len(".json.gz")] not in episodes_by_scene)
-    if stale:
-        raise FileExistsError(f"{content}: holds episode files of other scenes ({', '.join(stale)}); "
-                              f"write the split to an empty directory or remove them")
     write_episode_file(split_dir / f"{split}.json.gz", [])
     for scene in sorted(episodes_by_scene):
         write_episode_file(content / f"{scene}.json.gz", episodes_by_scene[scene])

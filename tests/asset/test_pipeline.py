@@ -423,3 +423,11 @@ def test_scene_summaries_of_the_shipped_scenes():
         assert row["area_m2"] == round(area, 1)
         assert row["class"] == ("small" if area < 40 else "medium" if area < 80 else "large") == name.split("-")[2]
         assert row["hulls"] == info["num_hulls"] and row["quality_ok"] is True
+
+
+def test_an_unwritable_cache_is_refused_before_the_work(tmp_path, make_two_rooms):
+    """A cache that cannot take the new entry used to fail after the whole decomposition."""
+    in_the_way = tmp_path / "cache"
+    in_the_way.write_text("a file where the cache directory should be")
+    with pytest.raises(OSError, match=rf"cache directory {in_the_way} is not writable .*--cache-dir"):
+        build_scene_asset(make_two_rooms(), cache_dir=in_the_way)

@@ -39,10 +39,11 @@ def test_stage_floor_is_y_up_and_navigable(tmp_path):
     assert np.ptp(asset.visual_vertices[:, 2]) < 2.0            # a floor with low raised parts, lying flat
 
 
-@pytest.mark.slow
-def test_a_single_object_has_no_floor_to_navigate(tmp_path):
+def test_a_single_object_has_no_floor_to_navigate_and_is_refused_before_decomposing(tmp_path):
+    """It used to decompose for a minute, save a scene of 0 m² navigable (quality ok), and fail only when
+    episodes were sampled, naming neither file nor scene."""
     scene = load_mesh_file(MESHES / "chair.glb")
-    asset = build_scene_asset(scene, cache_dir=tmp_path)
-    assert asset.navmap.navigable_area == 0.0
-    with pytest.raises(ValueError, match="no navigable cell"):
-        sample_episodes(asset.navmap, "chair", "small", 1, seed=0, floor_height=asset.floor_height)
+    with pytest.raises(ValueError, match=r"scene 'chair' \(source .*chair.glb.*\): no floor where the robot "
+                                         r"fits.*wrong up axis"):
+        build_scene_asset(scene, cache_dir=tmp_path)
+    assert not (tmp_path / "parts").exists() and not (tmp_path / "scenes").exists()
