@@ -431,3 +431,23 @@ def test_an_unwritable_cache_is_refused_before_the_work(tmp_path, make_two_rooms
     in_the_way.write_text("a file where the cache directory should be")
     with pytest.raises(OSError, match=rf"cache directory {in_the_way} is not writable .*--cache-dir"):
         build_scene_asset(make_two_rooms(), cache_dir=in_the_way)
+
+
+def test_an_interrupted_decomposition_keeps_the_pieces_it_finished(tmp_path, make_two_rooms, monkeypatch):
+    """Pieces used to be cached only once all were done: a Ctrl-C threw the finished ones away."""
+    real, calls = decompose._run_coacd, []
+
+    def interrupted_at_the_third(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(decompose, "_run_coacd", interrupted_at_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        build_scene_asset(make_two_rooms(), cache_dir=tmp_path, workers=1)
+    assert len(list((tmp_path / "parts").glob("*.npz"))) == 2
+    monkeypatch.setattr(decompose, "_run_coacd", real)
+    asset = build_scene_asset(make_two_rooms(), cache_dir=tmp_path, workers=1)
+    assert asset.info["attempts"][0]["cached"] == 2
+    assert asset.info["attempts"][0]["decomposed"] == asset.info["attempts"][0]["pieces"] - 2
