@@ -24,7 +24,9 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   people, the walls (`walls.wall_polygons`) and, if ``robot_visible``, the robot as one more agent at its
   measured position and velocity. Its ORCA velocity is discarded: the policy drives it. People share the
   avoidance of each other half and half (RVO2), but take all of the avoidance of the robot, which does not
-  reciprocate.
+  reciprocate. Where ORCA's answer would still bring a person into contact with the robot (its program
+  infeasible between the robot and a wall), that person holds still for the step; and whoever would then
+  walk into a person held still holds still too.
 - **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
   seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
   same leg, it gives up that waypoint and heads for the next one.
@@ -333,12 +335,22 @@ def _advance_crowd(position, velocity, yaw, speed, pause_left, corners, offsets,
         # People do not walk into the robot: where ORCA's fallback (a person squeezed between the robot and
         # a wall, its program infeasible) would bring someone into contact with it, that person stands
         # still for the step (which enters neither the robot nor a wall) and waits for room.
+        held = np.zeros(n, dtype=np.bool_)
         for i in range(n):
-            dx, dy = robot_position[0] - position[i, 0], robot_position[1] - position[i, 1]
-            distance = math.sqrt(dx * dx + dy * dy)
-            ax, ay = dx - new_velocity[i, 0] * dt, dy - new_velocity[i, 1] * dt
-            after = math.sqrt(ax * ax + ay * ay)
-            if after < radius + robot_radius and after < distance and distance > 0:
+            held[i] = _walks_into(position[i], new_velocity[i], robot_position, radius + robot_radius, dt)
+        # A person held still does not do the half of the avoidance the others counted on: whoever would then
+        # walk into them holds still too (and so on, as holding passes on). People stood 22 cm deep in a
+        # held person before.
+        passed_on = True
+        while passed_on:
+            passed_on = False
+            for i in range(n):
+                for j in range(n):
+                    if held[j] and not held[i] and _walks_into(position[i], new_velocity[i], position[j],
+                                                                2.0 * radius, dt):
+                        held[i] = passed_on = True
+        for i in range(n):
+            if held[i]:
                 new_velocity[i] = 0.0
     new_position = position + new_velocity * dt
     for i in range(n):
@@ -354,6 +366,17 @@ def _advance_crowd(position, velocity, yaw, speed, pause_left, corners, offsets,
             turn = _wrap(math.atan2(new_velocity[i, 1], new_velocity[i, 0]) - yaw[i])
         new_yaw[i] = _wrap(yaw[i] + yaw_gain * turn)
     return new_position, new_velocity, new_yaw, events
+
+
+@numba.njit(cache=True)
+def _walks_into(position, velocity, other, contact_distance, dt):
+    """Whether moving at ``velocity`` for ``dt`` brings ``position`` within ``contact_distance`` of a point
+    standing at ``other`` and closer to it than now."""
+    dx, dy = other[0] - position[0], other[1] - position[1]
+    distance = math.sqrt(dx * dx + dy * dy)
+    ax, ay = dx - velocity[0] * dt, dy - velocity[1] * dt
+    after = math.sqrt(ax * ax + ay * ay)
+    return after < contact_distance and after < distance and distance > 0
 
 
 @numba.njit(cache=True)

@@ -441,3 +441,20 @@ def test_people_take_all_of_the_avoidance_of_the_robot(open_room, start, robot_v
         clearance = _closest_within(before - robot, crowd.velocities[0] - velocity, params.time_horizon)
         assert clearance >= params.radius + params.robot_radius - 1e-6, k
         robot = robot + velocity * CONTROL_DT
+
+
+def test_no_one_walks_into_a_person_held_still_by_the_robot():
+    """A person held still next to the robot (the rule above) does not do the half of the avoidance others
+    count on: person 4 used to walk 22 cm deep into person 5 here (0.379 m between centres at step 28)."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "all_state", task_kwargs={"split": "train", "seed": 0,
+                                                            "episode_ids": ["train-002-large_0014"]})
+    env.reset()
+    closest = np.inf
+    for _ in range(60):
+        env.step(0)   # STOP: the robot stands where person 5 wants to pass
+        positions = env.task.crowd.positions
+        gaps = np.linalg.norm(positions[:, None] - positions[None], axis=-1)[np.triu_indices(len(positions), 1)]
+        closest = min(closest, gaps.min())
+    assert closest >= 2 * HUMAN_RADIUS - 0.01, closest
