@@ -14,6 +14,7 @@ Frame: MuJoCo world, metres, Z up.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import hashlib
 import json
@@ -159,11 +160,6 @@ def _run_coacd(vertices: np.ndarray, faces: np.ndarray, kwargs: dict) -> list[Hu
     return [(np.asarray(v, np.float64), np.asarray(f, np.int32)) for v, f in parts]
 
 
-def _run_coacd_on(task: tuple) -> tuple[int, list[Hull]]:
-    index, vertices, faces, kwargs = task
-    return index, _run_coacd(vertices, faces, kwargs)
-
-
 def decompose_pieces(pieces, params: DecompositionParams, preprocess: bool, cache_dir: Path,
                      workers: int = 2) -> tuple[list[Hull], dict]:
     """CoACD on every piece (cached per piece); returns the hulls and counts of cache hits and misses."""
@@ -177,6 +173,7 @@ def decompose_pieces(pieces, params: DecompositionParams, preprocess: bool, cach
             todo.append(i)
         else:
             results[i] = hulls
+
     def done(i: int, hulls: list[Hull]) -> None:  # cached at once: an interrupted build keeps its pieces
         results[i] = hulls
         cache.save_hulls(cache_dir / "parts" / f"{keys[i]}.npz", hulls)
@@ -185,11 +182,19 @@ def decompose_pieces(pieces, params: DecompositionParams, preprocess: bool, cach
         ctx = multiprocessing.get_context("spawn")  # never fork: GL state in the parent hangs children
         # Largest pieces first, so that no worker is left with a big one at the end.
         order = sorted(todo, key=lambda i: -len(pieces[i][1]))
-        # A Pool, not a ProcessPoolExecutor: leaving its block on an error or a Ctrl-C terminates the workers
-        # (CoACD's C++ does not see a KeyboardInterrupt) instead of waiting for every piece still queued.
-        with ctx.Pool(min(workers, len(todo))) as pool:
-            for i, hulls in pool.imap_unordered(_run_coacd_on, [(i, *pieces[i], kwargs) for i in order]):
-                done(i, hulls)
+        with concurrent.futures.ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx) as pool:
+            futures = {pool.submit(_run_coacd, *pieces[i], kwargs): i for i in order}
+            try:
+                for future in concurrent.futures.as_completed(futures):  # a dead worker: BrokenProcessPool
+                    done(futures[future], future.result())
+            except BaseException:
+                # A Ctrl-C or a failed piece: stop now. CoACD's C++ does not see a KeyboardInterrupt, and the
+                # executor would otherwise wait for the running pieces and then run every queued one.
+                running = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+                pool.shutdown(wait=False, cancel_futures=True)
+                for process in running:
+                    process.terminate()
+                raise
     else:
         for i in todo:
             done(i, _run_coacd(*pieces[i], kwargs))
