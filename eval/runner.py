@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from eval.policy import EpisodeContext, Policy, episode_seed
+from mjsocial.robot.actions import continuous_twist, discrete_action
 
 #: The splits shipped in ``assets/splits``; any other ``--split`` is a directory of `mjsocial scenes build`.
 SHIPPED_SPLITS = ("train", "val", "test")
@@ -276,36 +277,44 @@ def _split_output(output):
     return output, None
 
 
+class EpisodeError(RuntimeError):
+    """The policy failed while acting in an episode: its ``act`` raised, or chose an action the task refuses
+    (the policy's bug, not bad input to the evaluation). Chained to the error. A policy's ``reset`` that
+    refuses a task it cannot run is not wrapped: its ValueError is reported as bad input."""
+
+    def __init__(self, scene_id: str, episode_id: str, step: int, error: BaseException):
+        super().__init__(f"episode {episode_id!r} of scene {scene_id!r} failed at step {step}: "
+                         f"{type(error).__name__}: {error}")
+
+
 class _EpisodeDriver:
     """``timestep -> act output`` for one episode: resets the policy on the first timestep, sums rewards.
 
     Called on every timestep including the last (whose action is not taken), which is what
-    `mjsocial.video.record_episode` does, so an episode runs the same with and without a video.
+    `mjsocial.video.record_episode` does, so an episode runs the same with and without a video. The action
+    is checked as the task would check it, so that an invalid one is reported as the policy's (`EpisodeError`).
     """
 
-    def __init__(self, env, policy: Policy, seed: int):
+    def __init__(self, env, policy: Policy, seed: int, scene_id: str, episode_id: str):
         self.env, self.policy, self.seed = env, policy, seed
+        self.scene_id, self.episode_id = scene_id, episode_id
+        self.check_action = discrete_action if env.task.config.action == "discrete" else continuous_twist
         self.episode_return = 0.0
-        self.calls = 0  # timesteps handed to the policy's act: the env's and the policy's resets are over
+        self.step = 0
 
     def __call__(self, timestep):
         if timestep.first():
             self.policy.reset(EpisodeContext(self.env, self.seed))
         else:
             self.episode_return += float(timestep.reward)
-        self.calls += 1
-        return self.policy.act(timestep.observation)
-
-
-class EpisodeError(RuntimeError):
-    """An episode failed once the policy had started acting: in its ``act``, or stepping the action it chose
-    (an invalid action is the policy's bug too, not bad input to the evaluation). Chained to the error.
-    Errors in the resets (the task's, and the policy's, which may refuse a task it cannot run) are not
-    wrapped: a ValueError there is reported as bad input."""
-
-    def __init__(self, scene_id: str, episode_id: str, step: int, error: BaseException):
-        super().__init__(f"episode {episode_id!r} of scene {scene_id!r} failed at step {step}: "
-                         f"{type(error).__name__}: {error}")
+            self.step += 1
+        try:
+            output = self.policy.act(timestep.observation)
+            if not timestep.last():
+                self.check_action(_split_output(output)[0])
+        except Exception as error:
+            raise EpisodeError(self.scene_id, self.episode_id, self.step, error) from error
+        return output
 
 
 def _run_episode(env, driver: _EpisodeDriver) -> None:
@@ -345,16 +354,11 @@ def run_episodes(spec: EvalSpec, episode_ids: Sequence[EpisodeKey], video_ids: S
     record = {tuple(key) for key in video_ids}
     rows = []
     for scene_id, episode_id in episode_ids:
-        driver = _EpisodeDriver(env, policy, episode_seed(spec.seed, scene_id, episode_id))
-        try:
-            if (scene_id, episode_id) in record:
-                _record_episode(env, driver, Path(video_dir) / f"{scene_id}_{episode_id}.mp4")
-            else:
-                _run_episode(env, driver)
-        except Exception as error:
-            if driver.calls == 0:   # in a reset: the episode, its scene, or the policy refusing the task
-                raise
-            raise EpisodeError(scene_id, episode_id, driver.calls - 1, error) from error
+        driver = _EpisodeDriver(env, policy, episode_seed(spec.seed, scene_id, episode_id), scene_id, episode_id)
+        if (scene_id, episode_id) in record:
+            _record_episode(env, driver, Path(video_dir) / f"{scene_id}_{episode_id}.mp4")
+        else:
+            _run_episode(env, driver)
         episode = env.task.episode
         if (episode.scene_id, episode.episode_id) != (scene_id, episode_id):
             raise RuntimeError(f"the task ran episode {episode.episode_id!r}, expected {episode_id!r}")

@@ -347,3 +347,17 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
     for pid in alive:
         os.kill(pid, signal.SIGKILL)
     assert alive == []
+
+
+def test_a_video_that_cannot_be_written_is_not_blamed_on_the_policy(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from mjsocial import video
+
+    def disk_full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(video, "write_video", disk_full)
+    argv = BASE[:-2] + ["--max-steps", "2", "--video", "1", "--out", str(tmp_path / "run")]
+    assert cli.main(argv) == 2
+    assert capsys.readouterr().err.strip().endswith("mjsocial: error: [Errno 28] No space left on device")
