@@ -543,10 +543,11 @@ def write_video(frames, path, fps: float = 8.0) -> Path:
         frames = np.pad(frames, ((0, 0), (0, frames.shape[1] % 2), (0, frames.shape[2] % 2), (0, 0)))
     path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")  # same suffix: ffmpeg picks the container by it
+    final = path.resolve()   # through a symbolic link to its target, as a direct write would go
+    partial = final.with_name(f".{final.stem}.partial{final.suffix}")  # ffmpeg picks the container by the suffix
     try:
         mediapy.write_video(partial, frames, fps=float(fps), codec=codec)
-        partial.replace(path)
+        partial.replace(final)
     finally:
         partial.unlink(missing_ok=True)
     return path

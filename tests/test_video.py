@@ -177,6 +177,15 @@ def test_odd_frames_are_padded_to_yuv420p_sizes(tmp_path):
     assert video.read_video(video.write_video(frames, tmp_path / "odd.gif", fps=8)).shape == (3, 9, 11, 3)
 
 
+def test_a_video_written_through_a_symbolic_link_lands_at_its_target(tmp_path):
+    target = tmp_path / "store" / "clip.mp4"
+    target.parent.mkdir()
+    target.write_bytes(b"old")
+    (tmp_path / "link.mp4").symlink_to(target)
+    video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "link.mp4", fps=4)
+    assert (tmp_path / "link.mp4").is_symlink() and len(video.read_video(target)) == 2
+
+
 def test_a_failed_encoding_leaves_no_file(tmp_path, monkeypatch):
     import mediapy
 

@@ -68,25 +68,20 @@ class GLBackendError(RuntimeError):
 
 
 def requested_backend() -> str | None:
-    """The backend named by ``MUJOCO_GL``, or None if unset or empty.
+    """The backend named by ``MUJOCO_GL`` (read as ``mujoco`` reads it: lower-cased, stripped), or None if
+    unset or empty.
 
     Raises:
-        GLBackendError: if ``MUJOCO_GL`` names anything but ``egl`` or ``osmesa``, or names one of them in
-            another spelling (``EGL``, `` egl``): dm_control and ``mujoco`` take only the exact lower-case
-            value, so accepting it here would fail later, in their renderers.
+        GLBackendError: if ``MUJOCO_GL`` names anything but ``egl`` or ``osmesa``.
     """
-    raw = os.environ.get("MUJOCO_GL", "")
-    value = raw.strip().lower()
+    value = os.environ.get("MUJOCO_GL", "").strip().lower()
     if not value:
         return None
     if value not in VALID_BACKENDS:
         raise GLBackendError(
-            f"environment variable MUJOCO_GL={raw!r} is not a valid offscreen backend "
+            f"environment variable MUJOCO_GL={os.environ['MUJOCO_GL']!r} is not a valid offscreen backend "
             f"for mjsocial; valid values: {', '.join(VALID_BACKENDS)} (or leave it unset to try "
             f"{' then '.join(DEFAULT_ORDER)})")
-    if raw != value:
-        raise GLBackendError(f"environment variable MUJOCO_GL={raw!r}: write it as {value!r}, in lower case "
-                             f"without spaces; dm_control and mujoco take no other spelling")
     return value
 
 
@@ -94,7 +89,8 @@ def check_environment() -> str | None:
     """Validate ``MUJOCO_GL`` without importing any GL library; return the requested backend or None.
 
     Cheap (no context is made). Run before ``import mujoco``: with ``MUJOCO_GL=osmesa`` and no
-    ``libosmesa6``, ``import mujoco`` itself dies with an AttributeError from deep inside PyOpenGL.
+    ``libosmesa6``, ``import mujoco`` itself dies with an AttributeError from deep inside PyOpenGL. A valid
+    backend in another spelling (``EGL``) is written back as dm_control needs it (``egl``).
 
     Raises:
         GLBackendError: on an invalid value, or when the named backend's library is not installed.
@@ -103,6 +99,10 @@ def check_environment() -> str | None:
     if name is not None and ctypes.util.find_library(_LIBRARY[name]) is None:
         raise GLBackendError(f"MUJOCO_GL={name} but lib{_LIBRARY[name]} is not installed. {INSTALL_HINT[name]}; "
                              f"or set MUJOCO_GL to another of {', '.join(VALID_BACKENDS)}")
+    if name is not None:
+        # mujoco reads "EGL" or " egl" as egl; dm_control takes only the exact value and would raise later,
+        # in its renderer: hand it the one spelling (the same backend, nothing guessed).
+        os.environ["MUJOCO_GL"] = name
     return name
 
 

@@ -84,7 +84,8 @@ class SocialNavEnv(gymnasium.Env):
     @classmethod
     def from_dm_env(cls, dm_env, render_mode: str | None = None,
                     render_size: tuple[int, int] = (320, 240)) -> "SocialNavEnv":
-        """Wrap an existing socialnav `control.Environment` (e.g. one built with `suite.load`)."""
+        """Wrap an existing socialnav `control.Environment` (e.g. one built with `suite.load`). The wrapper
+        owns it, as Gymnasium wrappers do: `close` closes it too."""
         env = cls.__new__(cls)
         env._bind(dm_env, render_mode, render_size)
         return env

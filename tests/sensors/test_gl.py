@@ -49,12 +49,8 @@ def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glf
 
 
 def test_requested_backend_parsing(monkeypatch):
-    monkeypatch.setenv("MUJOCO_GL", "egl")
+    monkeypatch.setenv("MUJOCO_GL", " EGL ")
     assert gl.requested_backend() == "egl"
-    for spelling in (" EGL ", "EGL", "egl "):   # dm_control would refuse them, later, in its renderer
-        monkeypatch.setenv("MUJOCO_GL", spelling)
-        with pytest.raises(gl.GLBackendError, match=rf"MUJOCO_GL={spelling!r}: write it as 'egl', in lower case"):
-            gl.requested_backend()
     monkeypatch.setenv("MUJOCO_GL", "")
     assert gl.requested_backend() is None
     monkeypatch.setenv("MUJOCO_GL", "wgl")
@@ -72,8 +68,12 @@ def test_importing_the_suite_with_a_missing_named_library_says_how_to_install():
         assert proc.returncode != 0
         assert "GLBackendError: MUJOCO_GL=osmesa but libOSMesa is not installed" in proc.stderr
         assert "apt-get install libosmesa6" in proc.stderr and "AttributeError" not in proc.stderr
-    proc = _run("from mjsocial import suite", MUJOCO_GL="EGL")
-    assert proc.returncode != 0 and "MUJOCO_GL='EGL': write it as 'egl'" in proc.stderr
+    # mujoco takes "EGL" as egl, dm_control only "egl": the suite hands dm_control that spelling, and renders.
+    code = ("import os; from mjsocial import suite; env = suite.load('socialnav', 'small'); env.reset(); "
+            "print(os.environ['MUJOCO_GL'], env.physics.render(8, 8).shape)")
+    proc = _run(code, MUJOCO_GL=" EGL", PYOPENGL_PLATFORM=None)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["egl", "(8,", "8,", "3)"]
 
 
 def test_named_backend_that_fails_says_how_to_install():
