@@ -378,9 +378,13 @@ class Physics(_MjPhysics):
         mujoco.mj_comPos(model, data)
         mujoco.mj_camlight(model, data)
         self.substep_states, self.substep_sensordata = b["states"][0], b["sensordata"][0]
+        # Each substep's sensors saw the contacts of the state before its integration; the final state's
+        # are found here, so that a contact made by the last substep counts in this step, not the next.
+        mujoco.mj_collision(model, data)
+        human_now, static_now = scene.contacts_now(data)
         contacts = self.substep_sensordata.any(axis=0)
-        self.human_contact = bool(contacts[scene.human_contact_sensors].any())
-        self.static_contact = bool(contacts[scene.static_contact_sensor])
+        self.human_contact = human_now or bool(contacts[scene.human_contact_sensors].any())
+        self.static_contact = static_now or bool(contacts[scene.static_contact_sensor])
         self._human_poses = self._robot_controls = None
 
 

@@ -567,3 +567,44 @@ def test_observations_show_the_state_the_step_ends_in():
     mujoco.mj_forward(model, fresh)
     camera, _ = env.task._sensors(physics.scene)
     np.testing.assert_array_equal(timestep.observation["depth"], camera.render(fresh))
+
+
+def test_a_contact_made_by_the_last_substep_counts_in_its_own_step():
+    """mj_step's contact sensors see the state before each integration, so a contact the last substep
+    made used to be reported one control step late. Here the flag is checked against the sensors of the
+    final state, computed afresh; this drive has one contact that only the final state shows."""
+    import mujoco
+
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "humans": False, "action": "continuous"})
+    physics = env.physics
+    model, fresh = physics.model.ptr, mujoco.MjData(physics.model.ptr)
+    full, sensor = int(mujoco.mjtState.mjSTATE_FULLPHYSICS), physics.scene.static_contact_sensor
+    rng = np.random.default_rng(0)
+    final_only = 0
+    for _ in range(30):
+        env.reset()
+        for _ in range(25):
+            timestep = env.step(np.array([rng.uniform(0.3, 1.0), rng.uniform(-0.3, 0.3)]))
+            in_substeps = bool(physics.substep_sensordata[:, sensor].any())
+            mujoco.mj_setState(model, fresh, physics.substep_states[-1], full)
+            mujoco.mj_forward(model, fresh)
+            at_the_end = bool(fresh.sensordata[sensor])
+            assert physics.static_contact == (in_substeps or at_the_end)
+            final_only += at_the_end and not in_substeps
+            if timestep.last():
+                break
+    assert final_only >= 1
+
+
+def test_final_state_contacts_are_classified_as_the_sensors_count_them():
+    import mujoco
+
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    env.reset()
+    physics = env.physics
+    model, data, scene = physics.model.ptr, physics.data.ptr, physics.scene
+    x, y, _ = physics.robot_pose()
+    data.mocap_pos[scene.humans.mocap_ids[0], :2] = (x + 0.5, y)      # a person 5 cm into the robot
+    mujoco.mj_forward(model, data)
+    assert data.sensordata[scene.human_contact_sensors[0]] > 0
+    assert scene.contacts_now(data) == (True, bool(data.sensordata[scene.static_contact_sensor]))
