@@ -23,7 +23,9 @@ too close to an obstacle for the robot's centre) grey, navigable floor light; th
 (with a heading tick), each person's path and disc in the colour of their capsule, and the goal with its
 success-radius circle. The signals strip appears when the policy reports signals (it returns
 ``(action, {name: scalar or vector})``): each vector element is a bar, coloured like the person of the
-same index (so per-person risk scores match the map), scalars in grey.
+same index in the crowd's order (so per-person risk scores match the map; a state-mode policy scoring the
+nearest-first rows of ``humans`` reorders them with ``privileged_observation()["human_rows"]``), scalars
+in grey.
 
 Text uses a built-in 3x5 bitmap font (digits, capital letters, a few signs); lower case is drawn as upper
 case, other characters as ``?``.

@@ -656,5 +656,5 @@ class SocialNav(base.Task):
     def privileged_observation(self, physics) -> dict:
         """Training targets a policy must never see: people count, positions, planned motion, pose."""
         return observations.privileged(physics.robot_pose(), self.crowd, self.config.max_humans,
-                                       self.config.future_horizon)
+                                       self.config.future_horizon, self.config.human_sensor_range)
 

@@ -304,3 +304,23 @@ def test_static_collisions_count_the_steps_with_scene_contact():
     metrics = task.metrics()
     assert metrics["static_collisions"] == sum(contacts)
     assert metrics["static_collision"] == 1.0 and metrics["human_collision"] == 0.0
+
+
+def test_human_rows_pair_each_state_row_with_its_persons_targets():
+    """The state rows are nearest first within the sensor range, the targets in crowd order: without
+    ``human_rows`` a per-row head would pair row k with the wrong person on most steps."""
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "human_sensor_range": 3.0})
+    timestep = env.reset()
+    reordered = padded = 0
+    for step in range(60):
+        if step:
+            timestep = env.step([FORWARD, LEFT, STOP][step % 3])
+        obs, priv = timestep.observation, env.task.privileged_observation(env.physics)
+        rows = priv["human_rows"]
+        assert rows.dtype == np.int64 and rows.shape == (6,)
+        seen = obs["humans_mask"] == 1.0
+        np.testing.assert_array_equal(rows >= 0, seen)
+        np.testing.assert_allclose(obs["humans"][seen, :2], priv["human_positions"][rows[seen]], atol=1e-5)
+        reordered += not np.array_equal(rows[seen], np.arange(seen.sum()))
+        padded += int(priv["human_mask"].sum() - seen.sum())
+    assert reordered > 0 and padded > 0   # the two orders and masks do differ in this run
