@@ -11,15 +11,18 @@ Two modes:
   increment, ``ds`` the length of the constant-curvature arc whose chord is the displacement along the
   mid-interval heading), so the same noise model applies.
 
-Accuracy without noise (diffdrive, ``tests/robot``): steady driving matches the wheels to 0.2 %; each change
-of command adds a small transient creep of the sphere wheels (MuJoCo's implicit treatment of the wheel
-velocity servos is not exactly consistent with the no-slip contact), about 0.5-1.5 % of the distance and
-~1 deg over a few metres of random discrete actions. The planar base is exact up to rounding for a control
-step along a constant-curvature arc; in a step where the servos are still settling after a change of
-command the path is slightly off one arc and that sideways part is lost (5-6 mm in a FORWARD then TURN):
-0.07-0.8 % over 2-8 m of discrete actions along a shortest path. Continuous actions, which change command
-every step, drift more: up to 4 % and 5 deg over 2-8 m. Touching a wall makes a wheel slip and the estimate
-drift fast (as real wheel odometry does): 1.7 m and 117 deg after 80 random steps, 55 of them at a wall.
+Accuracy without noise (``tests/robot``; drifts measured over a few metres without contacts):
+
+- diffdrive: steady driving matches the wheels to 0.2 %; each change of command adds a small transient
+  creep of the sphere wheels (MuJoCo's implicit treatment of the wheel velocity servos is not exactly
+  consistent with the no-slip contact), about 0.5-1.5 % of the distance and ~1 deg over random discrete
+  actions; continuous actions, a new command every step, up to 4 % and 5 deg over 2-8 m.
+- planar: exact up to rounding for a control step along a constant-curvature arc; in a step where the
+  servos are still settling after a change of command the path is slightly off one arc and that sideways
+  part is lost (5-6 mm in a FORWARD then TURN): 0.07-0.8 % over 2-8 m of discrete actions.
+- contacts: pushing along a wall, a diffdrive wheel slips and the estimate drifts fast, as real wheel
+  odometry does (1.7 m and 117 deg after 80 random steps, 55 of them at a wall); the planar base loses the
+  sideways push (0.46 m, no yaw error, after 80 steps, 52 at a wall).
 
 Poses are ``(x [m], y [m], yaw [rad, in (-pi, pi]])`` in the MuJoCo world frame. Call `reset` at the
 start of an episode (the estimate starts at the true pose) and `update` once per control step: noise is
