@@ -15,8 +15,9 @@ Accuracy without noise (``tests/robot``; drifts measured over a few metres witho
 
 - diffdrive: steady driving matches the wheels to 0.2 %; each change of command adds a small transient
   creep of the sphere wheels (MuJoCo's implicit treatment of the wheel velocity servos is not exactly
-  consistent with the no-slip contact), about 0.5-1.5 % of the distance and ~1 deg over random discrete
-  actions; continuous actions, a new command every step, up to 4 % and 5 deg over 2-8 m.
+  consistent with the no-slip contact). Over 2-8 m of random actions on a flat floor: discrete, median
+  2.2 % of the distance (90th percentile 5 %, worst 7 %) and up to 6 deg; continuous, a new command every
+  step, median 3.5 % (worst 10.5 %) and up to 14 deg.
 - planar: exact up to rounding for a control step along a constant-curvature arc; in a step where the
   servos are still settling after a change of command the path is slightly off one arc and that sideways
   part is lost (5-6 mm in a FORWARD then TURN): 0.07-0.8 % over 2-8 m of discrete actions.

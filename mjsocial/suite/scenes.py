@@ -62,7 +62,7 @@ class SceneModel:
 
     def contacts_now(self, data: mujoco.MjData) -> tuple[bool, bool]:
         """(robot touches a person, robot touches a hull) in ``data``'s contact list, as the contact sensors
-        would count them at the next step; call it after `mujoco.mj_collision`."""
+        count them in that state; call it after `mujoco.mj_collision`."""
         if data.ncon == 0:
             return False, False
         g1, g2 = data.contact.geom[:data.ncon].T

@@ -280,6 +280,8 @@ class Physics(_MjPhysics):
         self._people = [_as_index(scene.humans.mocap_ids[:n]) for n in range(scene.humans.count + 1)]
         self.human_contact = False
         self.static_contact = False
+        self._probe = mujoco.MjData(scene.model)  # the final state's contacts, without touching `data`'s
+        self._final_qpos = None                   # the robot where the last step's final check saw it
         #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
         #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests (overwritten by
         #: the next `step`).
@@ -367,6 +369,7 @@ class Physics(_MjPhysics):
             quat[..., 0], quat[..., 3] = np.cos(half), np.sin(half)
             b["mocap_quat"][:, people] = quat
         mujoco.mj_getState(model, data, b["state0"][0], _FULL_STATE)
+        repeated = self._final_qpos is not None and np.array_equal(self._final_qpos, data.qpos)
         with self.check_invalid_state():
             self._rollout.rollout([model], [data], b["state0"], b["controls"], control_spec=_CONTROL_SPEC,
                                   skip_checks=True, nstep=nstep, initial_warmstart=data.qacc_warmstart[None],
@@ -379,13 +382,24 @@ class Physics(_MjPhysics):
         mujoco.mj_camlight(model, data)
         self.substep_states, self.substep_sensordata = b["states"][0], b["sensordata"][0]
         # Each substep's sensors saw the contacts of the state before its integration; the final state's
-        # are found here, so that a contact made by the last substep counts in this step, not the next.
-        mujoco.mj_collision(model, data)
-        human_now, static_now = scene.contacts_now(data)
-        contacts = self.substep_sensordata.any(axis=0)
-        self.human_contact = human_now or bool(contacts[scene.human_contact_sensors].any())
-        self.static_contact = static_now or bool(contacts[scene.static_contact_sensor])
+        # are found here (on a scratch MjData: `data` keeps its contact forces), so that a contact made by
+        # the last substep counts in this step, not the next. The first substep's sensors then saw the
+        # robot where the last step's final check did: its hull contacts are not counted twice (its
+        # people contacts are new, the people having moved on).
+        human_now, static_now = self._final_contacts()
+        sensors = self.substep_sensordata
+        self.human_contact = human_now or bool(sensors[:, scene.human_contact_sensors].any())
+        self.static_contact = static_now or bool(sensors[1 if repeated else 0:, scene.static_contact_sensor].any())
+        self._final_qpos = data.qpos.copy()
         self._human_poses = self._robot_controls = None
+
+    def _final_contacts(self) -> tuple[bool, bool]:
+        """(person, hull) contacts of the robot in the final state, found on the scratch MjData."""
+        probe, data, model = self._probe, self.data.ptr, self.model.ptr
+        probe.qpos[:], probe.mocap_pos[:], probe.mocap_quat[:] = data.qpos, data.mocap_pos, data.mocap_quat
+        mujoco.mj_kinematics(model, probe)
+        mujoco.mj_collision(model, probe)
+        return self.scene.contacts_now(probe)
 
 
 def _check_seed(seed) -> None:

@@ -569,31 +569,44 @@ def test_observations_show_the_state_the_step_ends_in():
     np.testing.assert_array_equal(timestep.observation["depth"], camera.render(fresh))
 
 
-def test_a_contact_made_by_the_last_substep_counts_in_its_own_step():
-    """mj_step's contact sensors see the state before each integration, so a contact the last substep
-    made used to be reported one control step late. Here the flag is checked against the sensors of the
-    final state, computed afresh; this drive has one contact that only the final state shows."""
+def test_a_step_reports_the_contacts_of_the_states_it_passed_through_once():
+    """A step's hull contact flag is whether any of its 15 post-integration states touches a hull (and, on an
+    episode's first step, the start state). mj_step's sensors see each substep's state before its
+    integration: a contact made by the last substep used to be reported a step late, and one at the
+    boundary, checked at the end of one step and the start of the next, would have counted twice."""
     import mujoco
 
     env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "humans": False, "action": "continuous"})
     physics = env.physics
     model, fresh = physics.model.ptr, mujoco.MjData(physics.model.ptr)
     full, sensor = int(mujoco.mjtState.mjSTATE_FULLPHYSICS), physics.scene.static_contact_sensor
+
+    def touches(state) -> bool:
+        mujoco.mj_setState(model, fresh, state, full)
+        mujoco.mj_forward(model, fresh)
+        return bool(fresh.sensordata[sensor])
+
     rng = np.random.default_rng(0)
-    final_only = 0
+    late = twice = 0
     for _ in range(30):
         env.reset()
+        start = np.empty(mujoco.mj_stateSize(model, full))
+        mujoco.mj_getState(model, physics.data.ptr, start, full)
+        first = True
         for _ in range(25):
-            timestep = env.step(np.array([rng.uniform(0.3, 1.0), rng.uniform(-0.3, 0.3)]))
-            in_substeps = bool(physics.substep_sensordata[:, sensor].any())
-            mujoco.mj_setState(model, fresh, physics.substep_states[-1], full)
-            mujoco.mj_forward(model, fresh)
-            at_the_end = bool(fresh.sensordata[sensor])
-            assert physics.static_contact == (in_substeps or at_the_end)
-            final_only += at_the_end and not in_substeps
+            timestep = env.step(np.array([rng.uniform(-1.0, 1.0), rng.uniform(-1.5, 1.5)]))
+            passed = [touches(state) for state in physics.substep_states]
+            expected = any(passed) or (first and touches(start))
+            assert physics.static_contact == expected
+            sensed = physics.substep_sensordata[:, sensor] > 0   # what the sensors alone saw: s0 .. s14
+            if sensed[-1]:   # the last mj_step's contacts and their forces are still in physics.data
+                assert physics.data.ptr.ncon > 0 and physics.data.ptr.nefc > 0
+            late += passed[-1] and not sensed.any()
+            twice += (not first) and sensed[0] and not any(passed)
+            first = False
             if timestep.last():
                 break
-    assert final_only >= 1
+    assert late >= 1 and twice >= 1   # this drive has both cases
 
 
 def test_final_state_contacts_are_classified_as_the_sensors_count_them():
