@@ -9,7 +9,8 @@ mjsocial renders headless, through one of two backends:
 Rules (:func:`backend`):
 
 1. If ``MUJOCO_GL`` is set it is obeyed: ``egl`` or ``osmesa`` (in any case, as ``mujoco`` reads it; it is
-   written back in lower case for dm_control); any other value is an error that lists the valid ones. A named backend that cannot create a context is an error too (no silent fallback).
+   written back in lower case for dm_control); any other value is an error that lists the valid ones. A
+   named backend that cannot create a context is an error too (no silent fallback).
 2. If it is unset, ``egl`` is tried and ``osmesa`` is the fallback. The probe creates a 1×1 context in a
    short-lived subprocess (~0.5 s, once per process), because PyOpenGL binds its platform at first import
    and cannot switch from EGL to OSMesa inside one process afterwards.

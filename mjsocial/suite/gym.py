@@ -163,8 +163,7 @@ class SocialNavEnv(gymnasium.Env):
             self._close_renderer()
             width, height = self.render_size
             self._renderer = RgbCamera(model, free_camera(model), width, height)
-        FollowCamera().place(self._renderer.camera, self.physics.robot_pose(),
-                                             self.physics.scene.asset.floor_height)
+        FollowCamera().place(self._renderer.camera, self.physics.robot_pose(), self.physics.scene.asset.floor_height)
         return self._renderer.render(self.physics.data.ptr)
 
     def close(self):

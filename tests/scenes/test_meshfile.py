@@ -182,7 +182,8 @@ def test_a_bare_floor_plane_below_its_walls_is_found_at_any_height(tmp_path, hei
     centres can round to just below that z, which put them in bin -1 and failed 10 of these 60 heights."""
     def box(lo, hi):
         lo, hi = np.array(lo, float), np.array(hi, float)
-        return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+        centre = trimesh.transformations.translation_matrix((lo + hi) / 2)
+        return trimesh.creation.box(extents=hi - lo, transform=centre)
 
     h = float(height)
     floor = trimesh.Trimesh([[0, 0, h], [5, 0, h], [5, 4, h], [0, 4, h]], [[0, 1, 2], [0, 2, 3]])
