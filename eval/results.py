@@ -108,6 +108,8 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
 def _cell(stat: dict, fmt: str = "{:.4f}") -> str:
     if stat["mean"] is None:
         return "n/a"
+    if stat["ci_low"] is None:   # defined in too few episodes for any bootstrap resample to draw one
+        return f"{fmt.format(stat['mean'])} [n/a]"
     return f"{fmt.format(stat['mean'])} [{fmt.format(stat['ci_low'])}, {fmt.format(stat['ci_high'])}]"
 
 

@@ -54,6 +54,8 @@ def _resample_means(values: np.ndarray, indices: np.ndarray) -> np.ndarray:
 def _summary(mean: float | None, resampled: np.ndarray, n: int, confidence: float) -> dict:
     if mean is None:
         return {"mean": None, "ci_low": None, "ci_high": None, "n": n}
+    if len(resampled) == 0:  # defined in a few episodes that no resample drew: no interval to give
+        return {"mean": float(mean), "ci_low": None, "ci_high": None, "n": n}
     tail = 50.0 * (1.0 - confidence)
     low, high = np.percentile(resampled, [tail, 100.0 - tail])
     return {"mean": float(mean), "ci_low": float(low), "ci_high": float(high), "n": n}

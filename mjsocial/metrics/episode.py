@@ -10,8 +10,10 @@ Metrics (`episode_metrics`):
 - ``success`` (SR), ``spl``, ``psc``, ``human_collision`` (H-Coll) and ``total`` = 0.4 SR + 0.3 SPL + 0.3 PSC,
   as in the seed paper ("Evaluation Metrics"); success and the PSC threshold come from the `Protocol`.
 - CrowdNav / SocNavGym extras: ``static_collisions`` (steps with scene contact), ``static_collision``
-  (any), ``timeout``, ``path_length``, ``min_human_distance``, ``time_to_collision``, ``mean_jerk``,
-  ``max_jerk``, ``episode_length``.
+  (any), ``timeout`` (the episode ran out of steps: it reached the limit without a success, a person
+  touched or, where the protocol ends episodes on it, a STOP; so success, H-Coll and timeout exclude each
+  other, as CrowdNav's outcomes do), ``path_length``, ``min_human_distance``, ``time_to_collision``,
+  ``mean_jerk``, ``max_jerk``, ``episode_length``.
 A metric that is undefined for the episode (no humans, no contact, too few steps for a jerk) is None.
 """
 
@@ -204,7 +206,9 @@ def episode_metrics(record: EpisodeRecord, protocol: Protocol) -> dict[str, floa
         "total": total_score(float(success), episode_spl, psc),
         "static_collisions": int(record.static_collisions.sum()),
         "static_collision": float(record.static_collisions.any()),
-        "timeout": float(record.num_steps >= record.max_steps and not success),
+        "timeout": float(record.num_steps >= record.max_steps and not (success or len(contact_steps)
+                                                                       or protocol.requires_stop
+                                                                       and record.stop_called[-1])),
         "path_length": travelled,
         "min_human_distance": float(record.human_distances[present].min()) if present.any() else None,
         # Contact is detected at the end of the step it happens in: step t ends at (t + 1) * dt.

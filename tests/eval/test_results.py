@@ -290,3 +290,14 @@ def test_reference_bars_are_pale_and_measured_bars_full_colour():
     pixel = image[row, column].astype(int)
     assert np.all(pixel - sr >= 0.5 * (255 - sr)) and np.all(pixel < 255), pixel   # over halfway to white, not white
     assert not (image[leaderboard.TOP:] == sr).all(axis=-1).any()   # only the legend (above the plot) is full colour
+
+
+def test_an_extra_without_an_interval_prints_its_mean(evaluation):
+    """`aggregate` gives no interval for a metric no bootstrap resample drew; the table printed None."""
+    import copy
+
+    _, summary, _, _ = evaluation
+    edited = copy.deepcopy(summary)
+    edited["summary"]["metrics"]["time_to_collision"] = {"mean": 2.5, "ci_low": None, "ci_high": None, "n": 1}
+    line = next(line for line in results.format_table(edited).splitlines() if line.startswith("time to human collision"))
+    assert "2.50 [n/a]" in line and "n=1" in line

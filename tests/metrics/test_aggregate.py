@@ -57,6 +57,14 @@ def test_partially_defined_metric_averages_where_defined():
                                                                 "n": 0}
 
 
+def test_a_metric_no_resample_draws_has_a_mean_and_no_interval():
+    """Defined in 1 episode of 200, drawn by none of 1 resample: np.percentile of nothing used to raise."""
+    episodes = [dict(e, time_to_collision=None) for e in _episodes(count=200)]
+    episodes[0]["time_to_collision"] = 1.0
+    summary = aggregate(episodes, num_resamples=1, seed=1)["metrics"]["time_to_collision"]
+    assert summary == {"mean": 1.0, "ci_low": None, "ci_high": None, "n": 1}
+
+
 def test_deterministic_for_a_seed():
     episodes = _episodes()
     assert aggregate(episodes, seed=3) == aggregate(episodes, seed=3)

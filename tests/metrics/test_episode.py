@@ -130,6 +130,17 @@ def test_static_collisions_and_timeout():
     assert episode_metrics(under_limit, FALCON)["timeout"] == 0.0
     success_at_limit = record_from_path(straight_line(), max_steps=20)
     assert episode_metrics(success_at_limit, FALCON)["timeout"] == 0.0
+    # Ended on the last allowed step by something else: not a timeout (the outcomes exclude each other).
+    touched = np.zeros(20, bool)
+    touched[-1] = True
+    contact_at_limit = record_from_path(straight_line(end_x=2.0), stop_at_end=False, human_collisions=touched,
+                                        max_steps=20)
+    for protocol in (ROBOSENSE, FALCON):
+        assert episode_metrics(contact_at_limit, protocol)["timeout"] == 0.0
+    failed_stop_at_limit = record_from_path(straight_line(end_x=2.0), stop_at_end=True, max_steps=20)
+    assert episode_metrics(failed_stop_at_limit, FALCON)["success"] == 0.0
+    assert episode_metrics(failed_stop_at_limit, FALCON)["timeout"] == 0.0
+    assert episode_metrics(failed_stop_at_limit, ROBOSENSE)["timeout"] == 1.0   # robosense goes on after STOP
 
 
 def test_jerk_of_constant_velocity_is_zero():
