@@ -198,6 +198,7 @@ def episode_metrics(record: EpisodeRecord, protocol: Protocol) -> dict[str, floa
     contact_steps = np.flatnonzero(record.human_collisions)
     present = np.isfinite(record.human_distances)
     jerks = jerk_magnitudes(record.robot_positions, record.control_dt)
+    ended_otherwise = success or len(contact_steps) > 0 or (protocol.requires_stop and bool(record.stop_called[-1]))
     return {
         "success": float(success),
         "spl": episode_spl,
@@ -206,9 +207,7 @@ def episode_metrics(record: EpisodeRecord, protocol: Protocol) -> dict[str, floa
         "total": total_score(float(success), episode_spl, psc),
         "static_collisions": int(record.static_collisions.sum()),
         "static_collision": float(record.static_collisions.any()),
-        "timeout": float(record.num_steps >= record.max_steps and not (success or len(contact_steps)
-                                                                       or protocol.requires_stop
-                                                                       and record.stop_called[-1])),
+        "timeout": float(record.num_steps >= record.max_steps and not ended_otherwise),
         "path_length": travelled,
         "min_human_distance": float(record.human_distances[present].min()) if present.any() else None,
         # Contact is detected at the end of the step it happens in: step t ends at (t + 1) * dt.
