@@ -52,24 +52,6 @@ class SceneModel:
     human_contact_sensors: np.ndarray  # (max_humans,) int
     obstacles: ObstacleSet      # ORCA's static obstacles from the scene's walls
 
-    def __post_init__(self):
-        model = self.model
-        root = model.body_rootid[model.geom_bodyid]
-        self._robot_geom = root == self.robot.body_id           # the robot's subtree, as its sensors count it
-        self._static_geom = model.geom_bodyid == 0              # the world body: the hulls, not the floor
-        self._human_geom = np.zeros(model.ngeom, dtype=bool)
-        self._human_geom[self.humans.geom_ids] = True
-
-    def contacts_now(self, data: mujoco.MjData) -> tuple[bool, bool]:
-        """(robot touches a person, robot touches a hull) in ``data``'s contact list, as the contact sensors
-        count them in that state; call it after `mujoco.mj_collision`."""
-        if data.ncon == 0:
-            return False, False
-        g1, g2 = data.contact.geom[:data.ncon].T
-        robot1, robot2 = self._robot_geom[g1], self._robot_geom[g2]
-        other = np.where(robot1, g2, g1)[robot1 != robot2]
-        return bool(self._human_geom[other].any()), bool(self._static_geom[other].any())
-
     @classmethod
     def build(cls, asset: SceneAsset, base: str, max_humans: int, visual: bool = True) -> "SceneModel":
         spec = asset.spec(visual=visual)

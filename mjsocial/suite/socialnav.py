@@ -394,12 +394,15 @@ class Physics(_MjPhysics):
         self._human_poses = self._robot_controls = None
 
     def _final_contacts(self) -> tuple[bool, bool]:
-        """(person, hull) contacts of the robot in the final state, found on the scratch MjData."""
-        probe, data, model = self._probe, self.data.ptr, self.model.ptr
+        """(person, hull) contacts of the robot in the final state: the scene's contact sensors (a position-
+        stage computation) evaluated on the scratch MjData."""
+        probe, data, model, scene = self._probe, self.data.ptr, self.model.ptr, self.scene
         probe.qpos[:], probe.mocap_pos[:], probe.mocap_quat[:] = data.qpos, data.mocap_pos, data.mocap_quat
         mujoco.mj_kinematics(model, probe)
         mujoco.mj_collision(model, probe)
-        return self.scene.contacts_now(probe)
+        mujoco.mj_sensorPos(model, probe)
+        found = probe.sensordata
+        return bool(found[scene.human_contact_sensors].any()), bool(found[scene.static_contact_sensor])
 
 
 def _check_seed(seed) -> None:

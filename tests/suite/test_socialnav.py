@@ -620,4 +620,4 @@ def test_final_state_contacts_are_classified_as_the_sensors_count_them():
     data.mocap_pos[scene.humans.mocap_ids[0], :2] = (x + 0.5, y)      # a person 5 cm into the robot
     mujoco.mj_forward(model, data)
     assert data.sensordata[scene.human_contact_sensors[0]] > 0
-    assert scene.contacts_now(data) == (True, bool(data.sensordata[scene.static_contact_sensor]))
+    assert physics._final_contacts() == (True, bool(data.sensordata[scene.static_contact_sensor]))
