@@ -71,6 +71,8 @@ def markdown(results: dict) -> str:
         f"| state step split, ms (median block: {1e3 / st['steps_per_s']:.2f} ms) | "
         + ", ".join(f"{k} {v:.2f}" for k, v in st["split_ms"].items()) + " | |",
         f"| steps/s, state observations, {sw['workers']} worker processes (total) | {sw['total_steps_per_s']:.0f} | |",
+        f"| MuJoCo's 15 steps of a control step alone, ms: depth case / state case | {d['mujoco_alone_ms']:.3f} / "
+        f"{st['mujoco_alone_ms']:.3f} | |",
         f"| state env: build / first reset / later resets | {st['env_build_s']:.2f} s / {st['first_reset_s']:.2f} s / "
         f"{st['reset_ms']:.1f} ms | |",
         f"| memory: peak RSS of the simulation benchmarks | {m['peak_rss_mib']:.0f} MiB | |",

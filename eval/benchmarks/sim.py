@@ -15,6 +15,10 @@ Cases (targets on a 2-core machine, from the simulation issue):
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
 - ``state_2_workers``: the state case in 2 spawned worker processes, total steps/s.
+Both one-env cases also time MuJoCo alone (``mujoco_alone_ms``): the 15 MuJoCo steps of a control step, replayed
+from the states and controls of every 10th step of the block in one `mujoco.rollout` call on a scratch MjData,
+with no Python around them. It is the part of the physics figure that no change outside the simulation
+itself (timestep, solver, contacts, robot) can remove.
 Episode resets happen inside the timed blocks (a random policy bumps into people), after one warm-up block
 (the first episodes plan the people's paths and the goal's distance field; `NavMap` keeps them).
 Medians over repeated blocks of steps; prints JSON and a short table.
@@ -112,12 +116,14 @@ def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict
     camera, _ = task._sensors(physics.scene)
     views = _record_views(camera, views_every)  # before _timed_blocks times the render
     render_blocks = []  # per block: render-alone time (ms) of each of its saved views
+    mujoco_alone = _MujocoAlone(physics, views_every, steps)
 
-    def render_alone(_):
+    def after_block(b):
         render_blocks.append(_render_alone_ms(camera, views[-(steps // views_every):]))
         views.clear()
+        mujoco_alone.after_block(b)
 
-    rates, splits = _timed_blocks(env, steps, blocks, render=camera, after_block=render_alone)
+    rates, splits = _timed_blocks(env, steps, blocks, render=camera, after_block=after_block)
     ratios = [1e3 / rate / statistics.mean(times) for rate, times in zip(rates, render_blocks)]
     # The step time and its split are the median block's (the parts add up to it); the ratio and the two
     # times it divides are the block of the median ratio's.
@@ -129,7 +135,7 @@ def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict
             "ratio_render_alone_ms": statistics.mean(render_blocks[at_ratio]),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
             "scene": task.episode.scene_id, "orca_alone_ms": _orca_alone_ms(task.episode.scene_id),
-            "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
+            "mujoco_alone_ms": mujoco_alone.median_ms(), "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
 
 
 def _orca_alone_ms(scene_id: str) -> float:
@@ -162,6 +168,51 @@ def _record_views(camera, every: int) -> list:
 
     camera.render = render
     return states
+
+
+class _MujocoAlone:
+    """Saves the MuJoCo rollout of every ``every``-th control step of ``physics`` (its initial state, controls
+    and warm start) and, after each block, times replaying the block's saved ones alone (benchmark
+    instrumentation only: it wraps the rollout object that `Physics.step` calls)."""
+
+    def __init__(self, physics, every: int, steps: int):
+        import mujoco
+
+        self.model, self.data = physics.model.ptr, mujoco.MjData(physics.model.ptr)
+        self.keep = steps // every   # the saved steps of one block
+        self.saved, self.block_ms = [], []
+        rollout, calls = physics._rollout, [0]
+
+        class Recording:
+            def rollout(_, models, datas, state0, controls, *, nstep, initial_warmstart, **kwargs):
+                if calls[0] % every == 0:
+                    self.saved.append((state0.copy(), controls.copy(), initial_warmstart.copy(), nstep, kwargs))
+                calls[0] += 1
+                return rollout.rollout(models, datas, state0, controls, nstep=nstep,
+                                       initial_warmstart=initial_warmstart, **kwargs)
+
+        physics._rollout = Recording()   # this instance only; `Physics._rollout` stays the real one
+        self._rollout = rollout
+
+    def after_block(self, _):
+        self.block_ms.append(statistics.mean(self.replay(saved)[0] for saved in self.saved[-self.keep:]) * 1e3)
+        self.saved.clear()
+
+    def replay(self, saved) -> tuple[float, "np.ndarray"]:
+        """Seconds of replaying one saved rollout on the scratch MjData, and the (nstep, nstate) states it
+        passed through."""
+        import numpy as np
+
+        state0, controls, warmstart, nstep, kwargs = saved
+        kwargs = {**kwargs, "state": np.empty_like(kwargs["state"]), "sensordata": np.empty_like(kwargs["sensordata"])}
+        t = time.perf_counter()
+        self._rollout.rollout([self.model], [self.data], state0, controls, nstep=nstep,
+                              initial_warmstart=warmstart, **kwargs)
+        return time.perf_counter() - t, kwargs["state"][0]
+
+    def median_ms(self) -> float:
+        """The median over blocks of a block's mean time (ms) of one control step's MuJoCo steps alone."""
+        return statistics.median(self.block_ms)
 
 
 def _render_alone_ms(camera, states, repeats: int = 4) -> list[float]:
@@ -212,7 +263,8 @@ def bench_state(steps: int, blocks: int) -> dict:
     t = time.perf_counter()
     env.reset()
     first_reset_s = time.perf_counter() - t
-    rates, splits = _timed_blocks(env, steps, blocks)
+    mujoco_alone = _MujocoAlone(env.physics, VIEWS_EVERY, steps)
+    rates, splits = _timed_blocks(env, steps, blocks, after_block=mujoco_alone.after_block)
     mid = _median_index(rates)
     reset_ms = []
     for _ in range(20):
@@ -222,7 +274,8 @@ def bench_state(steps: int, blocks: int) -> dict:
     return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
             "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
             "humans": len(env.task.crowd.positions), "scene": env.task.episode.scene_id,
-            "orca_alone_ms": _orca_alone_ms(env.task.episode.scene_id), "targets": {"steps_per_s": 3000}}
+            "orca_alone_ms": _orca_alone_ms(env.task.episode.scene_id), "mujoco_alone_ms": mujoco_alone.median_ms(),
+            "targets": {"steps_per_s": 3000}}
 
 
 def run(steps: int, blocks: int, workers: int) -> dict:
@@ -234,6 +287,7 @@ def run(steps: int, blocks: int, workers: int) -> dict:
 
 def _split(case: dict) -> str:
     parts = {k: f"{k} {v:.3f}" for k, v in case["split_ms"].items()}
+    parts["physics"] += f" (of it MuJoCo's steps, alone: {case['mujoco_alone_ms']:.3f})"
     parts["crowd"] += f" (of it ORCA, alone: {case['orca_alone_ms']:.3f})"
     return ", ".join(parts.values())
 

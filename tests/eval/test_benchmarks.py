@@ -4,6 +4,7 @@ timing is asserted)."""
 import math
 import statistics
 
+import numpy as np
 import pytest
 
 from eval.benchmarks import orca, render, report, scenes, sim
@@ -33,12 +34,38 @@ def test_depth_and_state_cases_report_their_figures():
     assert state["reset_ms"] > 0 and state["first_reset_s"] > 0 and state["env_build_s"] > 0
     for case in (depth, state):   # ORCA's part of the crowd figure, timed alone on the case's own scene
         assert 0 < case["orca_alone_ms"] < 1.0
+        assert 0 < case["mujoco_alone_ms"] < case["split_ms"]["physics"] * 10   # a replay, not a constant
 
     workers = {"workers": 2, "total_steps_per_s": 1234.0}
     table = sim.table({"depth": depth, "depth_2_workers": workers, "state": state, "state_2_workers": workers})
     assert f"{depth['steps_per_s']:.0f} steps/s" in table and f"{state['steps_per_s']:.0f} steps/s" in table
     assert "2 workers: 1234 steps/s in total" in table
     assert f"(of it ORCA, alone: {state['orca_alone_ms']:.3f})" in table
+    assert f"(of it MuJoCo's steps, alone: {depth['mujoco_alone_ms']:.3f})" in table
+    memory = {"peak_rss_mib": 1.0, "steps": 6, "growth_mib": 0.0, "growth_last_segment_mib": 0.0,
+              "growth_by_segment_mib": [0.0, 0.0]}
+    md = report.markdown({"simulation": {"depth": depth, "depth_2_workers": workers, "state": state,
+                                         "state_2_workers": workers}, "memory": memory, "scenes": {"cases": {}}})
+    assert f"| {depth['mujoco_alone_ms']:.3f} / {state['mujoco_alone_ms']:.3f} |" in md
+
+
+def test_mujoco_alone_replays_the_steps_the_env_took():
+    """The MuJoCo-alone figure times the same computation as the step: a saved rollout, replayed on the
+    scratch MjData, passes through the very states the env's step did."""
+    env = sim._make_env("small_continuous")
+    env.reset()
+    alone = sim._MujocoAlone(env.physics, every=2, steps=4)
+    states = []
+    for action in ([1.0, 0.5], [0.3, -1.0], [0.8, 0.0], [-0.5, 1.0]):
+        env.step(action)
+        states.append(env.physics.substep_states.copy())
+    assert len(alone.saved) == 2   # steps 0 and 2
+    for saved, expected in zip(alone.saved, states[::2]):
+        seconds, replayed = alone.replay(saved)
+        assert seconds > 0
+        np.testing.assert_array_equal(replayed, expected)
+    alone.after_block(0)
+    assert len(alone.block_ms) == 1 and alone.block_ms[0] > 0 and not alone.saved
 
 
 def test_render_benchmark_compares_the_procedural_and_scan_like_meshes():
