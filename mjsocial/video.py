@@ -17,7 +17,8 @@ One frame per control step (the state after reset, then after every step), ``hei
     +----------------------------------------------------+
 
 The depth panel is the task's depth observation (black = 0 m, white = ``DEPTH_MAX``), upscaled with
-nearest-neighbour sampling; state-observation tasks have none and their frames omit it. The map is drawn
+nearest-neighbour sampling; state-observation tasks have none and their frames omit it (their models have no
+visual mesh: the RGB view draws the collision hulls instead, `SceneModel.view_option`). The map is drawn
 north-up (world +x to the right, +y up) with numpy only: blocked cells dark, the inflation margin (free but
 too close to an obstacle for the robot's centre) grey, navigable floor light; the robot's path and disc
 (with a heading tick), each person's path and disc in the colour of their capsule, and the goal with its
@@ -424,10 +425,11 @@ class EpisodeVideo:
             camera = FollowCamera()
         if isinstance(camera, FollowCamera):
             self._follow = camera
-            self._rgb = RgbCamera(model, free_camera(model), self.width, self.height)
+            self._rgb = RgbCamera(model, free_camera(model), self.width, self.height,
+                                  scene_option=physics.scene.view_option())
         else:
             self._follow = None
-            self._rgb = RgbCamera(model, camera, self.width, self.height)
+            self._rgb = RgbCamera(model, camera, self.width, self.height, scene_option=physics.scene.view_option())
         self._map = MapView(task.source.asset(self.scene_id).navmap, (self.height, self.height))
         self._human_colours = [tuple(int(round(255 * c)) for c in rgba[:3])
                                for rgba in model.geom_rgba[physics.scene.humans.geom_ids]] or None

@@ -299,3 +299,18 @@ def test_topdown_map_of_a_map_away_from_the_origin_with_the_robot_facing_north()
     image = video.topdown_map(nm, np.array([[0.5, 3.0, math.pi / 2]]), size=(120, 80))
     x, y = (int(v) for v in view.world_to_pixel([0.5, 3.0]) + (0, -7))
     assert tuple(int(c) for c in image[y, x]) == video.HEADING
+
+
+def test_a_state_task_video_draws_the_hulls_it_collides_with():
+    """A state-mode model has no visual mesh: the RGB panel shows its collision hulls (geom group 3)."""
+    from mjsocial import suite
+
+    for task, shown in (("medium_state", 1), ("small", 0)):
+        env = suite.load("socialnav", task, task_kwargs={"seed": 0})
+        env.reset()
+        clip = video.EpisodeVideo(env, width=64, height=48)
+        try:
+            assert clip._rgb.option.geomgroup[constants.GROUP_COLLISION] == shown, task
+        finally:
+            clip.close()
+            env.close()

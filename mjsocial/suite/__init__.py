@@ -16,6 +16,7 @@ continuous-action variants (``*_continuous``) and state-observation variants (``
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 # dm_control picks its renderer when `dm_control.mujoco` is first imported; with MUJOCO_GL unset it tries
 # GLFW first, which on a headless machine warns and leaves `physics.render` without a display. There, the
@@ -54,6 +55,8 @@ def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=
     if task_name not in module.SUITE:
         raise ValueError(f"unknown task {task_name!r} in domain {domain_name!r}; valid tasks: "
                          f"{', '.join(module.SUITE)}")
+    if task_kwargs is not None and not isinstance(task_kwargs, Mapping):
+        raise ValueError(f"task_kwargs must be a dict (e.g. {{'split': 'val', 'seed': 0}}), got {task_kwargs!r}")
     kwargs = dict(task_kwargs or {})
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs

@@ -15,7 +15,8 @@
   order). ``action_space`` is `spaces.Discrete(4)` (habitat's STOP, FORWARD, LEFT, RIGHT) or the twist
   `spaces.Box` ``(v m/s, omega rad/s)`` with the task's bounds.
 - ``reset(seed=s)`` re-seeds the task exactly as ``task_kwargs={"seed": s}`` would and restarts its
-  episode order, so the same seed gives the same episodes and observations bit for bit; ``reset()``
+  episode order, so the same seed (an integer in [0, 2**32), numpy's RandomState range) gives the same
+  episodes and observations bit for bit; ``reset()``
   goes on to the next episode. ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the
   next episode of an in-order (``shuffle=False``) task.
 - ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
@@ -45,6 +46,7 @@ from dm_env import specs
 from gymnasium import spaces
 
 from mjsocial import checks, constants, suite
+from mjsocial.suite.socialnav import check_seed
 
 ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
 
@@ -121,6 +123,7 @@ class SocialNavEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; see the module docstring for ``seed`` and ``options``. Returns (obs, info)."""
         self._check_open()
+        check_seed(seed)   # before Gymnasium reseeds np_random: a refused seed changes nothing
         super().reset(seed=seed)
         if seed is not None:
             self._reseed_task(seed)
@@ -151,7 +154,8 @@ class SocialNavEnv(gymnasium.Env):
         return self._observation(timestep.observation), float(timestep.reward), terminated, truncated, info
 
     def render(self):
-        """An RGB frame, uint8 ``(height, width, 3)``, of the robot seen from behind and above."""
+        """An RGB frame, uint8 ``(height, width, 3)``, of the robot seen from behind and above (state tasks,
+        whose models have no visual mesh, show the collision hulls in its place)."""
         if self.render_mode != "rgb_array":
             raise RuntimeError(f"render() needs render_mode='rgb_array'; this env has render_mode={self.render_mode!r}")
         self._check_open()
@@ -162,7 +166,8 @@ class SocialNavEnv(gymnasium.Env):
         if self._renderer is None or self._renderer.model is not model:  # first frame, or a new scene
             self._close_renderer()
             width, height = self.render_size
-            self._renderer = RgbCamera(model, free_camera(model), width, height)
+            self._renderer = RgbCamera(model, free_camera(model), width, height,
+                                       scene_option=self.physics.scene.view_option())
         FollowCamera().place(self._renderer.camera, self.physics.robot_pose(), self.physics.scene.asset.floor_height)
         return self._renderer.render(self.physics.data.ptr)
 
@@ -198,16 +203,17 @@ class SocialNavEnv(gymnasium.Env):
             self.task.set_next_episode(options["episode_index"])
 
     def _task_action(self, action):
-        """What the task expects: a python int id or a float64 twist; anything else is left for it to reject."""
-        if self._discrete:
+        """What the task expects: a python int id or a float64 twist; anything else (bools, strings, ragged
+        sequences) is passed on unchanged for the task to reject with its own message."""
+        try:
             a = np.asarray(action)
+        except (TypeError, ValueError):
+            return action
+        if self._discrete:
             if a.shape in ((), (1,)) and np.issubdtype(a.dtype, np.integer):
                 return int(a.reshape(()))
             return action
-        try:
-            return np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            return action
+        return a.astype(np.float64) if a.dtype.kind in "iuf" else action
 
     def _observation(self, observation) -> dict:
         """A fresh copy of each observation array, in the space's key order and dtypes."""

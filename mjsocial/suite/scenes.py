@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import os
 from pathlib import Path
 
 import mujoco
@@ -51,6 +52,16 @@ class SceneModel:
     static_contact_sensor: int
     human_contact_sensors: np.ndarray  # (max_humans,) int
     obstacles: ObstacleSet      # ORCA's static obstacles from the scene's walls
+    visual: bool = True         # has the scene's visual mesh (depth mode); state mode has only the hulls
+
+    def view_option(self) -> mujoco.MjvOption:
+        """What an RGB view of this scene shows: MuJoCo's default geom groups (the visual mesh and floor,
+        the people, the robot); in a model without the visual mesh, the collision hulls in its place, so
+        that the walls and furniture the robot bumps into are drawn."""
+        option = mujoco.MjvOption()
+        if not self.visual:
+            option.geomgroup[constants.GROUP_COLLISION] = 1
+        return option
 
     @classmethod
     def build(cls, asset: SceneAsset, base: str, max_humans: int, visual: bool = True) -> "SceneModel":
@@ -71,6 +82,7 @@ class SceneModel:
             human_contact_sensors=np.array([adr[HUMAN_CONTACT_SENSOR.format(f"human_{i}")]
                                             for i in range(max_humans)], dtype=int),
             obstacles=ObstacleSet.from_polygons(wall_polygons(asset.navmap)),
+            visual=bool(visual and len(asset.visual_faces)),   # `scene_spec` adds the mesh only then
         )
 
 
@@ -93,6 +105,10 @@ class EpisodeSource:
 
     def __init__(self, data_dir: str | Path | None, split: str, area_classes=constants.AREA_CLASSES,
                  episode_ids=None):
+        if data_dir is not None and not isinstance(data_dir, (str, os.PathLike)):
+            raise ValueError(f"data_dir must be a path (str or os.PathLike) or None, got {data_dir!r}")
+        if not isinstance(split, str) or not split:
+            raise ValueError(f"split must be the name of a split folder, e.g. 'val', got {split!r}")
         self.data_dir = Path(data_dir) if data_dir is not None else DEFAULT_DATA_DIR
         self._assets: dict[str, SceneAsset] = {}
         split_dir = self.data_dir / split

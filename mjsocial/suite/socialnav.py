@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -184,18 +185,28 @@ def _make_factory(task_name: str):
             raise ValueError(f"task_kwargs: unknown {', '.join(map(repr, unknown))}; valid: data_dir, split, seed, "
                              f"episode_ids, shuffle and the TaskConfig fields {', '.join(fields)}")
         config = dataclasses.replace(VARIANTS[task_name][1], **config_overrides)
-        if "time_limit" in (environment_kwargs or {}):
+        if environment_kwargs is not None and not isinstance(environment_kwargs, Mapping):
+            raise ValueError(f"environment_kwargs must be a dict of dm_control Environment arguments, "
+                             f"got {environment_kwargs!r}")
+        environment_kwargs = dict(environment_kwargs or {})
+        if "time_limit" in environment_kwargs:
             raise ValueError(f"environment_kwargs time_limit={environment_kwargs['time_limit']!r}: socialnav tasks "
                              f"end episodes themselves, at max_steps control steps (now {config.max_steps}, "
                              f"{config.max_steps * constants.CONTROL_DT:g} s), with their metrics; set "
                              f"task_kwargs={{'max_steps': N}} instead")
+        if environment_kwargs.get("legacy_step", True) is not True:
+            raise ValueError(f"environment_kwargs legacy_step={environment_kwargs['legacy_step']!r}: socialnav's "
+                             f"Physics.step always leaves the positions of the final state computed, as dm_control's "
+                             f"legacy_step=True does; there is no other stepping mode")
         source = EpisodeSource(data_dir, split, config.area_classes, episode_ids)
         task = SocialNav(config, source, seed=seed, shuffle=shuffle)
         physics = Physics.for_scene(task.first_scene_model())
         # The task ends episodes at config.max_steps itself (discount 1: truncation), so that a success on
         # the last step still counts as termination; dm_control's own time limit is off.
-        env_kwargs = dict(time_limit=float("inf"), control_timestep=constants.CONTROL_DT)
-        env_kwargs.update(environment_kwargs or {})
+        env_kwargs = dict(time_limit=float("inf"))
+        if "n_sub_steps" not in environment_kwargs:   # dm_control takes one of the two; the check below holds both
+            env_kwargs["control_timestep"] = constants.CONTROL_DT
+        env_kwargs.update(environment_kwargs)
         env = _Environment(physics, task, **env_kwargs)
         # The people, the wheel-command ramps and the reward all advance by CONTROL_DT per step.
         if not math.isclose(env.control_timestep(), constants.CONTROL_DT, rel_tol=1e-9):
@@ -405,7 +416,8 @@ class Physics(_MjPhysics):
         return bool(found[scene.human_contact_sensors].any()), bool(found[scene.static_contact_sensor])
 
 
-def _check_seed(seed) -> None:
+def check_seed(seed) -> None:
+    """Raise ValueError unless ``seed`` is None or an integer in [0, 2**32) (numpy's RandomState range)."""
     if seed is not None and (not checks.is_integer(seed) or not 0 <= seed < 2**32):
         raise ValueError(f"seed must be None or an integer in [0, 2**32), got {seed!r}")
 
@@ -430,12 +442,14 @@ class SocialNav(base.Task):
     """
 
     def __init__(self, config: TaskConfig, source: EpisodeSource, seed=None, shuffle: bool = False):
-        _check_seed(seed)
+        check_seed(seed)
+        if not checks.is_bool(shuffle):
+            raise ValueError(f"shuffle must be True or False, got {shuffle!r}")
         super().__init__(random=np.random.RandomState(seed))
         self.config = config
         self.source = source
         self.seed = 0 if seed is None else int(seed)
-        self.shuffle = shuffle
+        self.shuffle = bool(shuffle)
         self.protocol = get_protocol(config.protocol)
         self.reward_config = rewards.get_reward_config(config.reward)
         self._scene_models: dict[str, SceneModel] = {}
@@ -448,7 +462,7 @@ class SocialNav(base.Task):
 
     def reseed(self, seed: int) -> None:
         """Seed the task as the constructor does and restart the episode order."""
-        _check_seed(seed)
+        check_seed(seed)
         self.seed = int(seed)
         self.random.seed(self.seed)  # dm_control's `random` is read-only: re-seed the RandomState in place
         self._next_index = 0

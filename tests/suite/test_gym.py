@@ -202,10 +202,15 @@ def test_bad_discrete_action_raises_and_leaves_the_episode_usable(discrete_env, 
     discrete_env.step(FORWARD)
 
 
-@pytest.mark.parametrize("action", [[2 * V_MAX, 0.0], [0.0, np.nan], [0.1, 0.0, 0.0], "fast"])
-def test_bad_continuous_action_raises(continuous_env, action):
+@pytest.mark.parametrize("action, message", [
+    ([2 * V_MAX, 0.0], "linear velocity v must be finite"), ([0.0, np.nan], "angular velocity omega must be finite"),
+    ([0.1, 0.0, 0.0], "must have shape"), ("fast", "real numbers"),
+    # the task's own dtype checks, not a float cast in the adapter that turns them into twists
+    (np.array([True, False]), "got dtype bool"), (["0.5", "0.1"], "got dtype <U3"), ([0.5, [0.1]], "must be numbers"),
+])
+def test_bad_continuous_action_raises(continuous_env, action, message):
     continuous_env.reset(seed=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=message):
         continuous_env.step(action)
 
 
@@ -218,6 +223,39 @@ def test_trainer_action_types_give_the_same_step(discrete_env, continuous_env):
     # float32 twists, as SB3 and CleanRL pass them, are accepted (rounded to float32, not clamped).
     _, _, [(obs, *_)] = rollout(continuous_env, [np.array([0.2, -0.3], np.float32)], seed=0)
     assert obs in continuous_env.observation_space
+
+
+@pytest.mark.parametrize("seed", [2**32, -1, 0.5])
+def test_a_seed_the_task_cannot_take_is_refused_before_anything_is_reseeded(discrete_env, seed):
+    discrete_env.reset(seed=3)
+    before = discrete_env.np_random.bit_generator.state
+    with pytest.raises(ValueError, match=r"seed must be None or an integer in \[0, 2\*\*32\)"):
+        discrete_env.reset(seed=seed)
+    assert discrete_env.np_random.bit_generator.state == before and discrete_env.task.seed == 3
+
+
+def test_render_of_a_state_task_draws_the_hulls_for_walls():
+    """A state-mode model has no visual mesh: its walls and furniture are the collision hulls (geom group 3,
+    hidden by default), which the frame must show; a depth task draws its visual mesh instead."""
+    from mjsocial.constants import GROUP_COLLISION
+
+    env = SocialNavEnv("medium_state", render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        option = env._renderer.option
+        assert option.geomgroup[GROUP_COLLISION] == 1
+        option.geomgroup[GROUP_COLLISION] = 0
+        assert np.abs(env.render().astype(int) - frame).mean() > 5   # without them: bare floor
+    finally:
+        env.close()
+    depth = SocialNavEnv("small", render_mode="rgb_array")
+    try:
+        depth.reset(seed=0)
+        depth.render()
+        assert depth._renderer.option.geomgroup[GROUP_COLLISION] == 0
+    finally:
+        depth.close()
 
 
 def test_render_follows_the_robot(discrete_env):

@@ -463,8 +463,37 @@ def test_missing_split_is_an_error(tmp_path):
 def test_a_control_step_other_than_the_tasks_is_an_error():
     with pytest.raises(ValueError, match=r"control step of 0.1 s; socialnav tasks run at 0.25 s"):
         suite.load("socialnav", "small", environment_kwargs={"control_timestep": 0.1})
+    with pytest.raises(ValueError, match=r"control step of 0.1666.* s; socialnav tasks run at 0.25 s"):
+        suite.load("socialnav", "small", environment_kwargs={"n_sub_steps": 10})
     env = suite.load("socialnav", "small", environment_kwargs={"flat_observation": True})
     assert env.control_timestep() == constants.CONTROL_DT
+    # dm_control's other way to say it: 15 physics steps (the task's own control step is not added to it)
+    env = suite.load("socialnav", "small", environment_kwargs={"n_sub_steps": 15})
+    assert env.control_timestep() == pytest.approx(constants.CONTROL_DT, rel=1e-12)
+
+
+def test_a_stepping_mode_the_physics_does_not_have_is_refused():
+    """dm_control's legacy_step=False asks for positions left from before the last integration; this
+    Physics always recomputes them for the final state (what legacy_step=True gives)."""
+    with pytest.raises(ValueError, match=r"legacy_step=False: .* always leaves the positions of the final state"):
+        suite.load("socialnav", "small", environment_kwargs={"legacy_step": False})
+    assert suite.load("socialnav", "small", environment_kwargs={"legacy_step": True}).physics.legacy_step
+
+
+@pytest.mark.parametrize("task_kwargs, environment_kwargs, message", [
+    ("val", None, r"task_kwargs must be a dict .*, got 'val'"),
+    ({"split": None}, None, r"split must be the name of a split folder, e.g. 'val', got None"),
+    ({"split": 1}, None, r"split must be the name of a split folder, e.g. 'val', got 1"),
+    ({"split": ""}, None, r"split must be the name of a split folder, e.g. 'val', got ''"),
+    ({"data_dir": 123}, None, r"data_dir must be a path \(str or os.PathLike\) or None, got 123"),
+    ({"shuffle": "False"}, None, r"shuffle must be True or False, got 'False'"),
+    ({"shuffle": 1}, None, r"shuffle must be True or False, got 1"),
+    (None, [("n_sub_steps", 15)], r"environment_kwargs must be a dict of dm_control Environment arguments"),
+])
+def test_arguments_of_the_wrong_type_are_errors_naming_them(task_kwargs, environment_kwargs, message):
+    """Not a TypeError from deep inside pathlib, nor a string that shuffles because it is truthy."""
+    with pytest.raises(ValueError, match=message):
+        suite.load("socialnav", "small", task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)
 
 
 def test_odometry_noise_does_not_move_the_people():
