@@ -264,22 +264,36 @@ class Physics(_MjPhysics):
         renders and answers the named accessors without touching this one (for planning and MPC)."""
         new = super().copy(share_model=share_model)
         new._bind_scene(self.scene)
+        new._set_step_record(self._step_record())
         return new
 
     def __getstate__(self):
-        return self.data, self.scene  # dm_control pickles the data alone; the accessors need the scene
+        # dm_control pickles the data alone; the accessors need the scene, the next step the last one's record
+        return self.data, self.scene, self._step_record()
 
     def __setstate__(self, state):
-        data, scene = state
+        data, scene, record = state
         super().__setstate__(data)
         self._bind_scene(scene)
+        self._set_step_record(record)
+
+    def _step_record(self) -> tuple:
+        """What the last step leaves for the next one and for its readers: the contact flags it reported
+        and the robot pose whose contacts it already counted."""
+        return self.human_contact, self.static_contact, self._final_qpos.copy()
+
+    def _set_step_record(self, record: tuple) -> None:
+        self.human_contact, self.static_contact, self._final_qpos[:] = record
 
     def _physics_state_items(self):
-        """`get_state`/`set_state`: dm_control's (qpos, qvel, act) and the people's mocap poses, so that a
-        restored state renders and collides with the people where they were. The task's own state (the
+        """`get_state`/`set_state`: dm_control's (qpos, qvel, act), the people's mocap poses (so that a
+        restored state renders and collides with the people where they were), and what the next step
+        starts from besides: MuJoCo's solver warm start and the robot pose whose hull contacts the last step
+        already counted. A restored state steps on exactly as the original did. The task's own state (the
         people's plans, the odometry, the episode record) is not part of it."""
         # Flat views (set_state copies into them): the arrays are C-contiguous, so reshape does not copy.
-        return super()._physics_state_items() + [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1)]
+        return super()._physics_state_items() + [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1),
+                                                 self.data.qacc_warmstart, self._final_qpos]
 
     def _bind_scene(self, scene: SceneModel) -> None:
         """The scene's accessors, ids and rollout buffers, for a model of that scene (``scene.model`` or a copy)."""
@@ -292,7 +306,7 @@ class Physics(_MjPhysics):
         self.human_contact = False
         self.static_contact = False
         self._probe = mujoco.MjData(scene.model)  # the final state's contacts, without touching `data`'s
-        self._final_qpos = None                   # the robot where the last step's final check saw it
+        self._final_qpos = np.full(scene.model.nq, np.nan)  # the robot where the last step's final check saw it
         #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
         #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests (overwritten by
         #: the next `step`).
@@ -380,7 +394,7 @@ class Physics(_MjPhysics):
             quat[..., 0], quat[..., 3] = np.cos(half), np.sin(half)
             b["mocap_quat"][:, people] = quat
         mujoco.mj_getState(model, data, b["state0"][0], _FULL_STATE)
-        repeated = self._final_qpos is not None and np.array_equal(self._final_qpos, data.qpos)
+        repeated = np.array_equal(self._final_qpos, data.qpos)   # never while it is NaN: no step yet
         with self.check_invalid_state():
             self._rollout.rollout([model], [data], b["state0"], b["controls"], control_spec=_CONTROL_SPEC,
                                   skip_checks=True, nstep=nstep, initial_warmstart=data.qacc_warmstart[None],
@@ -401,7 +415,7 @@ class Physics(_MjPhysics):
         sensors = self.substep_sensordata
         self.human_contact = human_now or bool(sensors[:, scene.human_contact_sensors].any())
         self.static_contact = static_now or bool(sensors[1 if repeated else 0:, scene.static_contact_sensor].any())
-        self._final_qpos = data.qpos.copy()
+        self._final_qpos[:] = data.qpos   # in place: a view of it is part of the physics state
         self._human_poses = self._robot_controls = None
 
     def _final_contacts(self) -> tuple[bool, bool]:

@@ -441,6 +441,47 @@ def test_physics_copies_and_pickles_keep_their_scene():
         np.testing.assert_array_equal(physics.get_state(), before)   # the original did not move
 
 
+def test_restored_states_copies_and_pickles_step_on_exactly_as_the_original():
+    """MPC-style: from a saved state (get_state/set_state after simulating on), a copy or a pickle, the same
+    step gives the same states bit for bit (MuJoCo's warm start is part of the state) and the same contact
+    flags (the hull contacts the last step already counted are not counted again)."""
+    env = suite.load("socialnav", "small_continuous", task_kwargs={"seed": 0})
+    physics = env.physics
+    queued = {}
+    robot, people = physics.queue_robot_controls, physics.queue_human_motion
+    physics.queue_robot_controls = lambda c: (queued.__setitem__("robot", c), robot(c))
+    physics.queue_human_motion = lambda p, y: (queued.__setitem__("people", (p, y)), people(p, y))
+
+    def step(p):
+        p.queue_robot_controls(queued["robot"])
+        p.queue_human_motion(*queued["people"])
+        p.step(15)
+        return p.substep_states.copy(), p.static_contact, p.human_contact
+
+    rng = np.random.default_rng(0)
+    env.reset()
+    checked = 0
+    for _ in range(60):
+        saved, twins = physics.get_state(), [physics.copy(), pickle.loads(pickle.dumps(physics))]
+        if env.step(np.array([rng.uniform(-0.2, 0.5), rng.uniform(-1.0, 1.0)])).last():
+            break
+        states, static, human = physics.substep_states.copy(), physics.static_contact, physics.human_contact
+        after = physics.get_state()
+        for twin in twins:
+            twin_states, *flags = step(twin)
+            np.testing.assert_array_equal(twin_states, states)
+            assert flags == [static, human]
+        step(physics)   # simulate on (another candidate), then go back and replay the step
+        physics.set_state(saved)
+        replayed, *flags = step(physics)
+        np.testing.assert_array_equal(replayed[:, 1:], states[:, 1:])   # column 0, the clock: not in dm_control's state
+        assert flags == [static, human]
+        physics.set_state(after)
+        physics.static_contact, physics.human_contact = static, human
+        checked += static
+    assert checked >= 3   # the drive pushes a wall: the recount case is exercised
+
+
 def test_physics_state_round_trip_restores_the_people():
     env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
     env.reset()
