@@ -2,8 +2,10 @@
 
 - `add_robot(spec, base, name)` attaches the differential-drive (or idealised planar) robot to a scene
   `mujoco.MjSpec`; `Robot.from_model(model, name)` reads and writes its pose, twist and wheel angles.
-- `discrete_twist` / `continuous_twist` turn actions into a robot-frame twist (v [m/s], omega [rad/s])
-  held for one control step; `Robot.set_twist` sends it to the actuators.
+- `discrete_twist` / `continuous_twist` turn actions into a robot-frame twist (v [m/s], omega [rad/s]);
+  the task ramps the wheel commands from the last twist to it over the control step (`twist_ramp`, one
+  row of `Robot.controls` per physics step). `Robot.set_twist` holds a twist instead (for driving the
+  robot directly, as `tests/robot` does).
 - `Odometry` is the pose estimate behind the GPS+compass sensor (ground truth, or wheel dead reckoning
   with optional `OdometryNoise`).
 """

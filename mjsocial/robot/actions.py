@@ -1,13 +1,15 @@
 """Robot actions: discrete habitat-style moves and continuous (v, omega) twists.
 
-Both kinds become a robot-frame twist ``(v [m/s] forward, omega [rad/s] counter-clockwise)`` that is held
-for one control step (``CONTROL_DT`` = 0.25 s) and turned into wheel angular velocities by unicycle
-inverse kinematics (`mjsocial.robot.model.wheel_speeds`, applied by `Robot.set_twist`).
+Both kinds become a robot-frame twist ``(v [m/s] forward, omega [rad/s] counter-clockwise)``, the target of
+one control step (``CONTROL_DT`` = 0.25 s). The task ramps the commands to it from the last step's twist
+(`twist_ramp`, one twist per physics step) and turns each into wheel angular velocities by unicycle
+inverse kinematics (`mjsocial.robot.model.wheel_speeds`, through `Robot.controls`); `Robot.set_twist`
+instead holds one twist until changed.
 
 Discrete (habitat PointNav order):
 
 ====  ==============  ==============================================  ==========================
- id   name            twist held for CONTROL_DT                       nominal motion
+ id   name            target twist of the control step                nominal motion
 ====  ==============  ==============================================  ==========================
  0    STOP            (0, 0)                                          brakes to rest
  1    MOVE_FORWARD    (FORWARD_STEP / CONTROL_DT, 0) = (1 m/s, 0)     0.25 m forward
@@ -17,8 +19,9 @@ Discrete (habitat PointNav order):
 
 The robot has inertia: its wheel commands ramp at `WHEEL_ACCELERATION` (3 m/s²; `TURN_ACCELERATION`
 2 m/s² for the turning share), so a step's motion runs into the next one. A FORWARD step from rest has
-covered 0.10 m when it ends, at 0.75 m/s; followed by STOP it moves 0.246 m in all, and a run of FORWARD
-steps moves 0.249 m per step, 0.15 m behind the commands. A TURN from rest has turned 8.8° when it ends
+covered 0.10 m when it ends, at 0.75 m/s; followed by STOP it has moved 0.246 m when that step ends and
+0.248 m at rest, and a run of FORWARD steps moves 0.2495 m per step, 0.15 m behind the commands after the
+first and 0.16 m after twenty (the wheels slip about 0.2 %). A TURN from rest has turned 8.8° when it ends
 and 9.85° at rest. Covering 0.25 m within the one step from rest would take 16 m/s², past the ~10 m/s²
 (friction coefficient ~1 times g) that wheels on a floor can push with. Calibration: ``tests/robot`` and
 the task's own steps in ``tests/suite/test_socialnav.py``.
