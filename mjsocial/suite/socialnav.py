@@ -287,10 +287,11 @@ class Physics(_MjPhysics):
 
     def _physics_state_items(self):
         """`get_state`/`set_state`: dm_control's (qpos, qvel, act), the people's mocap poses (so that a
-        restored state renders and collides with the people where they were), and what the next step
-        starts from besides: MuJoCo's solver warm start and the robot pose whose hull contacts the last step
-        already counted. A restored state steps on exactly as the original did. The task's own state (the
-        people's plans, the odometry, the episode record) is not part of it."""
+        restored state, once `forward()` has recomputed the positions as dm_control's convention is,
+        renders and collides with the people where they were), and what the next step starts from
+        besides: MuJoCo's solver warm start and the robot pose whose hull contacts the last step already
+        counted. A restored state steps on exactly as the original did. The task's own state (the people's
+        plans, the odometry, the episode record) is not part of it."""
         # Flat views (set_state copies into them): the arrays are C-contiguous, so reshape does not copy.
         return super()._physics_state_items() + [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1),
                                                  self.data.qacc_warmstart, self._final_qpos]
