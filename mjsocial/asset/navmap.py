@@ -373,6 +373,20 @@ class NavMap:
             return float(field[i, j])
         return float(field[ni, nj]) + math.hypot(x - (x0 + (nj + 0.5) * res), y - (y0 + (ni + 0.5) * res))
 
+    def distance_to_goal(self, field: np.ndarray, xy, goal_xy, *, snap_to_reachable: bool = False) -> float:
+        """Geodesic distance (m) from world x, y to ``goal_xy``, whose `distance_field` is ``field``: the
+        straight-line distance where the goal is in line of sight (then it is exact), else the field's
+        (`distance_from_field`), never less than the straight-line distance.
+
+        The field runs between cell centres: read alone, it is up to about a cell off either way (the
+        robot's and the goal's offsets in their cells), which near the goal turned a STOP 0.22 m from it in
+        plain sight into one "within 0.2 m".
+        """
+        straight = math.hypot(float(xy[0]) - float(goal_xy[0]), float(xy[1]) - float(goal_xy[1]))
+        if self.line_of_sight(xy, goal_xy):
+            return straight
+        return max(straight, self.distance_from_field(field, xy, snap_to_reachable=snap_to_reachable))
+
     def line_of_sight(self, a, b) -> bool:
         """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells (sampled every
         quarter cell, both ends included)."""

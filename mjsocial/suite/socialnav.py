@@ -596,9 +596,8 @@ class SocialNav(base.Task):
         """Geodesic distance (m) from the robot's centre (or world ``position``) to the goal; finite even where
         the robot has been squeezed onto a sliver of the map cut off from the goal (`snap_to_reachable`)."""
         navmap = physics.scene.asset.navmap
-        return navmap.distance_from_field(self.distance_field,
-                                          physics.robot_pose()[:2] if position is None else position,
-                                          snap_to_reachable=True)
+        return navmap.distance_to_goal(self.distance_field, physics.robot_pose()[:2] if position is None else position,
+                                       self.goal, snap_to_reachable=True)
 
     def before_step(self, action, physics):
         if self.config.action == "discrete":

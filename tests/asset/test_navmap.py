@@ -64,6 +64,31 @@ def test_geodesic_straight_and_around_a_corner():
     assert all(nm.line_of_sight(p, q) for p, q in zip(path[:-1], path[1:]))
 
 
+def test_distance_to_goal_is_exact_in_sight_and_never_below_the_straight_line():
+    """The field alone runs between cell centres: in plain sight of the goal it read up to about a cell
+    short or long (a point 0.22 m away read 0.18 m)."""
+    nm = corridor_map()
+    goal = np.array([6.52, 3.47])   # off its cell's centre
+    field = nm.distance_field(goal)
+    rng = np.random.default_rng(0)
+    in_sight = behind = 0
+    for _ in range(400):
+        xy = nm.sample_navigable(rng)
+        straight = float(np.linalg.norm(xy - goal))
+        d = nm.distance_to_goal(field, xy, goal)
+        if nm.line_of_sight(xy, goal):
+            assert d == pytest.approx(straight, abs=1e-12)
+            in_sight += 1
+        else:
+            assert d >= straight
+            assert d == pytest.approx(nm.geodesic_distance(xy, goal), rel=0.03, abs=0.08)
+            behind += 1
+    assert in_sight > 20 and behind > 20
+    for r in (0.17, 0.22):   # the two sides of falcon's 0.2 m, in the open
+        near = goal + [r, 0.0]
+        assert nm.line_of_sight(near, goal) and nm.distance_to_goal(field, near, goal) == pytest.approx(r, abs=1e-12)
+
+
 def test_distance_field_agrees_with_geodesic_within_grid_error():
     nm = corridor_map()
     goal = np.array([6.5, 3.5])

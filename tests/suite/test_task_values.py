@@ -149,8 +149,8 @@ def test_progress_reward_is_the_geodesic_decrease_and_gps_compass_is_the_current
             timestep = env.step(action)
             after = task.geodesic
             navmap = env.physics.scene.asset.navmap
-            assert after == pytest.approx(navmap.distance_from_field(
-                navmap.distance_field(task.goal), env.physics.robot_pose()[:2], snap_to_reachable=True))
+            assert after == pytest.approx(navmap.distance_to_goal(
+                navmap.distance_field(task.goal), env.physics.robot_pose()[:2], task.goal, snap_to_reachable=True))
             assert task.reward_terms["progress"] == pytest.approx(1.5 * (before - after), abs=1e-9), f"step {step}"
             if action == FORWARD:
                 assert abs(task.reward_terms["progress"]) > 0.05, f"step {step}: a FORWARD changes the geodesic"
@@ -324,3 +324,34 @@ def test_human_rows_pair_each_state_row_with_its_persons_targets():
         reordered += not np.array_equal(rows[seen], np.arange(seen.sum()))
         padded += int(priv["human_mask"].sum() - seen.sum())
     assert reordered > 0 and padded > 0   # the two orders and masks do differ in this run
+
+
+def test_falcon_stop_success_is_judged_on_the_distance_in_plain_sight_not_on_grid_cells():
+    """Falcon's STOP within 0.2 m geodesic: in plain sight of the goal the geodesic is the straight line.
+    The distance field alone (cell centre to cell centre) read some points 0.22 m away as under 0.2 m and
+    some 0.17 m away as over it; both are picked here where it did."""
+    import mujoco
+
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "observation": "state", "humans": False,
+                                                        "protocol": "falcon"})
+    task, physics = env.task, env.physics
+
+    def misread(radius, wrong):   # a point in sight at `radius` whose field value is on the wrong side
+        for angle in np.linspace(0, 2 * np.pi, 360, endpoint=False):
+            p = goal + radius * np.array([math.cos(angle), math.sin(angle)])
+            if (navmap.is_navigable(p) and navmap.line_of_sight(p, goal)
+                    and wrong(navmap.distance_from_field(task.distance_field, p))):
+                return p
+        pytest.skip(f"no misread point at {radius} m around this goal")
+
+    for radius, wrong, expected in ((0.22, lambda d: d < 0.2, 0.0), (0.17, lambda d: d > 0.2, 1.0)):
+        task.set_next_episode(0)
+        env.reset()
+        navmap, goal = physics.scene.asset.navmap, task.goal
+        p = misread(radius, wrong)
+        physics.scene.robot.set_pose(physics.data.ptr, p[0], p[1], 0.0, physics.scene.asset.floor_height)
+        mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+        assert env.step(STOP).last()
+        d = float(np.linalg.norm(physics.robot_pose()[:2] - goal))
+        assert task.geodesic == pytest.approx(d, abs=1e-12)
+        assert task.episode_metrics["success"] == expected, (radius, d)
