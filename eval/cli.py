@@ -37,7 +37,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--episodes", type=integer(1), help="evaluate the first N episodes of the split (default all)")
     p.add_argument("--seed", type=seed, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
-                                 "replaced, its videos included")
+                                 "replaced, its videos included; other files stay, and a table.txt or "
+                                 "episodes.* without a results.json is refused")
     p.add_argument("--video", type=integer(0), default=0, metavar="K", help="record videos of the first K episodes")
     p.add_argument("--workers", type=integer(1), default=1, help="worker processes (default 1)")
     p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")

@@ -164,10 +164,29 @@ def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> P
 def clear_previous(out_dir: str | Path) -> list[Path]:
     """Remove what a previous evaluation wrote into ``out_dir``, its results.json first: then a run that
     fails or is interrupted after this leaves no results.json describing files that are partly another
-    run's. Removes only the evaluation's own files (and the ``*.mp4`` in ``videos/``); returns them."""
+    run's. Removes only that evaluation's own files: results.json, table.txt, episodes.json/.csv and the
+    videos of the episodes it lists (``videos/{scene_id}_{episode_id}.mp4``); returns them.
+
+    Raises ValueError, removing nothing, where ``out_dir`` holds files with those names but no results.json:
+    a directory that is not an evaluation's (or one whose last write was cut short) is not cleared blind.
+    """
     out_dir = Path(out_dir)
-    removed = [out_dir / name for name in (RESULTS_FILE, TABLE_FILE, EPISODES_JSON, EPISODES_CSV)]
-    removed = [path for path in removed if path.is_file()] + sorted((out_dir / "videos").glob("*.mp4"))
+    results_file = out_dir / RESULTS_FILE
+    own = [out_dir / name for name in (TABLE_FILE, EPISODES_JSON, EPISODES_CSV)]
+    if not results_file.is_file():
+        found = [path.name for path in own if path.exists()]
+        if found:
+            raise ValueError(f"--out {out_dir}: holds {', '.join(found)} but no {RESULTS_FILE}, so not an "
+                             f"evaluation this command wrote (or one whose writing was cut short); remove them "
+                             f"or choose another --out")
+        return []
+    videos = []
+    try:
+        rows = json.loads((out_dir / EPISODES_JSON).read_text())
+        videos = [out_dir / "videos" / f"{row['scene_id']}_{row['episode_id']}.mp4" for row in rows]
+    except (OSError, ValueError, TypeError, KeyError):
+        pass   # no readable episode list: its videos cannot be told from anyone else's and stay
+    removed = [results_file] + [path for path in own + videos if path.is_file()]
     for path in removed:
         path.unlink()
     return removed

@@ -185,6 +185,26 @@ def test_a_second_evaluation_into_the_same_directory_replaces_the_first(tmp_path
     assert not list(out.glob(".*.tmp"))
 
 
+def test_a_directory_that_holds_no_evaluation_keeps_its_files(tmp_path, capsys):
+    """--out used to delete every videos/*.mp4 and overwrite a table.txt there, evaluation or not."""
+    out = tmp_path / "project"
+    (out / "videos").mkdir(parents=True)
+    (out / "videos" / "lecture.mp4").write_bytes(b"mine")
+    base = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "1", "--max-steps", "2", "--out", str(out)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base + ["--video", "1"]) == 0
+    assert (out / "videos" / "lecture.mp4").read_bytes() == b"mine"   # not this command's video
+    assert len(list((out / "videos").glob("*.mp4"))) == 2
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base) == 0                                    # a rerun removes its own video only
+    assert [p.name for p in (out / "videos").iterdir()] == ["lecture.mp4"]
+    (out / results.RESULTS_FILE).unlink()                             # now the table is nobody's
+    table = (out / results.TABLE_FILE).read_bytes()
+    assert cli.main(base) == 2
+    assert f"--out {out}: holds table.txt, episodes.json, episodes.csv but no results.json" in capsys.readouterr().err
+    assert (out / results.TABLE_FILE).read_bytes() == table
+
+
 def _in_the_way(tmp_path):
     """A file F, where the commands below are told to write their output (F or F/sub)."""
     path = tmp_path / "F"
