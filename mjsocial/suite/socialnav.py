@@ -604,9 +604,10 @@ class SocialNav(base.Task):
             chosen = discrete_action(action)  # validates: one integer id in [0, 4), also as a (1,) array
             v, omega = DISCRETE_TWISTS[chosen]
             self.stop_called = chosen == DiscreteAction.STOP
+            self._action = int(chosen)
         else:
             v, omega = continuous_twist(action)  # validates: finite, shape (2,), within bounds
-        self._action = action
+            self._action = (v, omega)   # the validated values: any accepted form records alike
         substeps = self.substeps(physics)
         physics.queue_robot_controls(self._ramp_controls(physics, (v, omega), substeps))
         self._twist = (v, omega)

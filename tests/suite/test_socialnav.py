@@ -286,6 +286,20 @@ def test_discrete_actions_as_one_element_arrays_step_like_integers():
     assert steps["int"] == steps["(1,)"] == steps["()"]
 
 
+@pytest.mark.parametrize("task, actions", [
+    ("all_state", [1, np.array([1]), np.array(2, np.int32), 1]),
+    ("small_continuous", [[0.5, 0.1], np.array([0.4, -0.2], np.float32), (0.3, 0.0)]),
+])
+def test_accepted_action_forms_may_mix_within_an_episode(task, actions):
+    """The episode record used to keep each action as given: an int after a (1,) array made its metrics
+    fail on an inhomogeneous array."""
+    env = suite.load("socialnav", task, task_kwargs={"seed": 0, "max_steps": len(actions), "observation": "state"})
+    env.reset()
+    for action in actions:
+        timestep = env.step(action)
+    assert timestep.last() and env.task.episode_metrics["path_length"] > 0
+
+
 @pytest.mark.parametrize("action", [np.array([np.nan, 0.0]), np.array([5.0, 0.0]), np.array([0.5]),
                                     np.array([0.0, np.inf])])
 def test_bad_continuous_actions_are_errors(action):
