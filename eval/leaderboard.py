@@ -49,7 +49,8 @@ class Entry:
     protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
     from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
     task_config: the task's full configuration; data_hashes: {file: sha256} of the split's episode files
-    and of the scenes that ran (both empty when unknown).
+    and of the scenes that ran (both empty when unknown); seed, version: the evaluation's seed and
+    mjsocial version (None when unknown).
     """
 
     name: str
@@ -62,6 +63,8 @@ class Entry:
     reference: bool = False
     task_config: dict = dataclasses.field(default_factory=dict)
     data_hashes: dict = dataclasses.field(default_factory=dict)
+    seed: int | None = None
+    version: str | None = None
 
     @property
     def total(self) -> float:
@@ -79,7 +82,8 @@ def entry_from_results(path: str | Path) -> Entry:
                  source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})",
                  task_config=results["task"].get("config", {}),
                  data_hashes={**results["split"].get("episode_files", {}),
-                              **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}})
+                              **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}},
+                 seed=results.get("seed"), version=results.get("mjsocial_version"))
 
 
 def reference_entries() -> list[Entry]:
@@ -113,7 +117,7 @@ def markdown_table(entries: Sequence[Entry]) -> str:
         rank += not e.reference
         cells = ["†" if e.reference else str(rank), e.name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
                  e.protocol, e.task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")   # a | would split a cell
     lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
               "seed paper. H-Coll: lower is better."]
     lines += _mismatch_notes([e for e in rows if not e.reference])
@@ -124,7 +128,8 @@ def markdown_table(entries: Sequence[Entry]) -> str:
 
 def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     """A note for each way the measured rows were not measured alike: protocol, task, split (by name and
-    by its episode files), episode count, and any task setting (people, step limit, observations ...)."""
+    by its episode files), episode count, any task setting (people, step limit, observations ...), the
+    seed and the mjsocial version."""
     notes = []
     for what in ("protocol", "task", "split"):
         values = sorted({getattr(e, what) for e in measured})
@@ -142,6 +147,13 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
         values = sorted({json.dumps(e.task_config.get(key)) for e in measured})
         if len(values) > 1:
             notes.append(f"Note: the measured rows differ in the task setting {key} ({', '.join(values)}).")
+    seeds = sorted({json.dumps(e.seed) for e in measured})
+    if len(seeds) > 1:
+        notes.append(f"Note: the measured rows differ in seed ({', '.join(seeds)}): the people's speeds, pauses "
+                     f"and ORCA nudges differ, so the rows are not paired comparisons.")
+    versions = sorted({str(e.version) for e in measured})
+    if len(versions) > 1:
+        notes.append(f"Note: the measured rows come from different mjsocial versions ({', '.join(versions)}).")
     return notes
 
 

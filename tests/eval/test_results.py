@@ -157,7 +157,7 @@ def _fake_results(root, name, success, protocol="robosense", config=None, files=
     summary = {"format": results.RESULTS_FORMAT, "policy": {"name": name}, "protocol": {"name": protocol},
                "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
                "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}},
-               "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
+               "seed": 0, "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
     directory = root / name
     directory.mkdir()
     (directory / results.RESULTS_FILE).write_text(json.dumps(summary))
@@ -301,3 +301,20 @@ def test_an_extra_without_an_interval_prints_its_mean(evaluation):
     edited["summary"]["metrics"]["time_to_collision"] = {"mean": 2.5, "ci_low": None, "ci_high": None, "n": 1}
     line = next(line for line in results.format_table(edited).splitlines() if line.startswith("time to human collision"))
     assert "2.50 [n/a]" in line and "n=1" in line
+
+
+def test_rows_of_different_seeds_or_versions_get_a_note_and_a_pipe_stays_in_its_cell():
+    a = _board_entry("a", 0.5, 0.4, 0.6)
+    assert "Note:" not in leaderboard.markdown_table([a, dataclasses.replace(a, name="b")])
+    board = leaderboard.markdown_table([dataclasses.replace(a, seed=0, version="0.1.0"),
+                                        dataclasses.replace(a, name="ppo | lr=3e-4", seed=3, version="0.0.1")])
+    assert "differ in seed (0, 3): the people's speeds, pauses and ORCA nudges differ" in board
+    assert "come from different mjsocial versions (0.0.1, 0.1.0)" in board
+    header, rule, *rows = [line for line in board.splitlines() if line.startswith("|")]
+    cells = [len(line.replace("\\|", "").split("|")) for line in (header, rule, *rows)]
+    assert len(set(cells)) == 1 and "ppo \\| lr=3e-4" in board
+
+
+def test_entries_read_their_seed_and_version_from_results(tmp_path):
+    entry = leaderboard.entry_from_results(_fake_results(tmp_path, "a", 1.0))
+    assert (entry.seed, entry.version) == (0, "0.1.0")
