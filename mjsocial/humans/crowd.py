@@ -14,9 +14,11 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   does not) the leg follows the scene navmap's path instead, and ORCA and the stuck rule below sort it out.
   Endpoints off the walk map are moved to its nearest cell.
 - **Speed.** ``robot_speed * U(speed_factor)``, drawn once per person per episode.
-- **Pauses.** On reaching a waypoint (the start included, on later laps) it stands still for
-  ``U(pause)`` seconds, rounded up to whole control steps. The pause at the end of a leg is drawn when the
-  leg begins.
+- **Pauses.** On reaching a waypoint (the start included, on later laps) it stops walking for
+  ``U(pause)`` seconds, rounded up to whole control steps: its preferred velocity is zero, but like any
+  RVO2 agent it still does its half of the avoidance, so it steps out of the robot's way, and someone
+  squeezing past in a passage can push it back along it (over a metre in a long pause, measured). The pause
+  at the end of a leg is drawn when the leg begins.
 - **Preferred velocity.** Toward the point ``speed * CONTROL_DT`` further along its path (so it rounds a
   corner within the step and arrives at a waypoint exactly), plus a random nudge of ``perturbation`` m/s
   (RVO2's examples do this to break symmetric deadlocks); zero while pausing.
@@ -44,7 +46,7 @@ import numba
 import numpy as np
 
 from mjsocial.asset.navmap import NavMap
-from mjsocial.checks import is_finite, is_integer
+from mjsocial.checks import is_bool, is_finite, is_integer
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
 from mjsocial.humans import path_following
@@ -80,13 +82,21 @@ class CrowdParams:
     def __post_init__(self):
         for name in ("speed_factor", "pause"):
             lo, hi = getattr(self, name)
-            if not 0 <= lo <= hi:
-                raise ValueError(f"CrowdParams.{name} must be (low, high) with 0 <= low <= high, got {(lo, hi)}")
+            if not (is_finite(lo) and is_finite(hi) and 0 <= lo <= hi):
+                raise ValueError(f"CrowdParams.{name} must be (low, high), finite, with 0 <= low <= high, "
+                                 f"got {(lo, hi)}")
         for name in ("radius", "robot_radius", "time_horizon", "reach_tolerance", "stuck_time",
                      "yaw_time_constant"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"CrowdParams.{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.time_horizon_obst >= CONTROL_DT:
+            if not (is_finite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"CrowdParams.{name} must be finite and > 0, got {getattr(self, name)!r}")
+        for name in ("neighbor_dist", "perturbation"):
+            if not (is_finite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"CrowdParams.{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        if not (is_integer(self.max_neighbors) and self.max_neighbors >= 0):
+            raise ValueError(f"CrowdParams.max_neighbors must be a whole number >= 0, got {self.max_neighbors!r}")
+        if not is_bool(self.robot_visible):
+            raise ValueError(f"CrowdParams.robot_visible must be True or False, got {self.robot_visible!r}")
+        if not (is_finite(self.time_horizon_obst) and self.time_horizon_obst >= CONTROL_DT):
             raise ValueError(f"CrowdParams.time_horizon_obst must be >= CONTROL_DT = {CONTROL_DT} s (or people "
                              f"can step into walls), got {self.time_horizon_obst!r}")
 
@@ -207,7 +217,7 @@ class Crowd:
 
     @property
     def paused(self) -> np.ndarray:
-        """(N,) bool: standing at a waypoint during the next step."""
+        """(N,) bool: pausing at a waypoint (not walking on) during the next step."""
         return self._pause_left > 0
 
     # --- Simulation -------------------------------------------------------------------------------------

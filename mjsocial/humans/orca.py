@@ -34,6 +34,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
+from mjsocial.checks import is_finite
 from mjsocial.humans.obstacles import RVO_EPSILON, ObstacleSet, query_obstacle_tree
 
 __all__ = ["ObstacleSet", "orca_step", "orca_velocities"]
@@ -88,7 +89,7 @@ def orca_velocities(
     time_horizon_obst = _positive("time_horizon_obst", _per_agent("time_horizon_obst", time_horizon_obst, n))
     neighbor_dist = _nonnegative("neighbor_dist", _per_agent("neighbor_dist", neighbor_dist, n))
     max_neighbors = _max_neighbors(max_neighbors, n)
-    if not (np.ndim(dt) == 0 and math.isfinite(dt) and dt > 0):
+    if not (np.ndim(dt) == 0 and is_finite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     if not isinstance(obstacles, ObstacleSet):
         obstacles = ObstacleSet.from_polygons(obstacles)
@@ -169,7 +170,7 @@ def _max_neighbors(value, n) -> np.ndarray:
     array = _nonnegative("max_neighbors", _per_agent("max_neighbors", value, n))
     if np.any(array != np.round(array)):
         raise ValueError(f"max_neighbors must be whole numbers, got {array.tolist()}")
-    return array.astype(np.int64)
+    return np.minimum(array, n).astype(np.int64)   # more than the N - 1 others changes nothing (and 1e19 wraps)
 
 
 # --- The solver (compiled) ------------------------------------------------------------------------------

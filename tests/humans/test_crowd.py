@@ -229,6 +229,19 @@ def test_bad_input_raises(two_rooms):
         _crowd(two_rooms, []).step([1.0], [0.0, 0.0])
 
 
+@pytest.mark.parametrize("field, value", [
+    ("neighbor_dist", -5.0), ("neighbor_dist", float("nan")), ("max_neighbors", -3), ("max_neighbors", 2.5),
+    ("perturbation", float("nan")), ("perturbation", -0.1), ("radius", float("inf")), ("robot_visible", "no"),
+    ("pause", (0.0, float("inf"))), ("speed_factor", (0.8, float("inf"))), ("time_horizon_obst", float("inf")),
+    ("stuck_time", float("nan")),
+])
+def test_crowd_params_out_of_range_are_errors_naming_the_field(field, value):
+    """Each used to be taken: a negative or NaN neighbour distance or count switched avoidance off, a NaN
+    nudge made every position NaN, "no" counted as a visible robot."""
+    with pytest.raises(ValueError, match=rf"CrowdParams.{field} must"):
+        CrowdParams(**{field: value})
+
+
 def test_no_people_is_fine(two_rooms):
     crowd = _crowd(two_rooms, [])
     crowd.step(FAR, (0.0, 0.0))

@@ -364,6 +364,8 @@ def _two_agents(**overrides):
         ("neighbor_dist", np.nan),
         ("max_neighbors", 2.5),
         ("dt", 0.0),
+        ("dt", "0.1"),
+        ("dt", None),
         ("obstacles", [[[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]]),  # clockwise
         ("obstacles", [[[0.0, 0.0]]]),
         ("obstacles", [[[0.0, 0.0], [np.nan, 1.0]]]),
@@ -373,6 +375,20 @@ def _two_agents(**overrides):
 def test_bad_input_raises_naming_the_argument(name, value):
     with pytest.raises(ValueError, match=name):
         orca_velocities(**_two_agents(**{name: value}))
+
+
+@pytest.mark.parametrize("many", [10**6, 2**62, 1e19, 2**64])
+def test_max_neighbors_beyond_the_crowd_means_everyone(many):
+    """Above the number of other agents it changes nothing; 1e19 used to wrap to a negative count in the
+    int64 cast and switch avoidance off."""
+    positions = np.array([[0.0, 0.0], [3.0, 0.05]])
+    velocities = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    kwargs = dict(time_horizon=2.0, time_horizon_obst=1.0, neighbor_dist=10.0, dt=0.25)
+    radii, speeds = np.array([0.3, 0.3]), np.array([1.5, 1.5])
+    everyone = orca_velocities(positions, velocities, velocities, radii, speeds, [], max_neighbors=1, **kwargs)
+    assert np.abs(everyone - velocities).max() > 0.01   # they avoid each other
+    np.testing.assert_array_equal(
+        orca_velocities(positions, velocities, velocities, radii, speeds, [], max_neighbors=many, **kwargs), everyone)
 
 
 def test_an_agent_takes_all_the_avoidance_against_one_that_does_not_reciprocate():
