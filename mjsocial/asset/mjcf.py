@@ -36,6 +36,11 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.quality.shadowsize = 0
+    # A person's capsule is drawn as a polygon of numslices sides inscribed in its circle. At MuJoCo's 28 a
+    # person 0.6-0.9 m from the robot misses the depth sensor's bound (within 1 % of the ray-cast depth on
+    # 99 % of pixels: 10 of 30 such views had 92-99 %); at 64 one view in 30 falls short (98.4 %, a
+    # person 0.61 m away, at 0.55 m the robot touches them). It costs about 0.2 ms per 128² frame.
+    spec.visual.quality.numslices = 64
     world = spec.worldbody
 
     nm = asset.navmap

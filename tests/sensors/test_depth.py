@@ -166,3 +166,37 @@ def test_task_depth_matches_multiray_in_a_shipped_scene(task, actions):
     with_hulls, _ = reference((GROUP_ROBOT, 4, 5))   # the comparison can tell: hulls in view would not agree
     assert _agreement(observation["depth"][..., 0], with_hulls) < 0.99
     assert (geomid >= 0).mean() > 0.5 and np.ptp(ref) > 0.05   # the scene is in view, over 0.5 m of depth
+
+
+@pytest.mark.parametrize("task", ["medium", "falcon"])
+def test_a_person_close_to_the_robot_is_seen_at_the_ray_cast_depth(task):
+    """A capsule is drawn as a polygon inside its circle: with MuJoCo's default 28 sides a person 0.6-0.9 m
+    away put a band of pixels along their outline off by far more than 1 % (the wall behind shows
+    through), and views fell to 92 % of pixels within 1 %."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", task, task_kwargs={"seed": 0})
+    env.reset()
+    physics, task_ = env.physics, env.task
+    model, data = physics.model.ptr, physics.data.ptr
+    camera = task_._sensors(physics.scene)[0]
+    size = camera.width * camera.pool
+    navmap, people = physics.scene.asset.navmap, task_.crowd.positions
+    person = people[0]
+    for angle in np.linspace(0.0, 2 * math.pi, 72, endpoint=False):
+        xy = person + 0.8 * np.array([math.cos(angle), math.sin(angle)])
+        if navmap.is_navigable(xy) and np.linalg.norm(people - xy, axis=1).min() > 0.75:
+            break
+    else:
+        pytest.fail("no free spot 0.8 m from the person")
+    to_person = person - xy
+    physics.scene.robot.set_pose(data, xy[0], xy[1], math.atan2(to_person[1], to_person[0]) + 0.3,
+                                 physics.scene.asset.floor_height)
+    mujoco.mj_forward(model, data)
+    depth = task_.get_observation(physics)["depth"][..., 0]
+    ref, geomid = scenes.ray_depth(model, data, physics.scene.robot.camera_name, size, size,
+                                   (GROUP_ROBOT, GROUP_COLLISION, 4, 5), DEPTH_MAX)
+    ref = ref.reshape(camera.height, camera.pool, camera.width, camera.pool).mean(axis=(1, 3))
+    seen = np.isin(geomid, physics.scene.humans.geom_ids).mean()
+    assert seen > 0.1, seen   # the person fills a good part of the view
+    assert _agreement(depth, ref) >= 0.99
