@@ -7,8 +7,9 @@
   Moves only through its two wheels and contact physics (free joint). Loaded by
   mjsocial.robot.add_robot(), which attaches it under a name prefix ("robot/" by default) and documents
   the collision bits (contype/conaffinity):
-    chassis, mast, head  contype=1 conaffinity=3  (collide with the scene, bit 1, and with humans, bit 2)
+    column               contype=1 conaffinity=3  (collides with the scene, bit 1, and with humans, bit 2)
     wheels, casters      contype=1 conaffinity=1  (collide with the floor and the scene only)
+    chassis, mast, head  contype=0 conaffinity=0  (drawn only; the invisible column holds them)
   All geoms are in group 2 (GROUP_ROBOT), hidden from the robot's own depth camera.
 
   Calibration (tests/robot), for a 1/60 s timestep (15 steps per 0.25 s control step): 29 kg, centre of
@@ -31,6 +32,9 @@
   <default>
     <default class="robot">
       <geom group="2" contype="1" conaffinity="3" friction="0.6 0.005 0.0001"/>
+      <default class="visual">
+        <geom contype="0" conaffinity="0" mass="0"/>
+      </default>
       <default class="wheel">
         <geom type="sphere" size="0.1" mass="1.5" contype="1" conaffinity="1"
               friction="1.0 0.005 0.0001" solimp="0.99 0.999 0.001" rgba="0.1 0.1 0.1 1"/>
@@ -49,9 +53,14 @@
       <freejoint name="free"/>
       <!-- 26 kg chassis + 2 x 1.5 kg wheels = 29 kg; centre of mass low, on the wheel axis -->
       <inertial pos="0 0 0.1" mass="26" diaginertia="0.5 0.5 0.81"/>
-      <geom name="chassis" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
-      <geom name="mast" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
-      <geom name="head" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
+      <!-- What collides: the column the navigation map keeps clear, radius 0.25 m from 0.1 m (the chassis'
+           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m. Invisible (alpha 0); the chassis,
+           mast and head below are what is drawn. With only the chassis and a thin mast colliding, the chassis
+           went under table tops the map counts as blocked, and the mast, hitting their edge, spun the robot. -->
+      <geom name="column" type="cylinder" size="0.25 0.6" pos="0 0 0.7" rgba="0 0 0 0"/>
+      <geom name="chassis" class="visual" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
+      <geom name="mast" class="visual" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
+      <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
       <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
       <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
       <site name="centre" pos="0 0 0.3" size="0.02" group="2"/>

@@ -1,6 +1,8 @@
 """The physical robot: MJCF assets, attaching them to a scene spec, and a named accessor.
 
-Two bases share one chassis, mast, head, centre site and depth camera (``assets/robot/*.xml``):
+Two bases share one collision column (radius ``ROBOT_RADIUS`` from 0.1 m up to ``ROBOT_HEIGHT``: the
+column the navigation map keeps clear), chassis, mast and head (drawn), centre site and depth camera
+(``assets/robot/*.xml``):
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels
   (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s) and two frictionless sphere
@@ -26,10 +28,10 @@ Collision scheme (contype / conaffinity bits; MuJoCo makes a contact between geo
 geoms                                 contype  conaffinity  collides with
 ====================================  =======  ===========  =======================================
 floor, scene collision hulls          1        1            each other (harmless: all static), robot
-human capsules (mocap)                2        0            robot chassis only (not scene, not humans)
-robot chassis, mast, head             1        1|2 = 3      scene and humans
+human capsules (mocap)                2        0            robot column only (not scene, not humans)
+robot column (invisible)              1        1|2 = 3      scene and humans
 robot wheels, casters                 1        1            floor and scene only
-robot visual-only geoms               0        0            nothing
+robot chassis, mast, head, visuals    0        0            nothing (drawn only)
 ====================================  =======  ===========  =======================================
 
 Humans (bit 2) therefore produce MuJoCo contacts with the robot's body, which the task reads to detect a

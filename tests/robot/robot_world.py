@@ -1,7 +1,8 @@
 """Flat test worlds for the robot tests, built with MjSpec (box floor: planes render slowly).
 
 Frame: MuJoCo world, Z up, metres. Floor top at z = 0. Optional wall: a box whose -x face is at
-``wall_x``; optional human: a mocap capsule (r = HUMAN_RADIUS, HUMAN_HEIGHT tall) standing at ``human_xy``.
+``wall_x``; optional table top (see `flat_world`); optional human: a mocap capsule (r = HUMAN_RADIUS,
+HUMAN_HEIGHT tall) standing at ``human_xy``.
 """
 
 from __future__ import annotations
@@ -15,14 +16,18 @@ from mjsocial.robot import COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, Robot, add_
 BOX = mujoco.mjtGeom.mjGEOM_BOX
 
 
-def flat_world(base: str = "diffdrive", wall_x: float | None = None, human_xy=None):
-    """Compile a flat world with one robot ``"robot"``; returns (model, data, Robot) at rest at the origin."""
+def flat_world(base: str = "diffdrive", wall_x: float | None = None, human_xy=None, table_x: float | None = None):
+    """Compile a flat world with one robot ``"robot"``; returns (model, data, Robot) at rest at the origin.
+    ``table_x``: a table top (z 0.71-0.75 m, no legs: the robot's chassis would pass under it) whose near
+    edge is at x = table_x."""
     spec = mujoco.MjSpec()
     w = spec.worldbody
     scene = dict(contype=COLLISION_BIT_SCENE, conaffinity=COLLISION_BIT_SCENE, group=GROUP_SCENE_VISUAL)
     w.add_geom(name="floor", type=BOX, size=[30, 30, 0.05], pos=[0, 0, -0.05], **scene)
     if wall_x is not None:
         w.add_geom(name="wall", type=BOX, size=[0.05, 3, 1], pos=[wall_x + 0.05, 0, 1], **scene)
+    if table_x is not None:
+        w.add_geom(name="table", type=BOX, size=[0.5, 3, 0.02], pos=[table_x + 0.5, 0, 0.73], **scene)
     if human_xy is not None:
         body = w.add_body(name="human", mocap=True, pos=[human_xy[0], human_xy[1], HUMAN_HEIGHT / 2])
         body.add_geom(name="human", type=mujoco.mjtGeom.mjGEOM_CAPSULE, group=GROUP_HUMANS,

@@ -108,6 +108,28 @@ def test_arc_through_the_tasks_ramped_commands_tracks_unicycle(base, v, omega):
 
 
 @pytest.mark.parametrize("base", BASES)
+def test_full_speed_under_a_table_top_stops_at_its_edge(base):
+    """The navigation map keeps a 0.25 m column clear up to ROBOT_HEIGHT, so a table top at 0.71-0.75 m is
+    blocked; the robot's collision column stops it there. Before, only its 0.5 m chassis and a 4 cm mast
+    collided: the chassis went under the top and the mast, hitting the edge, spun the robot round."""
+    table_x = 2.0
+    model, data, robot = flat_world(base, table_x=table_x)
+    table, column = model.geom("table").id, model.geom("robot/column").id
+    robot.set_twist(data, V_MAX, 0.0)
+    depths, front = [], []
+    for _ in range(round(6.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        depths += [-c.dist for c in data.contact[:data.ncon] if {int(c.geom1), int(c.geom2)} == {table, column}]
+        front.append(robot.pose(data)[0] + ROBOT_RADIUS)
+    assert depths and max(depths) < 0.02                          # it hit the edge, < 2 cm deep
+    # Held there, the base a few cm on at most (the column tilts back over the wheels as it hits; the wheels
+    # pushing on rock it by a few mm), and not turned.
+    held = np.array(front[-round(2.0 / model.opt.timestep):])
+    assert table_x - 0.05 < held.min() and held.max() < table_x + 0.05 and np.ptp(held) < 0.02
+    assert abs(robot.pose(data)[1]) < 0.05 and abs(robot.pose(data)[2]) < 0.05
+
+
+@pytest.mark.parametrize("base", BASES)
 def test_full_speed_into_wall_stops(base):
     wall_x = 2.0
     model, data, robot = flat_world(base, wall_x=wall_x)

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjsocial.constants import CAMERA_HEIGHT, GROUP_ROBOT, PHYSICS_DT, ROBOT_RADIUS
+from mjsocial.constants import CAMERA_HEIGHT, GROUP_ROBOT, PHYSICS_DT, ROBOT_HEIGHT, ROBOT_RADIUS
 from mjsocial.robot import BASES, Robot, add_robot, camera_fovy_deg, twist_ramp
 from robot_world import flat_world, step
 
@@ -29,8 +29,13 @@ def test_names_masses_and_options(base):
     assert 20.0 <= model.body_subtreemass[robot.body_id] <= 40.0
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.opt.timestep == PHYSICS_DT
-    chassis = model.geom("robot/chassis")
-    assert chassis.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and chassis.size[0] == ROBOT_RADIUS
+    column = model.geom("robot/column")   # what collides: the column the navigation map keeps clear
+    assert column.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and column.size[0] == ROBOT_RADIUS
+    bottom, top = column.pos[2] - column.size[1], column.pos[2] + column.size[1]
+    assert bottom == pytest.approx(0.1) and top == pytest.approx(ROBOT_HEIGHT)
+    assert column.rgba[3] == 0   # drawn: the chassis, mast and head, which collide with nothing
+    for name in ("chassis", "mast", "head"):
+        assert model.geom(f"robot/{name}").contype[0] == model.geom(f"robot/{name}").conaffinity[0] == 0
     assert all(model.geom_group[i] == GROUP_ROBOT for i in _robot_geoms(model))
     assert robot.wheel_radius == pytest.approx(0.1) and robot.wheel_track == pytest.approx(0.3)
 
@@ -48,7 +53,7 @@ def test_diffdrive_wheels_are_spheres_on_hinges_with_velocity_actuators():
 def test_bases_share_chassis_and_camera():
     a, _, _ = flat_world("diffdrive")
     b, _, _ = flat_world("planar")
-    for geom in ("robot/chassis", "robot/mast", "robot/head"):
+    for geom in ("robot/column", "robot/chassis", "robot/mast", "robot/head"):
         for field in ("type", "size", "pos", "contype", "conaffinity", "group"):
             assert np.array_equal(getattr(a.geom(geom), field), getattr(b.geom(geom), field)), (geom, field)
     for field in ("pos", "quat", "fovy"):
@@ -98,7 +103,7 @@ def test_unknown_base_and_bad_names():
 
 
 def test_collision_bits_human_touches_robot_not_scene():
-    """A human capsule (contype 2, conaffinity 0) overlapping the robot makes a contact with the chassis;
+    """A human capsule (contype 2, conaffinity 0) overlapping the robot makes a contact with its column;
     the same capsule standing on the floor and in the wall makes none."""
     model, data, robot = flat_world("diffdrive", wall_x=0.45, human_xy=(0.5, 0.0))
     mujoco.mj_resetData(model, data)                   # the settling steps pushed the robot away
@@ -107,7 +112,7 @@ def test_collision_bits_human_touches_robot_not_scene():
     human = model.geom("human").id
     pairs = {frozenset((int(c.geom1), int(c.geom2))) for c in data.contact[:data.ncon]}
     touching = {model.geom(g).name for p in pairs if human in p for g in p if g != human}
-    assert touching == {"robot/chassis"}
+    assert touching == {"robot/column"}
 
 
 @pytest.mark.parametrize("base", BASES)

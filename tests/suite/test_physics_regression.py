@@ -267,18 +267,29 @@ def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touc
 
 def test_rollout_step_equals_stepping_mujoco_by_hand():
     """`Physics.step` (mujoco.rollout, contact sensors) against the plain loop it replaces: set the queued
-    controls and mocap poses, mj_step, scan data.contact. Same state bit for bit, same contact flags."""
+    controls and mocap poses, mj_step, scan data.contact. Same state bit for bit, same contact flags.
+
+    Each mj_step's contacts are those of the state before its integration. So the flags cover, besides,
+    the final state (collided on a copy), and the hull contacts of the first state only where no step has
+    counted them: at an episode's start."""
     env = suite.load("socialnav", "medium", task_kwargs={"seed": 0, "observation": "state"})
     env.reset()
     physics, task = env.physics, env.task
     scene = physics.scene
     model, data = physics.model.ptr, physics.data.ptr
-    by_hand = mujoco.MjData(model)
+    by_hand, final = mujoco.MjData(model), mujoco.MjData(model)
     robot_geoms = set(np.flatnonzero(model.body_rootid[model.geom_bodyid] == scene.robot.body_id))
     human_geoms, hull_geoms = set(scene.humans.geom_ids), {i for i in range(model.ngeom)
                                                             if model.geom(i).name.startswith("hull_")}
     rng = np.random.default_rng(0)
     contacts_seen = set()
+    episode_start = True
+
+    def touching(d):
+        pairs = [{int(g1), int(g2)} for g1, g2 in d.contact.geom[:d.ncon]]
+        return (any(p & robot_geoms and p & human_geoms for p in pairs),
+                any(p & robot_geoms and p & hull_geoms for p in pairs))
+
     for step in range(60):
         mujoco.mj_copyData(by_hand, model, data)
         action = int(rng.integers(1, 4))
@@ -293,17 +304,21 @@ def test_rollout_step_equals_stepping_mujoco_by_hand():
             by_hand.mocap_quat[scene.humans.mocap_ids[:n]] = np.stack(
                 [np.cos(yaws[k] / 2), np.zeros(n), np.zeros(n), np.sin(yaws[k] / 2)], axis=1)
             mujoco.mj_step(model, by_hand)
-            for g1, g2 in by_hand.contact.geom[:by_hand.ncon]:
-                pair = {int(g1), int(g2)}
-                if pair & robot_geoms:
-                    human |= bool(pair & human_geoms)
-                    static |= bool(pair & hull_geoms)
+            human_k, static_k = touching(by_hand)
+            human |= human_k
+            static |= static_k and (k > 0 or episode_start)
+        mujoco.mj_copyData(final, model, by_hand)
+        mujoco.mj_kinematics(model, final)
+        mujoco.mj_collision(model, final)
+        human_k, static_k = touching(final)
+        human, static = human or human_k, static or static_k
         physics.step(task.substeps(physics))
         for name in ("qpos", "qvel", "qacc_warmstart", "mocap_pos", "mocap_quat", "time"):
             assert np.array_equal(getattr(data, name), getattr(by_hand, name)), f"step {step}: {name} differs"
         assert (physics.human_contact, physics.static_contact) == (human, static), f"step {step}"
         contacts_seen |= {("human", human), ("static", static)}
         task.after_step(physics)
+        episode_start = bool(task.terminal)
         if task.terminal:
             env.reset()
     assert ("static", True) in contacts_seen  # a random walk bumps into the furniture

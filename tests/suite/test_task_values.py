@@ -143,7 +143,8 @@ def test_progress_reward_is_the_geodesic_decrease_and_gps_compass_is_the_current
     task = env.task
     assert task.reward_config.progress_weight == 1.5
     moved = 0
-    for step, action in enumerate([None, FORWARD, FORWARD, LEFT, FORWARD, RIGHT, FORWARD, STOP]):
+    # Turned away from the wall the episode starts facing, into open floor (FORWARD into it stops at the wall).
+    for step, action in enumerate([None, RIGHT, RIGHT, RIGHT, FORWARD, FORWARD, LEFT, FORWARD, FORWARD, STOP]):
         if action is not None:
             before = task.geodesic
             timestep = env.step(action)
