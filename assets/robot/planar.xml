@@ -5,8 +5,9 @@
   sync; a test checks it). Instead of wheels the base body has three joints in world axes: slide "x",
   slide "y" and hinge "yaw". Velocity actuators servo the body-frame twist directly: "forward" and
   "lateral" act through the chassis-centre site (their gear is along the site's own x and y axes, so the
-  command is in the robot frame however the robot is turned), "yaw" on the hinge. The base is held at floor height (no z joint,
-  no wheel contacts); it still collides with walls and people through its collision column.
+  command is in the robot frame however the robot is turned), "yaw" on the hinge. The base is held at
+  floor height (no z joint, no wheel contacts); it still collides with walls and people through its
+  collision column.
 
   Frames and units: as diffdrive.xml (robot x forward, y left, z up; metres, kg, s, radians).
 -->
