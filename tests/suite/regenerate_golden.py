@@ -11,8 +11,9 @@ Print the sha256 of one case's trajectory bytes (used by the cross-process deter
 A case is (task, task_kwargs, open-loop action sequence). The actions were produced once by a simple
 path follower and are stored here literally, so that replaying them never depends on a planner. Each case
 was chosen so that the robot touches no wall and no person over its steps (the people pass as close as
-0.66 m, centre to centre, in ``medium_continuous``), since contact events are where small numerical
-differences grow.
+0.60 m, centre to centre, at a physics step of ``medium_continuous``; contact is at 0.55 m), since contact
+events are where small numerical differences grow; and where a case ends on a threshold, no step comes
+within the position tolerance of it (2 cm), or a few millimetres of drift would move its end.
 """
 
 from __future__ import annotations
@@ -38,14 +39,14 @@ CASES = {
         "actions": [int(a) for a in "222222222222222111222222221111111122222211112211111122222222"],
     },
     # Medium scene, continuous (v m/s, omega rad/s), four people who see the robot; ends in success
-    # (robosense: within 1 m of the goal) after 19 steps.
+    # (robosense: within 1 m of the goal) after 19 steps, 0.924 m away; the step before ends 1.022 m away.
     "medium_continuous": {
         "task": "medium_continuous",
         "task_kwargs": {"seed": 0, "episode_ids": ["val-001-medium_0007"]},
         "actions": [[0.03, -1.0], [0.13, -1.0], [0.39, -1.0], [0.7, -0.55], [0.84, -0.25], [0.87, -0.13],
                     [0.88, -0.06], [0.88, -0.05], [0.88, -0.03], [0.88, -0.02], [0.88, -0.02], [0.88, -0.01],
-                    [0.88, -0.01], [0.88, -0.01], [0.86, -0.18], [0.75, -0.46], [0.51, -0.84], [0.39, -1.0],
-                    [0.48, -0.88]],
+                    [0.88, -0.01], [0.88, -0.01], [0.86, -0.18], [0.75, -0.46], [0.51, -0.84], [0.2, -1.0],
+                    [0.7, -0.8]],
     },
     # Large scene, discrete, six people, the idealised planar base; stops two steps before person 3
     # would reach the robot.
