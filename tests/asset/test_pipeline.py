@@ -451,3 +451,14 @@ def test_an_interrupted_decomposition_keeps_the_pieces_it_finished(tmp_path, mak
     asset = build_scene_asset(make_two_rooms(), cache_dir=tmp_path, workers=1)
     assert asset.info["attempts"][0]["cached"] == 2
     assert asset.info["attempts"][0]["decomposed"] == asset.info["attempts"][0]["pieces"] - 2
+
+
+def test_the_shipped_scene_xml_files_are_what_their_assets_write():
+    """`scene.xml` is an export for users to open in MuJoCo; after a change to the MJCF (e.g. the drawing
+    quality) the shipped ones went stale: rewrite them with `dataset.save_asset` (or rebuild the split)."""
+    from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+    scenes = sorted((DEFAULT_DATA_DIR / "scenes").iterdir())
+    assert scenes
+    for directory in scenes:
+        assert (directory / "scene.xml").read_text() == SceneAsset.load(directory).spec().to_xml(), directory.name
