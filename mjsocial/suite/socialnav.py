@@ -289,12 +289,19 @@ class Physics(_MjPhysics):
         """`get_state`/`set_state`: dm_control's (qpos, qvel, act), the people's mocap poses (so that a
         restored state, once `forward()` has recomputed the positions as dm_control's convention is,
         renders and collides with the people where they were), and what the next step starts from
-        besides: MuJoCo's solver warm start and the robot pose whose hull contacts the last step already
-        counted. A restored state steps on exactly as the original did. The task's own state (the people's
-        plans, the odometry, the episode record) is not part of it."""
+        besides: MuJoCo's solver warm start and a flag, 1 where the last step already counted this robot
+        pose's hull contacts. With the same controls queued, a restored state steps on exactly as the
+        original did (the clock, ``data.time``, is not restored: dm_control's convention). The task's own
+        state (the people's plans, the odometry, the episode record) is not part of it."""
+        self._counted[0] = np.array_equal(self._final_qpos, self.data.qpos)
         # Flat views (set_state copies into them): the arrays are C-contiguous, so reshape does not copy.
         return super()._physics_state_items() + [self.data.mocap_pos.reshape(-1), self.data.mocap_quat.reshape(-1),
-                                                 self.data.qacc_warmstart, self._final_qpos]
+                                                 self.data.qacc_warmstart, self._counted]
+
+    def set_state(self, physics_state, sig=None):
+        super().set_state(physics_state, sig)
+        if sig is None:   # the flag came back with the state: whether the restored pose's contacts were counted
+            self._final_qpos[:] = self.data.qpos if self._counted[0] else np.nan
 
     def _bind_scene(self, scene: SceneModel) -> None:
         """The scene's accessors, ids and rollout buffers, for a model of that scene (``scene.model`` or a copy)."""
@@ -308,6 +315,7 @@ class Physics(_MjPhysics):
         self.static_contact = False
         self._probe = mujoco.MjData(scene.model)  # the final state's contacts, without touching `data`'s
         self._final_qpos = np.full(scene.model.nq, np.nan)  # the robot where the last step's final check saw it
+        self._counted = np.zeros(1)   # get_state's flag: 1.0 while qpos is still that pose
         #: (n, nsensordata) sensor values after each physics step of the last `step`, and (n, nstate) the
         #: full physics state (mjSTATE_FULLPHYSICS) after each: for diagnostics and tests (overwritten by
         #: the next `step`).

@@ -477,6 +477,7 @@ def test_restored_states_copies_and_pickles_step_on_exactly_as_the_original():
     checked = 0
     for _ in range(60):
         saved, twins = physics.get_state(), [physics.copy(), pickle.loads(pickle.dumps(physics))]
+        assert np.isfinite(saved).all()   # a state compares, hashes and serialises like numbers
         if env.step(np.array([rng.uniform(-0.2, 0.5), rng.uniform(-1.0, 1.0)])).last():
             break
         states, static, human = physics.substep_states.copy(), physics.static_contact, physics.human_contact
