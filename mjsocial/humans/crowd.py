@@ -242,7 +242,7 @@ class Crowd:
             self._position, self._velocity, self._yaw, self._speed, self._pause_left, self._corners, self._offsets,
             self._corner, self._best_remaining, self._stalled, nudge_angle, p.perturbation, robot_position,
             robot_velocity, p.robot_visible, p.radius, p.robot_radius, p.time_horizon, p.time_horizon_obst,
-            p.neighbor_dist, p.max_neighbors, p.reach_tolerance, p.stuck_time,
+            p.neighbor_dist, min(p.max_neighbors, n + 1), p.reach_tolerance, p.stuck_time,   # n + 1: all, robot too
             1.0 - math.exp(-CONTROL_DT / p.yaw_time_constant), CONTROL_DT, *obstacle_arrays(self._obstacles))
         for i in np.flatnonzero(events):
             if events[i] == path_following.ARRIVED:

@@ -89,7 +89,7 @@ def orca_velocities(
     time_horizon_obst = _positive("time_horizon_obst", _per_agent("time_horizon_obst", time_horizon_obst, n))
     neighbor_dist = _nonnegative("neighbor_dist", _per_agent("neighbor_dist", neighbor_dist, n))
     max_neighbors = _max_neighbors(max_neighbors, n)
-    if not (np.ndim(dt) == 0 and is_finite(dt) and dt > 0):
+    if not (np.ndim(dt) == 0 and not isinstance(dt, (str, bytes)) and is_finite(np.asarray(dt).item()) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
     if not isinstance(obstacles, ObstacleSet):
         obstacles = ObstacleSet.from_polygons(obstacles)

@@ -229,6 +229,18 @@ def test_bad_input_raises(two_rooms):
         _crowd(two_rooms, []).step([1.0], [0.0, 0.0])
 
 
+def test_a_neighbour_count_beyond_the_crowd_steps_like_everyone(two_rooms):
+    """10**19 passed the check and overflowed the compiled step's int64."""
+    people = [_human((1.0, 1.0), (3.0, 3.0), (1.0, 3.0)), _human((3.0, 3.0), (1.0, 1.0), (3.0, 1.0))]
+    runs = []
+    for many in (10, 10**19):
+        crowd = _crowd(two_rooms, people, max_neighbors=many)
+        for _ in range(8):
+            crowd.step(FAR, (0.0, 0.0))
+        runs.append(crowd.positions)
+    np.testing.assert_array_equal(*runs)
+
+
 @pytest.mark.parametrize("field, value", [
     ("neighbor_dist", -5.0), ("neighbor_dist", float("nan")), ("max_neighbors", -3), ("max_neighbors", 2.5),
     ("perturbation", float("nan")), ("perturbation", -0.1), ("radius", float("inf")), ("robot_visible", "no"),

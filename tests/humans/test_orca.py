@@ -389,6 +389,9 @@ def test_max_neighbors_beyond_the_crowd_means_everyone(many):
     assert np.abs(everyone - velocities).max() > 0.01   # they avoid each other
     np.testing.assert_array_equal(
         orca_velocities(positions, velocities, velocities, radii, speeds, [], max_neighbors=many, **kwargs), everyone)
+    zero_d = {**kwargs, "dt": np.array(0.25)}   # a 0-d array is a number of seconds too
+    np.testing.assert_array_equal(
+        orca_velocities(positions, velocities, velocities, radii, speeds, [], max_neighbors=1, **zero_d), everyone)
 
 
 def test_an_agent_takes_all_the_avoidance_against_one_that_does_not_reciprocate():
