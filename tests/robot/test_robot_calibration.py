@@ -145,7 +145,7 @@ def test_full_speed_into_wall_stops(base):
 
 
 def test_person_stops_robot_with_contact():
-    """A (mocap) person in the way stops the robot; MuJoCo reports the chassis-human contact."""
+    """A (mocap) person in the way stops the robot; MuJoCo reports the contact of its column with the person."""
     model, data, robot = flat_world("diffdrive", human_xy=(1.5, 0.0))
     human = model.geom("human").id
     robot.set_twist(data, V_MAX, 0.0)

@@ -36,7 +36,7 @@ _spec.loader.exec_module(golden)
 
 POSITION_TOL = 0.02          # m, robot and people
 YAW_TOL = np.radians(1.0)    # rad
-CONTACT_DISTANCE = ROBOT_RADIUS + HUMAN_RADIUS  # m, centre distance at which the chassis touches a capsule
+CONTACT_DISTANCE = ROBOT_RADIUS + HUMAN_RADIUS  # m, centre distance at which the robot's column touches a capsule
 
 
 def _wrap(angle):
@@ -178,7 +178,7 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
 
 
 # ---------------------------------------------------------------------------------------------------------
-# 4. People: contact is detected exactly when the capsule reaches the chassis, and ends the episode
+# 4. People: contact is detected exactly when the capsule reaches the robot's column, and ends the episode
 
 COLLISION_EPISODE = "val-001-medium_0001"
 

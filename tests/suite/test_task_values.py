@@ -343,7 +343,7 @@ def test_falcon_stop_success_is_judged_on_the_distance_in_plain_sight_not_on_gri
             if (navmap.is_navigable(p) and navmap.line_of_sight(p, goal)
                     and wrong(navmap.distance_from_field(task.distance_field, p))):
                 return p
-        pytest.skip(f"no misread point at {radius} m around this goal")
+        pytest.fail(f"no point at {radius} m around this goal that the grid misreads: pick another episode")
 
     for radius, wrong, expected in ((0.22, lambda d: d < 0.2, 0.0), (0.17, lambda d: d > 0.2, 1.0)):
         task.set_next_episode(0)
