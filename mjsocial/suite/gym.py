@@ -16,9 +16,9 @@
   `spaces.Box` ``(v m/s, omega rad/s)`` with the task's bounds.
 - ``reset(seed=s)`` re-seeds the task exactly as ``task_kwargs={"seed": s}`` would and restarts its
   episode order, so the same seed (an integer in [0, 2**32), numpy's RandomState range) gives the same
-  episodes and observations bit for bit; ``reset()``
-  goes on to the next episode. ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the
-  next episode of an in-order (``shuffle=False``) task.
+  episodes and observations bit for bit; ``reset()`` goes on to the next episode.
+  ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the next episode of an in-order
+  (``shuffle=False``) task.
 - ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
   STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
   ``privileged`` (the task's training targets, never part of the observation), after a step also
