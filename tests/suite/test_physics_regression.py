@@ -153,7 +153,7 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
     free_labels, _ = ndimage.label(navmap.free)
     forward = 1 if action == "discrete" else np.array([V_MAX, 0.0])
     rng = np.random.default_rng(sum(map(ord, episode + action)))
-    for xy, yaw in _wall_starts(navmap, env.task.goal, 4, rng):
+    for xy, yaw in _wall_starts(navmap, env.task.goal, 8, rng):
         env.reset()
         env.physics.scene.robot.set_pose(env.physics.data.ptr, xy[0], xy[1], yaw)
         mujoco.mj_forward(env.physics.model.ptr, env.physics.data.ptr)
