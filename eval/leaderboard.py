@@ -31,6 +31,8 @@ REFERENCE_SOURCE = "seed paper Table I: Social-HM3D in Habitat, not here"
 REFERENCE_NOTE = ("† Published in the seed paper's Table I (IROS 2025 RoboSense challenge, social navigation "
                   "track, private test set): measured on Social-HM3D in Habitat, not here, so not directly "
                   "comparable with the mjsocial rows; no intervals were published.")
+PRIVILEGED_NOTE = ("‡ Privileged baseline: reads the simulator (the map's geodesics, the people's positions), "
+                   "not only the depth image and GPS+compass a policy sees; a reference point, not a competitor.")
 
 #: The seed paper's Table I rows: (paper rank, team, SR, SPL, PSC, H-Coll, Total).
 REFERENCE_ROWS = (
@@ -50,7 +52,7 @@ class Entry:
     from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
     task_config: the task's full configuration; data_hashes: {file: sha256} of the split's episode files
     and of the scenes that ran (both empty when unknown); seed, version: the evaluation's seed and
-    mjsocial version (None when unknown).
+    mjsocial version (None when unknown); privileged: the policy reads the simulator (`Policy.privileged`).
     """
 
     name: str
@@ -65,6 +67,7 @@ class Entry:
     data_hashes: dict = dataclasses.field(default_factory=dict)
     seed: int | None = None
     version: str | None = None
+    privileged: bool = False
 
     @property
     def total(self) -> float:
@@ -83,7 +86,8 @@ def entry_from_results(path: str | Path) -> Entry:
                  task_config=results["task"].get("config", {}),
                  data_hashes={**results["split"].get("episode_files", {}),
                               **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}},
-                 seed=results.get("seed"), version=results.get("mjsocial_version"))
+                 seed=results.get("seed"), version=results.get("mjsocial_version"),
+                 privileged=results["policy"].get("privileged") is True)
 
 
 def reference_entries() -> list[Entry]:
@@ -107,7 +111,7 @@ def _cell(mean: float, low: float | None, high: float | None) -> str:
 def markdown_table(entries: Sequence[Entry]) -> str:
     """The leaderboard as Markdown, ranked by Total, with notes on mixed protocols and on references.
     Measured rows are numbered by rank among themselves; reference rows sit where their Total puts them,
-    marked † instead of a number."""
+    marked † instead of a number; privileged baselines (the oracle, ORCA) are marked ‡ after their name."""
     rows = ranked(entries)
     header = ["#", "policy", *(title for _, title in MAIN_METRICS), "protocol", "task", "split", "episodes",
               "measured"]
@@ -115,7 +119,8 @@ def markdown_table(entries: Sequence[Entry]) -> str:
     rank = 0
     for e in rows:
         rank += not e.reference
-        cells = ["†" if e.reference else str(rank), e.name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
+        name = f"{e.name} ‡" if e.privileged else e.name
+        cells = ["†" if e.reference else str(rank), name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
                  e.protocol, e.task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
         lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")   # a | would split a cell
     lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
@@ -123,6 +128,8 @@ def markdown_table(entries: Sequence[Entry]) -> str:
     lines += _mismatch_notes([e for e in rows if not e.reference])
     if any(e.reference for e in rows):
         lines.append(REFERENCE_NOTE)
+    if any(e.privileged for e in rows):
+        lines.append(PRIVILEGED_NOTE)
     return "\n".join(lines)
 
 

@@ -318,3 +318,17 @@ def test_rows_of_different_seeds_or_versions_get_a_note_and_a_pipe_stays_in_its_
 def test_entries_read_their_seed_and_version_from_results(tmp_path):
     entry = leaderboard.entry_from_results(_fake_results(tmp_path, "a", 1.0))
     assert (entry.seed, entry.version) == (0, "0.1.0")
+
+
+def test_privileged_baselines_are_marked_with_a_note(tmp_path):
+    """The oracle and ORCA read the simulator: ranked among policies that see only depth and GPS+compass,
+    they read as competitors without the mark."""
+    plain = _fake_results(tmp_path, "ppo", 0.5)
+    oracle = _fake_results(tmp_path, "oracle", 1.0)
+    document = json.loads((oracle / results.RESULTS_FILE).read_text())
+    document["policy"]["privileged"] = True
+    (oracle / results.RESULTS_FILE).write_text(json.dumps(document))
+    assert "‡" not in leaderboard.compare([plain])
+    board = leaderboard.compare([plain, oracle])
+    assert "| 1 | oracle ‡ |" in board and "| 2 | ppo |" in board
+    assert leaderboard.PRIVILEGED_NOTE in board
