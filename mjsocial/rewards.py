@@ -197,8 +197,12 @@ def step_reward(
       "path_blocking", "total"}``, each in reward units.
     """
     for name, value in (("prev_geodesic", prev_geodesic), ("geodesic", geodesic), ("goal_distance", goal_distance)):
-        if not np.isfinite(value):
+        if not checks.is_finite(value):
             raise ValueError(f"{name} must be a finite distance in metres, got {value!r}")
+    for name, value in (("success", success), ("static_collision", static_collision),
+                        ("human_collision", human_collision)):
+        if not checks.is_bool(value):
+            raise ValueError(f"{name} must be True or False, got {value!r}")
     distances = _check_array("human_distances", human_distances, (None,))
     if (distances < 0).any():
         raise ValueError(f"human_distances must be >= 0 m, got {distances}")

@@ -103,6 +103,11 @@ def test_presets():
     ("robot_position", np.array([0.0, np.nan]), "robot_position"),
     ("geodesic", float("nan"), "geodesic"),
     ("goal_distance", float("inf"), "goal_distance"),
+    ("prev_geodesic", None, "prev_geodesic must be a finite distance"),   # not numpy's isfinite TypeError
+    ("prev_geodesic", "5", "prev_geodesic must be a finite distance"),
+    ("success", "no", "success must be True or False"),                   # a truthy string paid the +10
+    ("static_collision", 1, "static_collision must be True or False"),
+    ("human_collision", None, "human_collision must be True or False"),
 ])
 def test_bad_input_names_the_field(field, value, match):
     good = dict(human_distances=np.array([3.0]), human_future_positions=np.zeros((1, 5, 2)))

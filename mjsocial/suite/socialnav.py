@@ -5,6 +5,10 @@ people around it); it acts with habitat's discrete actions or a continuous (v, o
 step every `CONTROL_DT` = 0.25 s, for at most 500 steps. People walk their episode waypoints along
 geodesic paths and avoid each other, the walls and (if visible) the robot with ORCA; touching one ends the
 episode. Reward: Falcon's terms (`mjsocial.rewards`); metrics: the seed paper's, per protocol.
+
+One difference from Falcon's reward: the proximity term's distances to people are straight lines between
+centres, as the metrics' (PSC, minimum distance) are, where Falcon measures them along its navmesh. So a
+person within 2 m behind a wall counts here (about 5 % more proximity penalty with the oracle policy).
 """
 
 from __future__ import annotations
