@@ -423,13 +423,9 @@ class EpisodeVideo:
         model = physics.model.ptr
         if camera == "follow":
             camera = FollowCamera()
-        if isinstance(camera, FollowCamera):
-            self._follow = camera
-            self._rgb = RgbCamera(model, free_camera(model), self.width, self.height,
-                                  scene_option=physics.scene.view_option())
-        else:
-            self._follow = None
-            self._rgb = RgbCamera(model, camera, self.width, self.height, scene_option=physics.scene.view_option())
+        self._follow = camera if isinstance(camera, FollowCamera) else None
+        view = free_camera(model) if self._follow is not None else camera
+        self._rgb = RgbCamera(model, view, self.width, self.height, scene_option=physics.scene.view_option())
         self._map = MapView(task.source.asset(self.scene_id).navmap, (self.height, self.height))
         self._human_colours = [tuple(int(round(255 * c)) for c in rgba[:3])
                                for rgba in model.geom_rgba[physics.scene.humans.geom_ids]] or None
