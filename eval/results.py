@@ -250,8 +250,8 @@ def read_results(path: str | Path) -> dict:
     if not file.is_file():
         raise FileNotFoundError(f"{path}: no {RESULTS_FILE} (write one with `mjsocial eval --out DIR`)")
     try:
-        results = json.loads(file.read_text())
-    except ValueError as err:  # a JSONDecodeError, or UnicodeDecodeError from read_text
+        results = checks.loads_json(file.read_text())
+    except ValueError as err:  # a JSONDecodeError, a key given twice, or UnicodeDecodeError from read_text
         raise ValueError(f"{file}: not valid JSON ({err})") from None
     _check_fields(file, results)
     return results

@@ -1,4 +1,5 @@
-"""Type tests for values that come from users, files and task_kwargs: Python or numpy scalars alike.
+"""Type tests for values that come from users, files and task_kwargs: Python or numpy scalars alike; and
+a JSON reader for the files users write, which refuses a key given twice.
 
 `bool` (and ``numpy.bool_``) is never a number here, though Python counts ``True`` as the integer 1: a
 flag passed where a count or a distance belongs is a mistake, not a 1.
@@ -6,6 +7,7 @@ flag passed where a count or a distance belongs is a mistake, not a 1.
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 
@@ -35,3 +37,23 @@ def is_finite(value) -> bool:
         return math.isfinite(value)
     except OverflowError:  # a Python int of more than ~309 digits
         return False
+
+
+def loads_json(text: str):
+    """`json.loads`, but an object that gives one key twice is a ValueError naming the key: json.loads
+    keeps the last value silently, so a hand-edited file's first value would be lost unseen."""
+    return json.loads(text, object_pairs_hook=_object_with_unique_keys)
+
+
+def _object_with_unique_keys(pairs: list) -> dict:
+    obj = {}
+    for key, value in pairs:
+        if key in obj:
+            raise ValueError(f"key {key!r} appears twice in one object ({_short(obj[key])}, then {_short(value)})")
+        obj[key] = value
+    return obj
+
+
+def _short(value) -> str:
+    text = json.dumps(value)
+    return text if len(text) <= 40 else text[:37] + "..."

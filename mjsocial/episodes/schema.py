@@ -51,7 +51,7 @@ import numpy as np
 
 from mjsocial.asset.cache import atomic_write_bytes
 from mjsocial.asset.navmap import NavMap
-from mjsocial.checks import is_finite, is_real
+from mjsocial.checks import is_finite, is_real, loads_json
 from mjsocial.constants import HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import Episode, HumanSpec
 
@@ -287,8 +287,8 @@ def _load_document(path: Path) -> dict:
     except UnicodeDecodeError as e:
         raise EpisodeFormatError(f"{path}: not UTF-8 text ({e})") from None
     try:
-        doc = json.loads(text)
-    except ValueError as e:  # a JSONDecodeError, or an integer literal past Python's 4300-digit limit
+        doc = loads_json(text)
+    except ValueError as e:  # a JSONDecodeError, a key given twice, or an integer past Python's 4300-digit limit
         raise EpisodeFormatError(f"{path}: not valid JSON ({e})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("episodes"), list):
         raise EpisodeFormatError(f"{path}: field 'episodes': expected an object with a list 'episodes', "

@@ -240,6 +240,19 @@ def test_truncated_gzip_and_bad_json(tmp_path):
         read_split(tmp_path, "val")
 
 
+def test_a_key_given_twice_is_refused(tmp_path):
+    # json.loads keeps the last of two values silently: the first start position would be lost unseen
+    text = json.dumps({"episodes": [_raw_episode()]})
+    twice = text.replace('"start_position":', '"start_position": [9.0, 0.0, 9.0], "start_position":', 1)
+    assert twice != text
+    (tmp_path / "twice.json.gz").write_bytes(gzip.compress(twice.encode()))
+    with pytest.raises(EpisodeFormatError, match=r"twice.json.gz: not valid JSON \(key 'start_position' appears "
+                                                 r"twice in one object \(\[9.0, 0.0, 9.0\], then"):
+        read_episode_file(tmp_path / "twice.json.gz")
+    (tmp_path / "once.json.gz").write_bytes(gzip.compress(text.encode()))
+    assert len(read_episode_file(tmp_path / "once.json.gz")) == 1
+
+
 def test_split_reads_its_top_file_and_content_and_refuses_a_pair_twice(tmp_path):
     (tmp_path / "val" / "content").mkdir(parents=True)
     top, other = _raw_episode(), _edit(lambda r: r.update(episode_id="8"))

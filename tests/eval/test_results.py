@@ -90,6 +90,9 @@ def test_read_results_errors(tmp_path):
     (tmp_path / results.RESULTS_FILE).write_bytes(b"\xff\xfe{")
     with pytest.raises(ValueError, match="results.json: not valid JSON"):
         results.read_results(tmp_path)
+    (tmp_path / results.RESULTS_FILE).write_text('{"format": 1, "format": %d}' % results.RESULTS_FORMAT)
+    with pytest.raises(ValueError, match="results.json: not valid JSON \\(key 'format' appears twice"):
+        results.read_results(tmp_path)
 
 
 def _set(dotted, value):
