@@ -236,6 +236,7 @@ _FULL_STATE = int(_STATE.mjSTATE_FULLPHYSICS)
 LIDAR_HIDDEN_GROUPS = (constants.GROUP_ROBOT, 4, 5)
 SETTLE_STEPS = 6  # MuJoCo steps (0.1 s) the robot rests on its wheels before an episode starts (`Physics.settle`)
 _ODOMETRY_STREAM = 1  # appended to an episode's seed for its odometry noise (the people draw from the seed itself)
+_DRAW_STREAM = 2      # then the draw count, in an episode's seed when episodes are drawn at random
 
 
 class Physics(_MjPhysics):
@@ -464,7 +465,8 @@ class SocialNav(base.Task):
       config: the task variant (`TaskConfig`).
       source: the episodes and their scenes (`EpisodeSource`).
       seed: seeds the per-episode generators (people's speeds and pauses, odometry noise) and the episode
-        order when ``shuffle``; the same seed gives the same observations bit for bit.
+        order when ``shuffle`` (an episode drawn again then draws anew; in file order it plays alike each
+        time round); the same seed gives the same observations bit for bit.
       shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
     """
 
@@ -483,6 +485,7 @@ class SocialNav(base.Task):
         self._cameras = {}
         self._controls = {}  # kept ramps, see _ramp_controls
         self._next_index = 0
+        self._draws = 0       # episodes drawn so far (shuffle): part of each one's seed
         self.episode = None
         self.reward_terms: dict[str, float] = {}
         self.episode_metrics: dict | None = None
@@ -493,6 +496,7 @@ class SocialNav(base.Task):
         self.seed = int(seed)
         self.random.seed(self.seed)  # dm_control's `random` is read-only: re-seed the RandomState in place
         self._next_index = 0
+        self._draws = 0
 
     def set_next_episode(self, index: int) -> None:
         """Make ``source.episodes[index]`` the next episode (in-order tasks only)."""
@@ -565,16 +569,26 @@ class SocialNav(base.Task):
     def _pick_episode(self):
         episodes = self.source.episodes
         if self.shuffle:
+            self._draws += 1
             return episodes[self.random.randint(len(episodes))]
         episode = episodes[self._next_index % len(episodes)]
         self._next_index += 1
         return episode
 
+    def _episode_seed(self, ep) -> list[int]:
+        """The entropy of an episode's generators: the task's seed and the episode; drawing at random, also
+        the draw count, so that an episode drawn again meets people with new speeds, pauses and nudges (and
+        new odometry noise) instead of replaying the first draw for a policy to learn by heart. In file
+        order an episode plays alike whenever it comes round, so an evaluation's results do not depend on
+        how its episodes are shared among workers."""
+        seed = [self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)]
+        return seed + [_DRAW_STREAM, self._draws] if self.shuffle else seed
+
     def initialize_episode(self, physics):
         ep = self.episode = self._pick_episode()
         scene = self.scene_model(ep.scene_id)
         physics.bind(scene)
-        episode_seed = [self.seed, stable_hash(ep.scene_id), stable_hash(ep.episode_id)]
+        episode_seed = self._episode_seed(ep)
         rng = np.random.default_rng(episode_seed)
         scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw,
                              scene.asset.floor_height)

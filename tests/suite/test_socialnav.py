@@ -127,6 +127,41 @@ def test_bad_seeds_are_errors(seed):
     with pytest.raises(ValueError, match=rf"seed must be None or an integer in \[0, 2\*\*32\), got {seed!r}"):
         suite.load("socialnav", "small", task_kwargs={"seed": seed})
 
+def _episode_draws(seed, resets, **task_kwargs):
+    """(episode id, the people's drawn speeds, the odometry noise generator's state) at each of ``resets``
+    resets, and the task's episode count."""
+    env = suite.load("socialnav", "small", task_kwargs={"seed": seed, "observation": "state", **task_kwargs})
+    draws = []
+    for _ in range(resets):
+        env.reset()
+        task = env.task
+        noise = task.odometry.rng.bit_generator.state["state"]["state"] if task.odometry.rng else None
+        draws.append((task.episode.episode_id, tuple(task.crowd.speeds), noise))
+    env.close()
+    return draws, len(task.source.episodes)
+
+
+def test_an_episode_drawn_again_at_random_meets_new_people_and_one_in_file_order_the_same():
+    """Drawing at random (training), an episode that comes up again draws its people's speeds and pauses and
+    the odometry noise anew: they used to replay the first draw's, a fixed crowd per episode to learn by
+    heart. In file order each time round is alike, and the same seed repeats everything."""
+    kwargs = dict(shuffle=True, odometry="wheels", odometry_noise=(0.05, 0.0))
+    draws, _ = _episode_draws(0, 12, **kwargs)
+    assert draws == _episode_draws(0, 12, **kwargs)[0]
+    firsts, again = {}, 0
+    for episode_id, speeds, noise in draws:
+        if episode_id in firsts:
+            assert firsts[episode_id][1] != noise, episode_id
+            assert firsts[episode_id][0] != speeds or not speeds, episode_id   # some have no one in them
+            again += bool(speeds)
+        firsts.setdefault(episode_id, (speeds, noise))
+    assert again >= 2, "too few episodes with people came up twice in 12 draws: draw more"
+    _, count = _episode_draws(0, 1)
+    in_order, _ = _episode_draws(0, 2 * count)
+    half = count
+    assert in_order[:half] == in_order[half:] and len({d[0] for d in in_order}) == half
+
+
 def test_observations_match_their_specs_and_hide_privileged_targets():
     env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
     timestep = env.reset()
