@@ -13,7 +13,8 @@
   All geoms are in group 2 (GROUP_ROBOT), hidden from the robot's own depth camera.
 
   Calibration (tests/robot), for a 1/60 s timestep (15 steps per 0.25 s control step): 29 kg, centre of
-  mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m, track 0.3 m, friction 1, with stiff contacts
+  mass 0.1 m up on the wheel axle; sphere wheels r = 0.1 m, track 0.3 m, friction 1 (MuJoCo takes the larger
+  of two geoms' friction, and the floor's is 1 too: a lower value here changes nothing), with stiff contacts
   (solimp 0.99 0.999, averaged with the floor's); velocity servos kv = 10 N m s with a 7 N m torque
   limit (about 4 m/s^2: more makes the wheels spin out as the load shifts onto a caster). With the
   values tuned for a 10 ms step (kv = 20, MuJoCo's default solimp) a 10 s arc at 1 m/s and -1.5 rad/s

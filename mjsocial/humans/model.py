@@ -127,6 +127,6 @@ class Humans:
         return data.mocap_pos[self.mocap_ids, :2].copy()
 
     def yaws(self, data: mujoco.MjData) -> np.ndarray:
-        """(count,) headings of the mocap targets, rad in (-pi, pi]."""
+        """(count,) headings of the mocap targets, rad in [-pi, pi] (``arctan2``'s range)."""
         w, z = data.mocap_quat[self.mocap_ids][:, [0, 3]].T
         return np.arctan2(2.0 * w * z, 1.0 - 2.0 * z * z)

@@ -12,7 +12,8 @@ column the navigation map keeps clear), chassis, mast and head (drawn), centre s
 
 Frames and units. MuJoCo world: Z up, metres, seconds, radians. Robot frame: x forward, y left, origin on
 the floor below the chassis centre. A planar pose is ``(x, y, yaw)``: position of that origin in world
-metres and the heading of the robot's x axis, radians counter-clockwise from world +x, in (-pi, pi].
+metres and the heading of the robot's x axis, radians counter-clockwise from world +x, in [-pi, pi]
+(``math.atan2``'s range: both ends are the heading straight along -x).
 
 Names. ``add_robot(spec, name="robot")`` attaches every element under the prefix ``"robot/"``:
 body ``robot/base``, site ``robot/centre`` (chassis centre, 0.3 m up), camera ``robot/depth`` (1.25 m up
@@ -236,7 +237,7 @@ class Robot:
         data.ctrl[list(self.actuator_ids)] = 0.0
 
     def pose(self, data: mujoco.MjData) -> np.ndarray:
-        """Planar pose ``(x [m], y [m], yaw [rad, in (-pi, pi]])`` from qpos (no mj_forward needed)."""
+        """Planar pose ``(x [m], y [m], yaw [rad, in [-pi, pi]])`` from qpos (no mj_forward needed)."""
         if self.base == "diffdrive":
             a = self.qpos_adr[0]
             q = data.qpos[a:a + 7]

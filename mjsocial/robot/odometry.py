@@ -25,7 +25,7 @@ Accuracy without noise (``tests/robot``; drifts measured over a few metres witho
   odometry does (1.7 m and 117 deg after 80 random steps, 55 of them at a wall); the planar base loses the
   sideways push (0.46 m, no yaw error, after 80 steps, 52 at a wall).
 
-Poses are ``(x [m], y [m], yaw [rad, in (-pi, pi]])`` in the MuJoCo world frame. Call `reset` at the
+Poses are ``(x [m], y [m], yaw [rad, in [-pi, pi]])`` in the MuJoCo world frame. Call `reset` at the
 start of an episode (the estimate starts at the true pose) and `update` once per control step: noise is
 drawn per update, so its size is defined per control step.
 """

@@ -22,7 +22,8 @@ def to_robot_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
 def pointgoal(pose_estimate: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     """Habitat's pointgoal_with_gps_compass: (rho m, phi rad) of the goal in the estimated robot frame.
 
-    phi is counter-clockwise from the robot's forward axis, in (-pi, pi].
+    phi is counter-clockwise from the robot's forward axis, in [-pi, pi] (``math.atan2``'s range: a
+    goal straight behind may read either end).
     """
     x, y, yaw = pose_estimate
     c, s = math.cos(yaw), math.sin(yaw)

@@ -7,8 +7,11 @@ intended change of the robot, the people or the physics, regenerate them and com
     MUJOCO_GL=egl python tests/suite/regenerate_golden.py
 
 Tolerances (robot and people within 2 cm, yaw within 1 degree) are far above what another CPU, BLAS or
-compiler changes (1e-9 m, the cases touch no wall and no person) and far below what a changed gain,
-friction, timestep, action or walking model does (centimetres per step).
+compiler changes (1e-9 m, the cases touch no wall and no person) and below what a 5 % change of the
+diffdrive robot's masses, wheel radius or servo gain, or of the people's speed, does (centimetres or
+degrees, measured), let alone a changed timestep, action or walking model. They do not see the wheels'
+friction (the cases never slip, and MuJoCo takes the larger of two geoms' friction: the floor's 1.0
+already), nor 5 % of the planar base's gains or mass (its stiff servos track the command: 6 mm at most).
 """
 
 from __future__ import annotations
