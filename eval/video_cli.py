@@ -3,7 +3,8 @@
     mjsocial video --task medium --episodes 2 --policy scripted --out videos/
 
 Writes ``OUT/{task}_{episode_id}.mp4`` (``.webm`` or ``.gif`` with ``--format``) per episode, in the split's
-episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Frames: see
+episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Videos already
+there are refused before anything is recorded, unless ``--overwrite`` replaces them. Frames: see
 `mjsocial.video`. The scripted policy reports its goal distance and heading error, drawn in the signals
 strip.
 """
@@ -105,6 +106,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", default="follow",
                    help="'follow' (behind and above the robot) or a model camera, e.g. robot/depth")
     p.add_argument("--format", default="mp4", choices=("mp4", "webm", "gif"))
+    p.add_argument("--overwrite", action="store_true", help="replace videos of the same names already in --out")
 
 
 def run(args) -> int:
@@ -116,19 +118,28 @@ def run(args) -> int:
     if args.max_steps is not None:
         task_kwargs["max_steps"] = args.max_steps
     env = suite.load("socialnav", args.task, task_kwargs=task_kwargs)
-    available = len(env.task.source)
-    if args.episodes > available:
-        raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {available} episode(s) in "
+    episodes = env.task.source.episodes
+    if args.episodes > len(episodes):
+        raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {len(episodes)} episode(s) in "
                          f"split {args.split!r}")
+    # The task plays the split in file order: these are the files it will write.
+    targets = [args.out / f"{args.task}_{episode.episode_id}.{args.format}" for episode in episodes[:args.episodes]]
+    for target in targets:
+        video.check_video_target(target, args.fps)
+    present = [str(target) for target in targets if target.exists()]
+    if present and not args.overwrite:
+        raise ValueError(f"--out {args.out}: {len(present)} of the videos to write are there already "
+                         f"({', '.join(present[:3])}{', ...' if len(present) > 3 else ''}); pass --overwrite to "
+                         f"replace them, or choose another --out")
     policy_class = POLICIES[args.policy]
     policy = (RandomPolicy(env.action_spec(), seed=args.seed) if policy_class is RandomPolicy
               else ScriptedPolicy(env.action_spec()))
     signals = getattr(policy, "SIGNALS", None)
-    for _ in range(args.episodes):
+    for target in targets:
         clip = video.record_episode(env, policy, width=args.width, height=args.height, signals=signals,
                                     camera=args.camera)
-        path = video.write_video(clip.frames, args.out / f"{args.task}_{clip.episode_id}.{args.format}",
-                                 fps=args.fps)
+        assert target.name == f"{args.task}_{clip.episode_id}.{args.format}", (target, clip.episode_id)
+        path = video.write_video(clip.frames, target, fps=args.fps)
         print(path, json.dumps(clip.metrics), flush=True)
     return 0
 

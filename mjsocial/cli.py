@@ -61,7 +61,12 @@ def positive_number(text: str) -> float:
 def _output_dir_problem(path: Path) -> str | None:
     """Why ``path`` cannot be an output directory, or None: it must be a writable directory, or one that can
     be created (its nearest existing ancestor a writable directory)."""
-    existing = next(p for p in (path, *path.parents) if p.exists())  # "." or "/" at the latest
+    for existing in (path, *path.parents):   # to the nearest that exists: "." or "/" at the latest
+        if existing.exists():
+            break
+        if existing.is_symlink():   # mkdir would fail on it: "File exists"
+            where = "is" if existing == path else f"{existing} is"
+            return f"{where} a symbolic link to {os.readlink(existing)}, which does not exist"
     if not existing.is_dir():
         return f"{'' if existing == path else f'{existing} '}exists and is not a directory"
     if not os.access(existing, os.W_OK | os.X_OK):

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import secrets
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -44,7 +45,7 @@ import numpy as np
 from mjsocial import checks, constants
 
 __all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "depth_panel", "draw_text", "read_video",
-           "record_episode", "text_size", "topdown_map", "write_video"]
+           "record_episode", "text_size", "topdown_map", "write_video", "check_video_target"]
 
 # Colours (RGB uint8).
 BACKGROUND = (24, 24, 28)
@@ -436,6 +437,8 @@ class EpisodeVideo:
         self._humans: list[np.ndarray] = []
         self.frames: list[np.ndarray] = []
         self.rewards: list[float] = []
+        self._recorder = task.recorder   # this episode's record: the env's next episode gets a new one
+        self._final_metrics: dict | None = None
 
     def add(self, timestep, signals: Mapping[str, object] | None = None) -> np.ndarray:
         """Render the environment's current state (``timestep`` is the one it just returned) as a frame."""
@@ -478,12 +481,22 @@ class EpisodeVideo:
 
     @property
     def metrics(self) -> dict:
-        """The episode's metrics: final if it ended, else so far (`SocialNav.metrics`; ValueError before the
-        first step)."""
+        """The episode's metrics: final if it ended, else so far (`SocialNav.metrics`), as `close` left them
+        once closed. ValueError before the first step, or if the env has gone on to another episode before
+        `close`."""
+        if self._final_metrics is not None:
+            return self._final_metrics
         task = self.env.task
+        if task.recorder is not self._recorder:
+            raise ValueError(f"episode {self.episode_id}: the env has gone on to another episode, and this clip "
+                             f"was not closed before it (close() keeps its metrics)")
         return task.episode_metrics if task.episode_metrics is not None else task.metrics()
 
     def close(self) -> None:
+        """Free the RGB camera, and keep the episode's metrics (if it took a step) for `metrics`."""
+        task = self.env.task
+        if self._final_metrics is None and task.recorder is self._recorder and self._recorder.num_steps:
+            self._final_metrics = self.metrics
         self._rgb.close()
 
 
@@ -518,14 +531,38 @@ def record_episode(env, policy, *, width: int = 320, height: int = 240, max_step
 CODECS = {".mp4": "h264", ".mkv": "h264", ".mov": "h264", ".avi": "h264", ".webm": "vp9", ".gif": "gif"}
 
 
+#: Frame rates `write_video` takes, frames per second; a GIF's frame delays are whole hundredths of a second.
+FPS_RANGE = (0.1, 1000.0)
+GIF_MAX_FPS = 100.0
+
+
+def check_video_target(path, fps: float) -> str:
+    """The codec for writing ``path`` at ``fps`` (`write_video`), or a ValueError naming what is wrong:
+    a suffix not in `CODECS`, a frame rate outside `FPS_RANGE` (or above `GIF_MAX_FPS` for a GIF), or
+    something other than a file in the way. Writes nothing: callers check before recording."""
+    path = Path(path)
+    codec = CODECS.get(path.suffix.lower())
+    if codec is None:
+        raise ValueError(f"{path}: unknown video suffix {path.suffix!r}; use one of {', '.join(CODECS)}")
+    low, high = FPS_RANGE[0], GIF_MAX_FPS if codec == "gif" else FPS_RANGE[1]
+    if not checks.is_finite(fps) or not low <= fps <= high:
+        why = " (a GIF's frame delays are whole hundredths of a second)" if codec == "gif" else ""
+        raise ValueError(f"fps must be a number of frames per second in [{low:g}, {high:g}]{why}, got {fps!r}")
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path}: exists and is not a file; a video cannot be written there")
+    return codec
+
+
 def write_video(frames, path, fps: float = 8.0) -> Path:
     """Write uint8 RGB frames (T, H, W, 3) to ``path``, encoded by its suffix (`CODECS`): h264 in .mp4, .mkv,
-    .mov or .avi, VP9 in .webm, a palette GIF in .gif. Uses the ffmpeg binary of the ``imageio-ffmpeg``
-    wheel. Returns the path.
+    .mov or .avi, VP9 in .webm, a palette GIF in .gif (`check_video_target` says what is refused). Uses the
+    ffmpeg binary of the ``imageio-ffmpeg`` wheel. Returns the path; a file already there is replaced.
 
     h264 and VP9 are written as yuv420p, the pixel format players and browsers take, which needs even
     sizes: frames of odd width or height get one black column or row on the right or at the bottom. The
-    file appears only once complete: an encoder failure leaves nothing at ``path``.
+    same frames give the same file, byte for byte (the muxers' bit-exact mode: Matroska and WebM would
+    otherwise draw random ids). The file appears only once complete: an encoder failure leaves nothing
+    at ``path``.
     """
     import imageio_ffmpeg
     import mediapy
@@ -533,20 +570,18 @@ def write_video(frames, path, fps: float = 8.0) -> Path:
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} {frames.shape}")
-    if not checks.is_finite(fps) or not fps > 0:
-        raise ValueError(f"fps must be a finite number > 0 of frames per second, got {fps!r}")
     path = Path(path)
-    codec = CODECS.get(path.suffix.lower())
-    if codec is None:
-        raise ValueError(f"{path}: unknown video suffix {path.suffix!r}; use one of {', '.join(CODECS)}")
+    codec = check_video_target(path, fps)
     if codec != "gif" and (frames.shape[1] % 2 or frames.shape[2] % 2):
         frames = np.pad(frames, ((0, 0), (0, frames.shape[1] % 2), (0, frames.shape[2] % 2), (0, 0)))
     path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     final = path.resolve()   # through a symbolic link to its target, as a direct write would go
-    partial = final.with_name(f".{final.stem}.partial{final.suffix}")  # ffmpeg picks the container by the suffix
+    # A fresh hidden name beside it (not someone's file; ffmpeg creates it with the usual permissions), with
+    # the lower-case suffix that ffmpeg and mediapy pick the container by.
+    partial = final.with_name(f".{final.stem}.{secrets.token_hex(8)}.partial{final.suffix.lower()}")
     try:
-        mediapy.write_video(partial, frames, fps=float(fps), codec=codec)
+        mediapy.write_video(partial, frames, fps=float(fps), codec=codec, ffmpeg_args=["-fflags", "+bitexact"])
         partial.replace(final)
     finally:
         partial.unlink(missing_ok=True)

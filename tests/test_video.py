@@ -142,12 +142,30 @@ def test_write_video_is_readable(clip, tmp_path, suffix):
 def test_write_video_rejects_bad_frames(tmp_path):
     with pytest.raises(ValueError, match="uint8"):
         video.write_video(np.zeros((2, 8, 8, 3), np.float32), tmp_path / "x.mp4", fps=4)
-    for fps in (0, float("inf"), True):
-        with pytest.raises(ValueError, match="fps must be a finite number > 0"):
-            video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=fps)
+    # ffmpeg failed on 1e-9 fps (after the recording, in the CLI); a GIF at 300 fps came out at 100
+    for name, fps in (("x.mp4", 0), ("x.mp4", float("inf")), ("x.mp4", True), ("x.mp4", 1e-9), ("x.mp4", 2000),
+                      ("x.gif", 150)):
+        with pytest.raises(ValueError, match=r"fps must be a number of frames per second in \[0.1, 1000\]"
+                                             if name == "x.mp4" else r"in \[0.1, 100\] \(a GIF's frame delays"):
+            video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / name, fps=fps)
     with pytest.raises(ValueError, match=r"x.png: unknown video suffix '.png'; use one of .mp4, "):
         video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.png", fps=4)
     assert list(tmp_path.iterdir()) == []
+    (tmp_path / "dir.mp4").mkdir()
+    with pytest.raises(ValueError, match=r"dir.mp4: exists and is not a file"):
+        video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "dir.mp4", fps=4)
+    assert [p.name for p in tmp_path.iterdir()] == ["dir.mp4"]
+
+
+@pytest.mark.parametrize("suffix", [".webm", ".mkv", ".mp4", ".GIF", ".MP4"])
+def test_the_same_frames_give_the_same_file_in_any_case_of_suffix(tmp_path, suffix):
+    """Matroska and WebM files differed in 16 bytes of random ids; an upper-case .GIF failed in mediapy."""
+    frames = np.zeros((3, 16, 16, 3), np.uint8)
+    frames[:, 4:12, 4:12] = np.array([[[[200, 40, 40]]], [[[40, 200, 40]]], [[[40, 40, 200]]]], np.uint8)
+    first = video.write_video(frames, tmp_path / f"a{suffix}", fps=8).read_bytes()
+    assert video.write_video(frames, tmp_path / f"b{suffix}", fps=8).read_bytes() == first
+    assert len(video.read_video(tmp_path / f"a{suffix}")) == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"a{suffix}", f"b{suffix}"]
 
 
 @pytest.mark.parametrize("frames", [1, 2, 5])
@@ -233,6 +251,64 @@ def test_cli_writes_one_video_per_episode(tmp_path, capsys):
     assert json.loads(metrics)["episode_length"] <= 5
     frames = video.read_video(path)
     assert frames.shape[1:] == (64 + 40, 96 + 64 + 64, 3) and 2 <= len(frames) <= 6
+
+
+def test_cli_refuses_videos_already_there_unless_told_to_overwrite(tmp_path, capsys):
+    """A second run into the same --out replaced the first run's videos without a word."""
+    args = ["video", "--task", "small", "--episodes", "2", "--max-steps", "1", "--width", "32", "--height", "24",
+            "--out", str(tmp_path)]
+    mine = tmp_path / "small_val-000-small_0001.mp4"
+    mine.write_bytes(b"someone's video")
+    assert mjsocial_cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert f"--out {tmp_path}: 1 of the videos to write are there already ({mine}); pass --overwrite" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [mine.name]   # nothing recorded, nothing touched
+    assert mine.read_bytes() == b"someone's video"
+    assert mjsocial_cli.main(args + ["--overwrite"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small_val-000-small_0000.mp4", mine.name]
+    assert len(video.read_video(mine)) == 2
+
+
+def test_cli_refuses_what_is_in_the_way_before_recording(tmp_path, capsys):
+    """A directory where the second video goes, or a --out that is a dangling link, failed only after every
+    episode was recorded, naming a hidden temporary file; a width past the GL backend's limit ended in
+    MuJoCo's FatalError."""
+    (tmp_path / "small_val-000-small_0001.gif").mkdir()
+    base = ["video", "--task", "small", "--max-steps", "1", "--width", "32", "--height", "24"]
+    assert mjsocial_cli.main(base + ["--episodes", "2", "--format", "gif", "--out", str(tmp_path)]) == 2
+    assert "small_val-000-small_0001.gif: exists and is not a file" in capsys.readouterr().err
+    (tmp_path / "link").symlink_to(tmp_path / "nowhere")
+    assert mjsocial_cli.main(base + ["--out", str(tmp_path / "link")]) == 2
+    assert f"--out {tmp_path / 'link'}: is a symbolic link to {tmp_path / 'nowhere'}, which does not exist" \
+        in capsys.readouterr().err
+    assert mjsocial_cli.main(base + ["--out", str(tmp_path / "link" / "sub")]) == 2
+    assert f"{tmp_path / 'link'} is a symbolic link to" in capsys.readouterr().err
+    assert mjsocial_cli.main(base + ["--fps", "300", "--format", "gif", "--out", str(tmp_path / "v")]) == 2
+    assert "fps must be a number of frames per second in [0.1, 100]" in capsys.readouterr().err
+    wide = base[:-4] + ["--width", "20000", "--height", "24", "--out", str(tmp_path / "v")]
+    assert mjsocial_cli.main(wide) == 2
+    assert "cannot render 20000×24 pixels: MuJoCo could not make an offscreen buffer" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "small_val-000-small_0001.gif"]
+
+
+def test_a_clip_keeps_its_own_metrics_when_the_env_goes_on():
+    """A clip's metrics read whatever episode the env was on: after a second recording, the second's."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "small", task_kwargs={"seed": 0, "humans": False})
+    first = video.record_episode(env, lambda timestep: 2, width=32, height=24, max_steps=3)
+    second = video.record_episode(env, lambda timestep: 2, width=32, height=24, max_steps=7)
+    assert (first.metrics["episode_length"], second.metrics["episode_length"]) == (3, 7)
+    assert first.episode_id != second.episode_id
+    env.reset()
+    open_clip = video.EpisodeVideo(env, 32, 24)
+    env.step(2)
+    assert open_clip.metrics["episode_length"] == 1
+    env.reset()
+    with pytest.raises(ValueError, match=f"episode {open_clip.episode_id}: the env has gone on to another episode"):
+        open_clip.metrics
+    open_clip.close()
+    env.close()
 
 
 def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):

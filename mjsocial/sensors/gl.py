@@ -204,6 +204,11 @@ class OffscreenContext:
                 q.offsamples = offsamples
             g.offwidth, g.offheight = max(g.offwidth, width), max(g.offheight, height)
             self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except mujoco.FatalError as err:   # "Offscreen framebuffer is not complete": past the backend's limit
+            self.gl.free()
+            raise ValueError(f"cannot render {width}×{height} pixels: MuJoCo could not make an offscreen buffer "
+                             f"of {g.offwidth}×{g.offheight} with {q.offsamples} MSAA samples on this GL "
+                             f"backend ({err}); a smaller image may fit") from None
         except Exception:
             self.gl.free()
             raise
