@@ -110,7 +110,8 @@ def run(args) -> int:
         if missing:
             print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
             video = 0
-    results.clear_previous(out)   # an earlier evaluation's files would pass for this one's
+    # An earlier evaluation's files would pass for this one's; anyone else's videos are not replaced.
+    results.clear_previous(out, [results.video_path(out, *key) for key in episodes[:video]])
     start = time.perf_counter()
     rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
     wall_s = time.perf_counter() - start

@@ -20,6 +20,7 @@ import csv
 import dataclasses
 import io
 import json
+import os
 from pathlib import Path
 from typing import Sequence
 
@@ -161,32 +162,49 @@ def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> P
     return out_dir
 
 
-def clear_previous(out_dir: str | Path) -> list[Path]:
+def video_name(scene_id: str, episode_id: str) -> str:
+    """The file name of an episode's video, in an evaluation's ``videos/``."""
+    return f"{scene_id}_{episode_id}.mp4"
+
+
+def video_path(out_dir: str | Path, scene_id: str, episode_id: str) -> Path:
+    """Where an evaluation in ``out_dir`` writes the video of an episode."""
+    return Path(out_dir) / "videos" / video_name(scene_id, episode_id)
+
+
+def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = ()) -> list[Path]:
     """Remove what a previous evaluation wrote into ``out_dir``, its results.json first: then a run that
     fails or is interrupted after this leaves no results.json describing files that are partly another
     run's. Removes only that evaluation's own files: results.json, table.txt, episodes.json/.csv and the
-    videos of the episodes it lists (``videos/{scene_id}_{episode_id}.mp4``); returns them.
+    videos of the episodes it lists (`video_path`); returns them.
 
-    Raises ValueError, removing nothing, where ``out_dir`` holds files with those names but no results.json:
-    a directory that is not an evaluation's (or one whose last write was cut short) is not cleared blind.
+    Raises ValueError, removing nothing, where ``out_dir`` holds files with those names but no results.json
+    (a directory that is not an evaluation's, or one whose last write was cut short, is not cleared blind),
+    or where one of ``videos_to_write`` (this run's) is there and is not the previous evaluation's.
     """
     out_dir = Path(out_dir)
     results_file = out_dir / RESULTS_FILE
     own = [out_dir / name for name in (TABLE_FILE, EPISODES_JSON, EPISODES_CSV)]
-    if not results_file.is_file():
+    removed = []
+    if results_file.is_file():
+        videos = []
+        try:
+            rows = json.loads((out_dir / EPISODES_JSON).read_text())
+            videos = [video_path(out_dir, row["scene_id"], row["episode_id"]) for row in rows]
+        except (OSError, ValueError, TypeError, KeyError):
+            pass   # no readable episode list: its videos cannot be told from anyone else's and stay
+        removed = [results_file] + [path for path in own + videos if path.is_file()]
+    else:
         found = [path.name for path in own if path.exists()]
         if found:
             raise ValueError(f"--out {out_dir}: holds {', '.join(found)} but no {RESULTS_FILE}, so not an "
                              f"evaluation this command wrote (or one whose writing was cut short); remove them "
                              f"or choose another --out")
-        return []
-    videos = []
-    try:
-        rows = json.loads((out_dir / EPISODES_JSON).read_text())
-        videos = [out_dir / "videos" / f"{row['scene_id']}_{row['episode_id']}.mp4" for row in rows]
-    except (OSError, ValueError, TypeError, KeyError):
-        pass   # no readable episode list: its videos cannot be told from anyone else's and stay
-    removed = [results_file] + [path for path in own + videos if path.is_file()]
+    in_the_way = [str(path) for path in videos_to_write if os.path.lexists(path) and Path(path) not in removed]
+    if in_the_way:
+        raise ValueError(f"--out {out_dir}: {len(in_the_way)} of the videos to write are there already and are "
+                         f"not a previous evaluation's ({', '.join(in_the_way[:3])}"
+                         f"{', ...' if len(in_the_way) > 3 else ''}); remove them or choose another --out")
     for path in removed:
         path.unlink()
     return removed

@@ -35,6 +35,7 @@ import traceback
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from eval import results
 from eval.policy import EpisodeContext, Policy, episode_seed
 from mjsocial.robot.actions import continuous_twist, discrete_action
 
@@ -356,7 +357,7 @@ def run_episodes(spec: EvalSpec, episode_ids: Sequence[EpisodeKey], video_ids: S
     for scene_id, episode_id in episode_ids:
         driver = _EpisodeDriver(env, policy, episode_seed(spec.seed, scene_id, episode_id), scene_id, episode_id)
         if (scene_id, episode_id) in record:
-            _record_episode(env, driver, Path(video_dir) / f"{scene_id}_{episode_id}.mp4")
+            _record_episode(env, driver, Path(video_dir) / results.video_name(scene_id, episode_id))
         else:
             _run_episode(env, driver)
         episode = env.task.episode

@@ -205,6 +205,28 @@ def test_a_directory_that_holds_no_evaluation_keeps_its_files(tmp_path, capsys):
     assert (out / results.TABLE_FILE).read_bytes() == table
 
 
+def test_someone_elses_file_where_a_video_goes_is_refused_before_the_episodes_run(tmp_path, capsys):
+    """A file named as one of this run's videos, and not a previous evaluation's, was replaced unseen."""
+    out = tmp_path / "project"
+    base = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "1", "--max-steps", "2", "--out", str(out)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base + ["--video", "1"]) == 0
+    [video] = (out / "videos").glob("*.mp4")
+    (out / results.RESULTS_FILE).unlink()
+    (out / results.TABLE_FILE).unlink()
+    (out / results.EPISODES_JSON).unlink()
+    (out / results.EPISODES_CSV).unlink()
+    video.write_bytes(b"mine")                     # now nobody's evaluation lists it
+    assert cli.main(base + ["--video", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out}: 1 of the videos to write are there already and are not a previous evaluation's " \
+           f"({video})" in err
+    assert video.read_bytes() == b"mine" and sorted(p.name for p in out.iterdir()) == ["videos"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base) == 0                 # no video to write: nothing in the way
+    assert video.read_bytes() == b"mine"
+
+
 def _in_the_way(tmp_path):
     """A file F, where the commands below are told to write their output (F or F/sub)."""
     path = tmp_path / "F"
