@@ -478,11 +478,13 @@ class NavMap:
             out.append(path[k])
         return np.array(out)
 
-    def geodesic_distance(self, start_xy, goal_xy) -> float:
-        """Shortest-path length in metres between two navigable points; inf if not connected."""
+    def geodesic_distance(self, start_xy, goal_xy, search: str = "dijkstra") -> float:
+        """Shortest-path length in metres between two navigable points; inf if not connected. ``search``: see
+        `shortest_path` (A* is faster; where paths tie, its string-pulled length may differ by a centimetre
+        or two)."""
         if self.component(start_xy) != self.component(goal_xy) or self.component(start_xy) == 0:
             return float("inf")
-        path = self.shortest_path(start_xy, goal_xy)
+        path = self.shortest_path(start_xy, goal_xy, search=search)
         return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
     def sample_navigable(self, rng: np.random.Generator, component: int | None = None) -> np.ndarray:

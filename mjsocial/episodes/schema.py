@@ -59,6 +59,9 @@ CONTENT_SCENES_PATH = "{data_path}/content/{scene}.json.gz"  # habitat-lab's def
 DEFAULT_SCENE_PATH_PREFIX = "data/scene_datasets/"            # habitat-lab strips it from scene ids
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply")
 FLOOR_TOLERANCE = 0.5         # m, a position this far above or below the floor is on another storey
+#: info.geodesic_distance may differ from the scene map's shortest path by this much (m, fraction of it): the
+#: sampler writes the map's own; a search's tie-breaks move it by about 2 cm, another planner's by more.
+GEODESIC_TOLERANCE = (0.1, 0.1)
 MAX_TILT = 1e-3               # rad, a start_rotation may tilt the up axis this much (round-off)
 
 _TOP_LEVEL_FIELDS = ("episode_id", "scene_id", "start_position", "start_rotation", "goals", "info")
@@ -457,7 +460,9 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
     Every start, goal, human start and human waypoint must lie within ``floor_tolerance`` m of
     ``floor_height`` (m, MuJoCo z) and on ``navmap``'s navigable cells; the goal must be reachable from the
     start, and each person's waypoints from that person's start; no person may start touching the robot
-    (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once).
+    (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once);
+    ``info.geodesic_distance`` (SPL's shortest path) may be no shorter than the straight line and must agree
+    with the map's shortest path within `GEODESIC_TOLERANCE` (about 3 ms of search per episode).
     ``source`` (a file or a name) starts the message, followed by the episode and the field as the file
     spells it.
     """
@@ -495,3 +500,17 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
                 if navmap.component(p[:2]) != component:
                     raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not reachable from "
                                              f"{origin_name} {_describe(origin)}")
+        _check_geodesic(episode, navmap, where)
+
+
+def _check_geodesic(episode: Episode, navmap: NavMap, where: str) -> None:
+    start, goal, claimed = episode.start_position[:2], episode.goal_position[:2], episode.geodesic_distance
+    straight = float(np.linalg.norm(goal - start))
+    shortest = navmap.geodesic_distance(start, goal, search="astar")
+    absolute, relative = GEODESIC_TOLERANCE
+    if claimed < straight - 1e-6 or abs(claimed - shortest) > absolute + relative * shortest:
+        raise EpisodeFormatError(
+            f"{where}: field 'info.geodesic_distance': {claimed!r} m, where the scene map's shortest path from "
+            f"start_position to goals[0].position is {shortest:.3f} m (straight line {straight:.3f} m; tolerance "
+            f"{absolute} m + {relative:.0%}): SPL divides by it; write the map's value "
+            f"(`NavMap.geodesic_distance`)")

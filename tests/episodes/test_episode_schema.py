@@ -304,6 +304,20 @@ def test_off_map_waypoint_names_source_episode_field_and_both_frames(two_rooms):
         validate_episodes([_episode(goal_position=[20.0, 2.0, 0.0])], two_rooms, 0.0, "x")
 
 
+@pytest.mark.parametrize("changes", [dict(geodesic_distance=1000.0), dict(geodesic_distance=0.01),
+                                     dict(geodesic_distance=5.0),     # under the straight line, 5.099 m
+                                     dict(goal_position=[1.0, 1.0, 0.0])])   # the goal on the start, 5.2 m claimed
+def test_a_geodesic_distance_the_map_disagrees_with_is_refused(two_rooms, changes):
+    """SPL divides by it: 0.01 m where the map has 5.2 m made the oracle's SPL 0.002, without a word."""
+    with pytest.raises(EpisodeFormatError, match=r"x: episode 'e0' \(#0\): field 'info.geodesic_distance': .* m, "
+                                                 r"where the scene map's shortest path from start_position to "
+                                                 r"goals\[0\].position is \d+.\d{3} m \(straight line"):
+        validate_episodes([_episode(humans=[], **changes)], two_rooms, 0.0, "x")
+    shortest = two_rooms.geodesic_distance([1.0, 1.0], [6.0, 2.0])
+    for near in (math.hypot(5.0, 1.0), shortest * 1.1 + 0.09):   # the straight line; just within the tolerance
+        validate_episodes([_episode(humans=[], geodesic_distance=near)], two_rooms, 0.0, "x")
+
+
 def test_person_starting_on_the_robot_is_refused(two_rooms):
     """Centres 0.5 m apart (contact below 0.55 m): the first step would end the episode in a collision."""
     on_robot = HumanSpec([1.5, 1.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])
