@@ -81,8 +81,8 @@ def _check_arguments(args) -> None:
         if value is None:
             raise ValueError(f"{option} is required to evaluate (or use `mjsocial eval compare DIR ...`)")
     # Before the episodes run, not when their results are written (the counts are checked as they are parsed).
+    check_output_dir(args.out)   # the text: an empty one would be pathlib's "."
     out = Path(args.out)
-    check_output_dir(out)
     if args.video:
         check_output_dir(out / "videos")
     for name in (results.RESULTS_FILE, results.EPISODES_JSON, results.EPISODES_CSV, results.TABLE_FILE):

@@ -185,6 +185,9 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
             factory = getattr(_import_user_module(module_name), attr)
         except (ImportError, AttributeError) as err:
             raise ValueError(f"--policy {spec}: cannot import {attr!r} from {module_name!r} ({err})") from None
+        if not callable(factory):
+            raise ValueError(f"--policy {spec}: {attr} is a {type(factory).__name__}, not a callable that makes a "
+                             f"Policy (a class or a function taking seed=)")
         if not _takes_seed(factory):
             raise ValueError(f"--policy {spec}: {attr} must take a seed= keyword argument (every evaluated "
                              f"policy is seeded per evaluation); its signature is {attr}{inspect.signature(factory)}")

@@ -93,7 +93,7 @@ def add_parser(subparsers) -> None:
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="medium", help="socialnav task (mjsocial.suite.ALL_TASKS)")
     p.add_argument("--episodes", type=integer(1), default=2, help="episodes to record, in the split's order")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--policy", default="random", choices=sorted(POLICIES))
     p.add_argument("--seed", type=seed, default=0, help="task and random-policy seed")
     p.add_argument("--split", default="val")
@@ -114,6 +114,7 @@ def run(args) -> int:
     from mjsocial import suite, video
 
     check_output_dir(args.out)  # before the recording, not after it
+    out = Path(args.out)
     task_kwargs = {"split": args.split, "seed": args.seed, "data_dir": args.data_dir}
     if args.max_steps is not None:
         task_kwargs["max_steps"] = args.max_steps
@@ -123,12 +124,12 @@ def run(args) -> int:
         raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {len(episodes)} episode(s) in "
                          f"split {args.split!r}")
     # The task plays the split in file order: these are the files it will write.
-    targets = [args.out / f"{args.task}_{episode.episode_id}.{args.format}" for episode in episodes[:args.episodes]]
+    targets = [out / f"{args.task}_{episode.episode_id}.{args.format}" for episode in episodes[:args.episodes]]
     for target in targets:
         video.check_video_target(target, args.fps)
     present = [str(target) for target in targets if target.exists()]
     if present and not args.overwrite:
-        raise ValueError(f"--out {args.out}: {len(present)} of the videos to write are there already "
+        raise ValueError(f"--out {out}: {len(present)} of the videos to write are there already "
                          f"({', '.join(present[:3])}{', ...' if len(present) > 3 else ''}); pass --overwrite to "
                          f"replace them, or choose another --out")
     policy_class = POLICIES[args.policy]

@@ -58,9 +58,13 @@ def positive_number(text: str) -> float:
     return value
 
 
-def _output_dir_problem(path: Path) -> str | None:
+def _output_dir_problem(path: str | Path) -> str | None:
     """Why ``path`` cannot be an output directory, or None: it must be a writable directory, or one that can
-    be created (its nearest existing ancestor a writable directory)."""
+    be created (its nearest existing ancestor a writable directory); not an empty string, which pathlib
+    reads as the current directory."""
+    if isinstance(path, str) and not path.strip():
+        return "an empty path (it would write into the current directory); name a directory, '.' for that one"
+    path = Path(path)
     for existing in (path, *path.parents):   # to the nearest that exists: "." or "/" at the latest
         if existing.exists():
             break
@@ -77,17 +81,17 @@ def _output_dir_problem(path: Path) -> str | None:
 def check_output_dir(path, flag: str = "--out") -> None:
     """Refuse an output directory before the work whose results go there, not when they are written: a
     ValueError naming ``flag``, ``path`` and what is in the way. Creates nothing."""
-    problem = _output_dir_problem(Path(path))
+    problem = _output_dir_problem(path)
     if problem:
-        raise ValueError(f"{flag} {path}: {problem}")
+        raise ValueError(f"{flag} {path if str(path).strip() else repr(path)}: {problem}")
 
 
 def output_dir(text: str) -> Path:
     """An argparse ``type`` for an output directory, checked as `check_output_dir` checks it while the command
     line is parsed (``argument --out: PATH: PROBLEM``, exit code 2)."""
-    problem = _output_dir_problem(Path(text))
+    problem = _output_dir_problem(text)
     if problem:
-        raise argparse.ArgumentTypeError(f"{text}: {problem}")
+        raise argparse.ArgumentTypeError(f"{text if text.strip() else repr(text)}: {problem}")
     return Path(text)
 
 

@@ -321,7 +321,7 @@ def _arguments(p) -> None:
                    help=f"control steps per block (>= {VIEWS_EVERY}: every {VIEWS_EVERY}th step's view is timed)")
     p.add_argument("--blocks", type=integer(1), default=5, help="blocks per case (medians are reported)")
     p.add_argument("--workers", type=integer(1), default=2)
-    p.add_argument("--out", type=Path, default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
+    p.add_argument("--out", default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
     p.add_argument("--report", action="store_true",
                    help="also run the scene build and memory benchmarks; write report.json and report.md")
     p.add_argument("--long-steps", type=integer(SEGMENTS), default=18000,
@@ -330,9 +330,10 @@ def _arguments(p) -> None:
 
 
 def _cli(args) -> int:
-    out = args.out or (Path("bench") if args.report else None)
+    out = args.out if args.out is not None else ("bench" if args.report else None)
     if out is not None:
         check_output_dir(out)  # before the benchmarks run, not after
+        out = Path(out)
     if args.report:
         from eval.benchmarks import report
 
@@ -343,7 +344,7 @@ def _cli(args) -> int:
             print(f"wrote {path}")
         return 0
     results = run(args.steps, args.blocks, args.workers)
-    emit(results, table(results), args.out, "sim.json")
+    emit(results, table(results), out, "sim.json")
     return 0
 
 

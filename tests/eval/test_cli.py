@@ -114,6 +114,7 @@ def _a_file(tmp_path):
     ({"--policy": None}, "--policy is required"),
     ({"--policy": "eval.baselines.oracle:OraclePolicy"}, r"OraclePolicy must take a seed= keyword argument"),
     ({"--out": lambda t: _a_file(t)}, r"--out .*a_file: exists and is not a directory"),
+    ({"--policy": "os:path"}, r"--policy os:path: path is a module, not a callable that makes a Policy"),
 ])
 def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_path, capsys):
     options = {"--policy": "eval_policies:GoalSeeker", "--episodes": "1", "--max-steps": "2",
@@ -126,6 +127,18 @@ def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_pat
     assert err.count("\n") == 1 and err.startswith("mjsocial: error: ")
     assert re.search(message, err), err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv", [["eval", "--policy", "random", "--episodes", "1", "--max-steps", "2"],
+                                  ["video", "--task", "small", "--episodes", "1", "--max-steps", "1"],
+                                  ["scenes", "build", "--split", "val", "--num-scenes", "1"],
+                                  ["bench", "--steps", "10", "--blocks", "1"]])
+def test_an_empty_out_is_refused_not_read_as_the_current_directory(argv, tmp_path, monkeypatch, capsys):
+    """pathlib reads "" as ".": `eval --out ""` ran the split and wrote its results where it was started."""
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv + ["--out", ""]) == 2
+    assert "--out '': an empty path (it would write into the current directory)" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("value", ["0", "-8", "inf", "nan", "fast"])
