@@ -77,5 +77,5 @@ def get_protocol(name: str) -> Protocol:
     """The protocol called ``name``; raises ValueError listing the valid names."""
     try:
         return PROTOCOLS[name]
-    except KeyError:
+    except (KeyError, TypeError):   # TypeError: an unhashable name
         raise ValueError(f"unknown protocol {name!r}; valid protocols: {sorted(PROTOCOLS)}") from None

@@ -49,6 +49,9 @@ TASKS_BY_DOMAIN = {domain: tuple(module.SUITE) for domain, module in _DOMAINS.it
 def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=None, visualize_reward=False):
     """Build a task's `dm_control.rl.control.Environment`; unknown names are a ValueError listing the valid ones."""
     del visualize_reward  # accepted for dm_control.suite compatibility; the scene has its own colours
+    for name, value in (("domain_name", domain_name), ("task_name", task_name)):
+        if not isinstance(value, str):
+            raise ValueError(f"{name} must be a string, got {value!r}")
     if domain_name not in _DOMAINS:
         raise ValueError(f"unknown domain {domain_name!r}; mjsocial has {', '.join(_DOMAINS)}")
     module = _DOMAINS[domain_name]

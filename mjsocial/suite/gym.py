@@ -17,8 +17,8 @@
 - ``reset(seed=s)`` re-seeds the task exactly as ``task_kwargs={"seed": s}`` would and restarts its
   episode order, so the same seed (an integer in [0, 2**32), numpy's RandomState range) gives the same
   episodes and observations bit for bit; ``reset()`` goes on to the next episode.
-  ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` picks the next episode of an in-order
-  (``shuffle=False``) task.
+  ``options={"episode_index": k}`` or ``{"episode_id": "..."}`` (or ``(scene_id, episode_id)``, for an
+  id that several scenes use) picks the next episode of an in-order (``shuffle=False``) task.
 - ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
   STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
   ``privileged`` (the task's training targets, never part of the observation), after a step also
@@ -195,10 +195,17 @@ class SocialNavEnv(gymnasium.Env):
                              f"got {sorted(options)}")
         episodes = self.task.source.episodes
         if "episode_id" in options:
-            ids = [ep.episode_id for ep in episodes]
-            if options["episode_id"] not in ids:
-                raise ValueError(f"unknown episode_id {options['episode_id']!r}; this task has {len(ids)} episodes")
-            self.task.set_next_episode(ids.index(options["episode_id"]))
+            key = options["episode_id"]
+            if isinstance(key, (tuple, list)) and len(key) == 2:   # (scene_id, episode_id)
+                matches = [i for i, ep in enumerate(episodes) if (ep.scene_id, ep.episode_id) == tuple(key)]
+            else:
+                matches = [i for i, ep in enumerate(episodes) if ep.episode_id == key]
+            if not matches:
+                raise ValueError(f"unknown episode_id {key!r}; this task has {len(episodes)} episodes")
+            if len(matches) > 1:
+                raise ValueError(f"episode_id {key!r} is in several scenes of this task "
+                                 f"({', '.join(episodes[i].scene_id for i in matches)}): give (scene_id, episode_id)")
+            self.task.set_next_episode(matches[0])
         else:
             self.task.set_next_episode(options["episode_index"])
 

@@ -118,7 +118,11 @@ class EpisodeSource:
         if isinstance(area_classes, str):
             raise ValueError(f"area_classes must be a sequence of classes, got the string {area_classes!r}")
         if episode_ids is not None and not isinstance(episode_ids, (str, bytes)):
-            episode_ids = list(episode_ids)   # a tuple, an array, an iterator
+            try:
+                episode_ids = list(episode_ids)   # a tuple, an array, an iterator
+            except TypeError:
+                raise ValueError(f"episode_ids must be a non-empty list of episode ids or (scene_id, episode_id) "
+                                 f"pairs, got {episode_ids!r}") from None
         if isinstance(episode_ids, (str, bytes)) or episode_ids == []:
             raise ValueError(f"episode_ids must be a non-empty list of episode ids or (scene_id, episode_id) "
                              f"pairs, got {episode_ids!r}")
@@ -160,12 +164,13 @@ class EpisodeSource:
         chosen = []
         for key in episode_ids:
             pair = isinstance(key, (tuple, list)) or (isinstance(key, np.ndarray) and key.ndim == 1)
-            if pair:
-                key = tuple(str(k) if isinstance(k, np.str_) else k for k in key)
-                found = [index[key]] if key in index else []
-            else:
-                key = str(key) if isinstance(key, np.str_) else key
-                found = by_id.get(key, [])
+            parts = tuple(key) if pair else (key,)
+            if not all(isinstance(k, str) for k in parts) or (pair and len(parts) != 2):
+                raise ValueError(f"episode_ids: {key!r} is neither an episode id (a string) nor a (scene_id, "
+                                 f"episode_id) pair of strings")
+            parts = tuple(str(k) for k in parts)   # numpy's strings as plain ones
+            key = parts if pair else parts[0]
+            found = ([index[key]] if key in index else []) if pair else by_id.get(key, [])
             elsewhere = [] if found else [k for k in other_classes if (k if pair else k[1]) == key]
             if elsewhere:
                 raise ValueError(f"episode {key!r} of split {split!r} is in scene {elsewhere[0][0]!r}, a "

@@ -44,6 +44,9 @@ def _is_sequence(value) -> bool:
     return isinstance(value, (tuple, list)) or (isinstance(value, np.ndarray) and value.ndim == 1)
 
 
+MAX_HUMANS = 100   # TaskConfig.max_humans at most: 10,000 ran MuJoCo out of memory, with no field named
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
     """Everything that defines a socialnav task variant. Printed into every results file."""
@@ -98,6 +101,9 @@ class TaskConfig:
             if not checks.is_integer(value) or value < least:
                 raise ValueError(f"TaskConfig.{name} must be an integer >= {least}, got {value!r}")
             object.__setattr__(self, name, int(value))
+        if self.max_humans > MAX_HUMANS:
+            raise ValueError(f"TaskConfig.max_humans must be at most {MAX_HUMANS} (a mocap body and an ORCA agent "
+                             f"each, and a row of every state observation), got {self.max_humans}")
         if not checks.is_finite(self.human_sensor_range) or not self.human_sensor_range > 0:
             raise ValueError(f"TaskConfig.human_sensor_range must be a finite number > 0 m, got "
                              f"{self.human_sensor_range!r}")

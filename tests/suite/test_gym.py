@@ -165,6 +165,33 @@ def test_reset_options_select_an_episode(discrete_env):
             discrete_env.reset(options={"episode_index": bad})
 
 
+def test_an_episode_id_two_scenes_use_is_refused_unless_its_scene_is_given(tmp_path):
+    """It picked the first scene's without a word (task_kwargs' episode_ids refuse it as ambiguous)."""
+    import gzip
+    import json
+    import shutil
+
+    from mjsocial import suite
+
+    data = tmp_path / "splits"
+    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
+    for scene in ("val-000-small", "val-001-medium"):
+        content = data / "val" / "content" / f"{scene}.json.gz"
+        doc = json.loads(gzip.decompress(content.read_bytes()))
+        doc["episodes"][0]["episode_id"] = "0"
+        content.write_bytes(gzip.compress(json.dumps(doc).encode()))
+    env = SocialNavEnv("all_state", task_kwargs={"data_dir": data})
+    with pytest.raises(ValueError, match=r"episode_id '0' is in several scenes of this task \(val-000-small, "
+                                         r"val-001-medium\): give \(scene_id, episode_id\)"):
+        env.reset(options={"episode_id": "0"})
+    for scene in ("val-001-medium", "val-000-small"):
+        info = env.reset(options={"episode_id": (scene, "0")})[1]
+        assert (info["scene_id"], info["episode_id"]) == (scene, "0")
+    with pytest.raises(ValueError, match=r"unknown episode_id \('val-002-large', '0'\)"):
+        env.reset(options={"episode_id": ("val-002-large", "0")})
+    env.close()
+
+
 @pytest.mark.parametrize("size", [(320.7, 240), (0, 240), (320,), "320x240", (True, 240), (64, (48,))])
 def test_bad_render_size_is_an_error(size):
     with pytest.raises(ValueError, match=r"render_size must be \(width, height\), two integers > 0"):

@@ -38,6 +38,9 @@ def test_bad_config_numbers_are_errors_naming_the_field(field, value):
         TaskConfig(**{field: value})
     with pytest.raises(ValueError, match=r"TaskConfig.human_sensor_range must be a finite number > 0 m, got 0"):
         TaskConfig(human_sensor_range=0)
+    with pytest.raises(ValueError, match=r"TaskConfig.max_humans must be at most 100 .*, got 10000"):
+        TaskConfig(max_humans=10_000)
+    assert TaskConfig(max_humans=100).max_humans == 100
 
 
 # Values task_kwargs let through that used to fail late (at reset, with a TypeError) or be taken silently
@@ -411,6 +414,18 @@ def test_episode_selection_errors_say_what_is_wrong(tmp_path):
             suite.socialnav.EpisodeSource(None, "val", episode_ids=ids)
     with pytest.raises(ValueError, match="area_classes must be a sequence of classes, got the string 'medium'"):
         suite.socialnav.EpisodeSource(None, "val", area_classes="medium")
+    # these were bare TypeErrors ("unhashable type", "'int' object is not iterable") naming nothing
+    with pytest.raises(ValueError, match="episode_ids must be a non-empty list .*, got 5"):
+        suite.socialnav.EpisodeSource(None, "val", episode_ids=5)
+    for bad in ({"id": small_id}, ("val-000-small", [small_id]), ("val-000-small", small_id, "x"), 3):
+        with pytest.raises(ValueError, match=r"episode_ids: .* is neither an episode id \(a string\) nor a"):
+            suite.socialnav.EpisodeSource(None, "val", episode_ids=[bad])
+    with pytest.raises(ValueError, match=r"domain_name must be a string, got \['socialnav'\]"):
+        suite.load(["socialnav"], "small")
+    with pytest.raises(ValueError, match=r"task_name must be a string, got \['small'\]"):
+        suite.load("socialnav", ["small"])
+    with pytest.raises(ValueError, match=r"unknown protocol \['falcon'\]; valid protocols"):
+        suite.load("socialnav", "small", task_kwargs={"protocol": ["falcon"]})
 
 
 def test_an_empty_or_unreadable_split_is_not_blamed_on_the_area_classes(tmp_path):
