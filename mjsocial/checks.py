@@ -39,6 +39,21 @@ def is_finite(value) -> bool:
         return False
 
 
+def real_array(name: str, value) -> np.ndarray:
+    """``value`` as a float64 array, or a ValueError naming ``name`` unless it holds real numbers only:
+    ``np.asarray(value, dtype=float)`` would turn strings and flags into numbers, and fail on complex or
+    ragged input with numpy's own message, which names nothing."""
+    try:
+        array = np.asarray(value)
+    except (ValueError, TypeError):   # ragged nesting
+        raise ValueError(f"{name} must be an array of numbers, got {value!r:.80}") from None
+    if array.dtype.kind == "O" and array.size and all(is_real(v) for v in array.ravel()):
+        return array.astype(float)   # Python integers past 64 bits
+    if array.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must hold real numbers, got {array.dtype.name} values: {value!r:.80}")
+    return array.astype(float)
+
+
 def loads_json(text: str):
     """`json.loads`, but an object that gives one key twice is a ValueError naming the key: json.loads
     keeps the last value silently, so a hand-edited file's first value would be lost unseen."""

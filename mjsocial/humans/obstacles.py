@@ -24,10 +24,12 @@ Apache-2.0): ``RVOSimulator::addObstacle``, ``KdTree::buildObstacleTreeRecursive
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numba
 import numpy as np
+
+from mjsocial.checks import real_array
 
 RVO_EPSILON = 1e-5  # RVO2's tolerance on determinants (m²) and on near-parallel lines
 
@@ -43,8 +45,8 @@ def _left_of(a, b, c):
 
 
 def _check_polygon(index: int, polygon) -> np.ndarray:
-    vertices = np.asarray(polygon, dtype=float)
     where = f"obstacles[{index}]"
+    vertices = real_array(where, polygon)
     if vertices.ndim != 2 or vertices.shape[1] != 2 or vertices.shape[0] < 2:
         raise ValueError(f"{where} must be an (M, 2) vertex array with M >= 2, got shape {vertices.shape}")
     if not np.all(np.isfinite(vertices)):
@@ -95,6 +97,8 @@ class ObstacleSet:
         Raises ValueError naming the polygon if one has fewer than 2 vertices, non-finite or repeated
         consecutive vertices, or (for M >= 3) is not counter-clockwise.
         """
+        if isinstance(polygons, (str, bytes)) or not isinstance(polygons, Iterable):
+            raise ValueError(f"obstacles must be a sequence of (M, 2) vertex arrays, got {polygons!r:.80}")
         points, nxt, prev, directions, convex = [], [], [], [], []
         for index, polygon in enumerate(polygons):
             vertices = _check_polygon(index, polygon)

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from mjsocial.checks import is_finite
+from mjsocial.checks import is_finite, real_array
 from mjsocial.humans.obstacles import RVO_EPSILON, ObstacleSet, query_obstacle_tree
 
 __all__ = ["ObstacleSet", "orca_step", "orca_velocities"]
@@ -137,18 +137,25 @@ def obstacle_arrays(obstacles: ObstacleSet) -> tuple:
 # --- Input checks ---------------------------------------------------------------------------------------
 
 
+#: Input magnitudes beyond this overflow the solver's squares (a 1e300 m/s velocity came out at 1.4e299 m/s,
+#: over a 1 m/s speed limit).
+_LARGEST = 1e150
+
+
 def _agent_array(name, value, tail, n=None) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
+    array = real_array(name, value)
     if array.ndim != 1 + len(tail) or array.shape[1:] != tail or (n is not None and len(array) != n):
         want = f"({'N' if n is None else n}{''.join(f', {d}' for d in tail)})"
         raise ValueError(f"{name} must have shape {want}, got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite, got {array.tolist()}")
+    if np.any(np.abs(array) > _LARGEST):
+        raise ValueError(f"{name} must lie within ±{_LARGEST:g} (SI units), got {array.tolist()}")
     return np.ascontiguousarray(array)
 
 
 def _per_agent(name, value, n) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
+    array = real_array(name, value)
     if array.ndim == 0:
         array = np.full(n, float(array))
     return _agent_array(name, array, (), n)

@@ -370,6 +370,19 @@ def _two_agents(**overrides):
         ("obstacles", [[[0.0, 0.0]]]),
         ("obstacles", [[[0.0, 0.0], [np.nan, 1.0]]]),
         ("obstacles", [[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]]),  # repeated vertex
+        # converted without a word (strings and flags as numbers), or refused by numpy naming nothing
+        ("radii", ["0.3", "0.3"]),
+        ("positions", [["0", "0"], ["1", "0"]]),
+        ("time_horizon", "2"),
+        ("time_horizon", True),
+        ("radii", [True, True]),
+        ("max_neighbors", True),
+        ("positions", [[0.0, 0.0], [1.0]]),
+        ("positions", [[0j, 0.0], [1.0, 0.0]]),
+        ("obstacles", "abc"),
+        ("obstacles", 5),
+        ("obstacles", ["ab"]),
+        ("velocities", [[1e300, 0.0], [0.0, 0.0]]),   # came out at 1.4e299 m/s, over the 1 m/s limit
     ],
 )
 def test_bad_input_raises_naming_the_argument(name, value):
@@ -377,7 +390,7 @@ def test_bad_input_raises_naming_the_argument(name, value):
         orca_velocities(**_two_agents(**{name: value}))
 
 
-@pytest.mark.parametrize("many", [10**6, 2**62, 1e19, 2**64])
+@pytest.mark.parametrize("many", [10**6, 2**62, 1e19, 2**64, 2**70])
 def test_max_neighbors_beyond_the_crowd_means_everyone(many):
     """Above the number of other agents it changes nothing; 1e19 used to wrap to a negative count in the
     int64 cast and switch avoidance off."""
