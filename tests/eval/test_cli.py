@@ -106,6 +106,7 @@ def _a_file(tmp_path):
     ({"--split": _split_without_episodes}, "built: no split folder with episodes"),
     ({"--split": _split_with_empty_episode_file}, "no episodes"),
     ({"--split": lambda t: str(t / "absent")}, "absent': neither one of train, val, test nor a directory"),
+    ({"--split": ""}, "--split '': neither one of train, val, test nor a directory"),
     ({"--policy": "nope"}, "unknown policy 'nope'"),
     ({"--policy": lambda t: str(t)}, "unknown policy"),  # a directory is not a checkpoint
     ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),
