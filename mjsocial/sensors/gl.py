@@ -185,23 +185,52 @@ def create_context(width: int, height: int):
     return ctx
 
 
+#: Words in ``GL_RENDERER`` that name Mesa's and Google's CPU rasterisers.
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swiftshader")
+
+
+def renderer_name() -> str:
+    """``GL_RENDERER`` of the current context (e.g. ``"llvmpipe (LLVM 15.0.6, 256 bits)"``, or a GPU's name)."""
+    from OpenGL import GL   # bound to the backend's platform (`backend` exports PYOPENGL_PLATFORM)
+
+    name = GL.glGetString(GL.GL_RENDERER)
+    return name.decode("utf-8", "replace") if isinstance(name, bytes) else str(name)
+
+
+def is_software(renderer: str) -> bool:
+    """Whether ``renderer`` (a ``GL_RENDERER`` string) is a CPU rasteriser rather than a GPU."""
+    return any(word in renderer.lower() for word in SOFTWARE_RENDERERS)
+
+
+#: Shadow map size (texels a side) of a context that draws shadows; MuJoCo's default.
+SHADOW_SIZE = 4096
+
+
 class OffscreenContext:
     """A GL context (:func:`create_context`) plus a ``mujoco.MjrContext`` bound to its offscreen buffer.
 
     The buffer is at least ``width × height`` pixels with ``offsamples`` MSAA samples (None: the model's
-    ``vis.quality.offsamples``). The model's ``vis`` fields are changed only while the ``MjrContext`` is
-    made and restored right after, so other users of the model see no change.
+    ``vis.quality.offsamples``). ``shadows``: make a shadow map of `SHADOW_SIZE` (the scene models have
+    none: on a CPU its texture costs memory and every frame time); None makes one where a GPU draws
+    (`is_software`). The model's ``vis`` fields are changed only while the ``MjrContext`` is made and
+    restored right after, so other users of the model see no change.
     """
 
-    def __init__(self, model, width: int, height: int, offsamples: int | None = None):
+    def __init__(self, model, width: int, height: int, offsamples: int | None = None, shadows: bool | None = False):
         import mujoco
 
         self.gl = create_context(width, height)
+        #: ``GL_RENDERER``: what draws in this context (`is_software` tells a CPU rasteriser).
+        self.renderer = renderer_name()
+        #: Whether the MjrContext has a shadow map (the scene's shadow flag and its lights do the rest).
+        self.shadows = not is_software(self.renderer) if shadows is None else bool(shadows)
         q, g = model.vis.quality, model.vis.global_
-        saved = (q.offsamples, g.offwidth, g.offheight)
+        saved = (q.offsamples, q.shadowsize, g.offwidth, g.offheight)
         try:
             if offsamples is not None:
                 q.offsamples = offsamples
+            if self.shadows:
+                q.shadowsize = max(q.shadowsize, SHADOW_SIZE)
             g.offwidth, g.offheight = max(g.offwidth, width), max(g.offheight, height)
             self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         except mujoco.FatalError as err:   # "Offscreen framebuffer is not complete": past the backend's limit
@@ -213,7 +242,7 @@ class OffscreenContext:
             self.gl.free()
             raise
         finally:
-            q.offsamples, g.offwidth, g.offheight = saved
+            q.offsamples, q.shadowsize, g.offwidth, g.offheight = saved
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.mjr)
 
     def make_current(self) -> None:

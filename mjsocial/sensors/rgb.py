@@ -1,7 +1,8 @@
 """RGB renderer for videos and debugging: uint8 images from a named camera or a free camera.
 
-Shadows and reflections are off (they roughly double the cost of a frame in software GL); MSAA follows
-the model's ``vis.quality.offsamples`` (anti-aliased edges look better in videos). By default the geom
+Shadows are off where a CPU rasteriser draws (they roughly double the cost of a frame in software GL) and
+on where a GPU does (``shadows`` forces either); reflections are off. MSAA follows the model's
+``vis.quality.offsamples`` (anti-aliased edges look better in videos). By default the geom
 groups of a default ``MjvOption`` are drawn (0, 1, 2: scene, humans, robot), so the robot appears in
 third-person views; collision hulls (group 3) stay hidden.
 
@@ -17,7 +18,6 @@ import numpy as np
 from mjsocial.sensors import gl
 from mjsocial.sensors.depth import camera_id
 
-_OFF_FLAGS = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION)
 
 
 def free_camera(model: mujoco.MjModel, lookat=None, distance: float | None = None,
@@ -46,10 +46,12 @@ class RgbCamera(gl.ContextOwner):
             frames), or None for MuJoCo's default free camera.
         width, height: image size, pixels.
         scene_option: the ``MjvOption`` (geom groups, visual flags); default ``MjvOption()``.
+        shadows: cast shadows from the model's lights; None (default) where a GPU draws, not on a CPU.
     """
 
     def __init__(self, model: mujoco.MjModel, camera: str | int | mujoco.MjvCamera | None = None,
-                 width: int = 320, height: int = 240, scene_option: mujoco.MjvOption | None = None):
+                 width: int = 320, height: int = 240, scene_option: mujoco.MjvOption | None = None,
+                 shadows: bool | None = None):
         if width < 1 or height < 1:
             raise ValueError(f"width and height must be positive pixels, got {width}×{height}")
         self.model = model
@@ -64,10 +66,11 @@ class RgbCamera(gl.ContextOwner):
             self.camera.fixedcamid = camera_id(model, camera)
         self.option = scene_option if scene_option is not None else mujoco.MjvOption()
         self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom + 100))
-        for f in _OFF_FLAGS:
-            self._scene.flags[f] = 0
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
-        self._ctx = gl.OffscreenContext(model, self.width, self.height)
+        self._ctx = gl.OffscreenContext(model, self.width, self.height, shadows=shadows)
+        self.shadows = self._ctx.shadows
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._raw = np.empty((self.height, self.width, 3), np.uint8)
 
     @property
@@ -87,6 +90,9 @@ class RgbCamera(gl.ContextOwner):
             raise ValueError(f"out must be a uint8 array of shape {shape}, got {out.dtype} {out.shape}")
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL,
                                self._scene)
+        if self.shadows:   # the scene models' lights are made not to cast them (the CPU's depth camera)
+            for light in self._scene.lights[:self._scene.nlight]:
+                light.castshadow = not light.headlight
         self._ctx.make_current()
         mujoco.mjr_render(self._rect, self._scene, self._ctx.mjr)
         mujoco.mjr_readPixels(self._raw, None, self._rect, self._ctx.mjr)

@@ -51,3 +51,32 @@ def test_image_is_upright_where_ray_casting_sees_the_human(scene):
     on_human, mirrored = _human_coloured(img[inner]), _human_coloured(img[inner[::-1]])
     assert on_human.all(), f"only {on_human.mean():.0%} of the human's pixels have its colour"
     assert not mirrored.any(), f"{mirrored.mean():.0%} of the mirrored pixels have the human's colour"
+
+
+def test_shadows_are_off_on_a_cpu_rasteriser_and_cast_where_asked():
+    """The spec: shadows off on CPU. Where a GPU draws they are on; forced on here (llvmpipe draws them too,
+    slowly), a box on the floor darkens the floor beside it, though the scene model has no shadow map and
+    its light casts none (as the scene models are built)."""
+    from mjsocial.sensors import gl
+
+    xml = """<mujoco><visual><quality shadowsize="0"/><headlight ambient="0.3 0.3 0.3" diffuse="0.2 0.2 0.2"/>
+      </visual><worldbody>
+      <light name="sun" pos="-2 0 4" dir="1 0 -1" directional="true" castshadow="false" diffuse="0.8 0.8 0.8"/>
+      <geom type="plane" size="3 3 0.1" rgba="0.8 0.8 0.8 1"/>
+      <geom type="box" size="0.3 0.3 0.6" pos="0 0 0.6" rgba="0.2 0.5 0.8 1"/></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    view = free_camera(model, lookat=[0.6, 0, 0], distance=4.0, azimuth=90.0, elevation=-89.0)
+    images = {}
+    for shadows in (None, False, True):
+        with RgbCamera(model, view, width=96, height=96, shadows=shadows) as cam:
+            gpu = not gl.is_software(cam._ctx.renderer)   # llvmpipe on the CI machines
+            assert cam.shadows == (gpu if shadows is None else shadows)
+            assert cam.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] == cam.shadows
+            images[shadows] = cam.render(data).astype(int)
+    np.testing.assert_array_equal(images[None], images[gpu])
+    darker = images[False].sum(axis=2) - images[True].sum(axis=2)
+    assert (darker > 60).mean() > 0.05 and (darker < -10).mean() == 0   # a shadow, and nothing lit up
+    assert model.vis.quality.shadowsize == 0 and model.light_castshadow[0] == 0   # the model is not changed
+    assert not gl.is_software("NVIDIA H100 80GB HBM3/PCIe/SSE2") and gl.is_software("softpipe")
