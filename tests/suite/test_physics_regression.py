@@ -123,6 +123,40 @@ def test_another_process_replays_bit_identically():
 # 3. Walls: the robot never passes through one at full speed
 
 WALL_STEPS = 40
+#: m, the deepest the robot's column may sink into a hull at any MuJoCo step of the drive: stiff contacts keep
+#: it to 1.4-3.0 cm at full speed; a hull it passed through would be entered by up to its 0.25 m radius.
+MAX_PENETRATION = 0.05
+
+
+class _Penetration:
+    """The deepest the robot's column sinks into any collision hull over the MuJoCo steps of a control step,
+    measured by `mujoco.mj_geomDistance` on the states the step went through: whether or not MuJoCo's
+    collision pass sees the pair (a hull that stopped colliding is measured all the same)."""
+
+    def __init__(self, physics):
+        self.model = model = physics.model.ptr
+        self.scratch = mujoco.MjData(model)
+        self.column = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "robot/column")
+        self.hulls = np.array([g for g in range(model.ngeom)
+                               if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("hull_")])
+        data = physics.data.ptr
+        centre = data.geom_xpos[self.hulls] + np.einsum("nij,nj->ni", data.geom_xmat[self.hulls].reshape(-1, 3, 3),
+                                                         model.geom_aabb[self.hulls, :3])
+        half = np.einsum("nij,nj->ni", np.abs(data.geom_xmat[self.hulls].reshape(-1, 3, 3)),
+                         model.geom_aabb[self.hulls, 3:])
+        self.lo, self.hi = (centre - half)[:, :2], (centre + half)[:, :2]   # the hulls' world boxes, x and y
+
+    def deepest(self, states) -> float:
+        deepest = 0.0
+        for state in states:
+            mujoco.mj_setState(self.model, self.scratch, state, int(mujoco.mjtState.mjSTATE_FULLPHYSICS))
+            mujoco.mj_kinematics(self.model, self.scratch)
+            xy = self.scratch.geom_xpos[self.column, :2]
+            near = self.hulls[np.all((self.lo - 0.3 <= xy) & (xy <= self.hi + 0.3), axis=1)]
+            for hull in near:
+                distance = mujoco.mj_geomDistance(self.model, self.scratch, self.column, int(hull), 0.3, None)
+                deepest = max(deepest, -distance)
+        return deepest
 
 
 def _wall_starts(navmap, goal, count: int, rng: np.random.Generator):
@@ -156,16 +190,18 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
     free_labels, _ = ndimage.label(navmap.free)
     forward = 1 if action == "discrete" else np.array([V_MAX, 0.0])
     rng = np.random.default_rng(sum(map(ord, episode + action)))
+    penetration = _Penetration(env.physics)
     for xy, yaw in _wall_starts(navmap, env.task.goal, 8, rng):
         env.reset()
         env.physics.scene.robot.set_pose(env.physics.data.ptr, xy[0], xy[1], yaw)
         mujoco.mj_forward(env.physics.model.ptr, env.physics.data.ptr)
         start_label = free_labels[tuple(navmap.world_to_cell(xy))]
-        centres, contact = [xy], []
+        centres, contact, deepest = [xy], [], 0.0
         for _ in range(WALL_STEPS):
             assert not env.step(forward).last()
             centres.append(env.physics.robot_pose()[:2].copy())
             contact.append(env.physics.static_contact)
+            deepest = max(deepest, penetration.deepest(env.physics.substep_states))
         centres = np.array(centres)
         # The centre's path, sampled every ~1 cm, stays on free floor of the start's component.
         seg = np.linspace(0, 1, 26)[:, None, None]
@@ -175,6 +211,7 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
         where = f"{area}/{action} from {np.round(xy, 2)} yaw {np.degrees(yaw):.0f} deg"
         assert (labels == start_label).all(), f"{where}: the centre left its free region at {path[labels != start_label][0]}"
         assert any(contact), f"{where}: drove {WALL_STEPS} steps toward a wall without static contact"
+        assert deepest < MAX_PENETRATION, f"{where}: the column sank {deepest:.3f} m into a hull"
         # It is held by the wall: the last 10 steps (2.5 m at full speed) move it less than 0.5 m in all; a
         # robot that meets the wall at 30 deg may still slide along it.
         assert np.linalg.norm(centres[-1] - centres[-11]) < 0.5, f"{where}: still moving fast after the wall"
