@@ -193,19 +193,8 @@ class SocialNavEnv(gymnasium.Env):
         if unknown or len(options) > 1:
             raise ValueError(f"reset options: expected at most one of 'episode_index', 'episode_id'; "
                              f"got {sorted(options)}")
-        episodes = self.task.source.episodes
         if "episode_id" in options:
-            key = options["episode_id"]
-            if isinstance(key, (tuple, list)) and len(key) == 2:   # (scene_id, episode_id)
-                matches = [i for i, ep in enumerate(episodes) if (ep.scene_id, ep.episode_id) == tuple(key)]
-            else:
-                matches = [i for i, ep in enumerate(episodes) if ep.episode_id == key]
-            if not matches:
-                raise ValueError(f"unknown episode_id {key!r}; this task has {len(episodes)} episodes")
-            if len(matches) > 1:
-                raise ValueError(f"episode_id {key!r} is in several scenes of this task "
-                                 f"({', '.join(episodes[i].scene_id for i in matches)}): give (scene_id, episode_id)")
-            self.task.set_next_episode(matches[0])
+            self.task.set_next_episode(self.task.source.find(options["episode_id"]))
         else:
             self.task.set_next_episode(options["episode_index"])
 

@@ -94,6 +94,18 @@ def _add_contact_sensor(spec: mujoco.MjSpec, name: str, subtree: str, body: str)
                     intprm=[1, 0, 1])  # data: "found" (the count); no reduction; one slot
 
 
+def episode_key(key, name: str) -> str | tuple[str, str]:
+    """An episode id (a string) or a (scene_id, episode_id) pair (a tuple, list or 1-D array of two strings) as
+    a plain string or 2-tuple of plain strings; a ValueError naming ``name`` for anything else."""
+    pair = isinstance(key, (tuple, list)) or (isinstance(key, np.ndarray) and key.ndim == 1)
+    parts = tuple(key) if pair else (key,)
+    if not all(isinstance(k, str) for k in parts) or (pair and len(parts) != 2):
+        raise ValueError(f"{name}: {key!r} is neither an episode id (a string) nor a (scene_id, episode_id) pair "
+                         f"of strings")
+    parts = tuple(str(k) for k in parts)   # numpy's strings as plain ones
+    return parts if pair else parts[0]
+
+
 class EpisodeSource:
     """The episodes of one split of a split directory, with their scenes loaded on demand.
 
@@ -163,13 +175,8 @@ class EpisodeSource:
             by_id.setdefault(e.episode_id, []).append(e)
         chosen = []
         for key in episode_ids:
-            pair = isinstance(key, (tuple, list)) or (isinstance(key, np.ndarray) and key.ndim == 1)
-            parts = tuple(key) if pair else (key,)
-            if not all(isinstance(k, str) for k in parts) or (pair and len(parts) != 2):
-                raise ValueError(f"episode_ids: {key!r} is neither an episode id (a string) nor a (scene_id, "
-                                 f"episode_id) pair of strings")
-            parts = tuple(str(k) for k in parts)   # numpy's strings as plain ones
-            key = parts if pair else parts[0]
+            key = episode_key(key, "episode_ids")
+            pair = isinstance(key, tuple)
             found = ([index[key]] if key in index else []) if pair else by_id.get(key, [])
             elsewhere = [] if found else [k for k in other_classes if (k if pair else k[1]) == key]
             if elsewhere:
@@ -183,6 +190,20 @@ class EpisodeSource:
                                  f"({', '.join(e.scene_id for e in found)}): give (scene_id, episode_id)")
             chosen.append(found[0])
         return chosen
+
+    def find(self, key) -> int:
+        """The index in `episodes` of ``key``, an episode id or a (scene_id, episode_id) pair (`episode_key`);
+        ValueError if no episode has it, or if several scenes use that id."""
+        key = episode_key(key, "episode_id")
+        pair = isinstance(key, tuple)
+        matches = [i for i, e in enumerate(self.episodes)
+                   if ((e.scene_id, e.episode_id) if pair else e.episode_id) == key]
+        if not matches:
+            raise ValueError(f"unknown episode_id {key!r}; this task has {len(self.episodes)} episodes")
+        if len(matches) > 1:
+            raise ValueError(f"episode_id {key!r} is in several scenes of this task "
+                             f"({', '.join(self.episodes[i].scene_id for i in matches)}): give (scene_id, episode_id)")
+        return matches[0]
 
     def asset(self, scene_id: str) -> SceneAsset:
         """The scene asset of ``scene_id``, loaded once and kept by this source (and freed with it)."""

@@ -185,8 +185,11 @@ def test_an_episode_id_two_scenes_use_is_refused_unless_its_scene_is_given(tmp_p
                                          r"val-001-medium\): give \(scene_id, episode_id\)"):
         env.reset(options={"episode_id": "0"})
     for scene in ("val-001-medium", "val-000-small"):
-        info = env.reset(options={"episode_id": (scene, "0")})[1]
-        assert (info["scene_id"], info["episode_id"]) == (scene, "0")
+        for key in ((scene, "0"), [scene, "0"], np.array([scene, "0"])):   # as task_kwargs' episode_ids take them
+            info = env.reset(options={"episode_id": key})[1]
+            assert (info["scene_id"], info["episode_id"]) == (scene, "0")
+    with pytest.raises(ValueError, match=r"episode_id: 3 is neither an episode id \(a string\) nor a"):
+        env.reset(options={"episode_id": 3})
     with pytest.raises(ValueError, match=r"unknown episode_id \('val-002-large', '0'\)"):
         env.reset(options={"episode_id": ("val-002-large", "0")})
     env.close()
