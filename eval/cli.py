@@ -38,7 +38,11 @@ def add_parser(subparsers) -> None:
     p.add_argument("--seed", type=seed, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
                                  "replaced, its videos included; other files stay, and a table.txt or "
-                                 "episodes.* without a results.json is refused")
+                                 "episodes.* without a results.json is refused, as are videos of this run's "
+                                 "episodes that are not a previous evaluation's (see --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace videos of this run's episodes found in --out/videos that are not a previous "
+                        "evaluation's (those of a run cut short, say)")
     p.add_argument("--video", type=integer(0), default=0, metavar="K", help="record videos of the first K episodes")
     p.add_argument("--workers", type=integer(1), default=1, help="worker processes (default 1)")
     p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")
@@ -111,7 +115,7 @@ def run(args) -> int:
             print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
             video = 0
     # An earlier evaluation's files would pass for this one's; anyone else's videos are not replaced.
-    results.clear_previous(out, [results.video_path(out, *key) for key in episodes[:video]])
+    results.clear_previous(out, [results.video_path(out, *key) for key in episodes[:video]], overwrite=args.overwrite)
     start = time.perf_counter()
     rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
     wall_s = time.perf_counter() - start
@@ -128,11 +132,11 @@ def compare(args) -> int:
     """``mjsocial eval compare``: print the leaderboard; write it (Markdown + PNG) with ``--out``."""
     from eval import leaderboard
 
-    if args.out:
-        check_output_dir(args.out)
+    if args.out is not None:
+        check_output_dir(args.out)   # "" too: pathlib would write into the current directory
     board = leaderboard.compare(args.dirs, out=args.out, reference=args.reference)
     print(board)
-    if args.out:
+    if args.out is not None:
         print(f"\nwrote {Path(args.out) / leaderboard.MARKDOWN_FILE} and {Path(args.out) / leaderboard.PNG_FILE}")
     return 0
 

@@ -163,8 +163,11 @@ def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> P
 
 
 def video_name(scene_id: str, episode_id: str) -> str:
-    """The file name of an episode's video, in an evaluation's ``videos/``."""
-    return f"{scene_id}_{episode_id}.mp4"
+    """The file name of an episode's video, in an evaluation's ``videos/``: the scene's short name (a
+    Social-HM3D scene id is a path) and the episode id, path separators replaced."""
+    from mjsocial.episodes import scene_name
+
+    return f"{scene_name(scene_id)}_{episode_id}.mp4".replace("/", "_").replace("\\", "_")
 
 
 def video_path(out_dir: str | Path, scene_id: str, episode_id: str) -> Path:
@@ -172,7 +175,7 @@ def video_path(out_dir: str | Path, scene_id: str, episode_id: str) -> Path:
     return Path(out_dir) / "videos" / video_name(scene_id, episode_id)
 
 
-def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = ()) -> list[Path]:
+def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = (), overwrite: bool = False) -> list[Path]:
     """Remove what a previous evaluation wrote into ``out_dir``, its results.json first: then a run that
     fails or is interrupted after this leaves no results.json describing files that are partly another
     run's. Removes only that evaluation's own files: results.json, table.txt, episodes.json/.csv and the
@@ -180,7 +183,8 @@ def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = ()) ->
 
     Raises ValueError, removing nothing, where ``out_dir`` holds files with those names but no results.json
     (a directory that is not an evaluation's, or one whose last write was cut short, is not cleared blind),
-    or where one of ``videos_to_write`` (this run's) is there and is not the previous evaluation's.
+    or where one of ``videos_to_write`` (this run's) is there and is not the previous evaluation's (someone
+    else's, or that of a run cut short before its results): with ``overwrite`` those are removed too.
     """
     out_dir = Path(out_dir)
     results_file = out_dir / RESULTS_FILE
@@ -200,11 +204,16 @@ def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = ()) ->
             raise ValueError(f"--out {out_dir}: holds {', '.join(found)} but no {RESULTS_FILE}, so not an "
                              f"evaluation this command wrote (or one whose writing was cut short); remove them "
                              f"or choose another --out")
-    in_the_way = [str(path) for path in videos_to_write if os.path.lexists(path) and Path(path) not in removed]
-    if in_the_way:
+    for path in videos_to_write:
+        if Path(path).is_dir():
+            raise ValueError(f"--out {out_dir}: {path} is a directory, where the evaluation writes a video")
+    in_the_way = [Path(path) for path in videos_to_write if os.path.lexists(path) and Path(path) not in removed]
+    if in_the_way and not overwrite:
+        shown = ", ".join(map(str, in_the_way[:3])) + (", ..." if len(in_the_way) > 3 else "")
         raise ValueError(f"--out {out_dir}: {len(in_the_way)} of the videos to write are there already and are "
-                         f"not a previous evaluation's ({', '.join(in_the_way[:3])}"
-                         f"{', ...' if len(in_the_way) > 3 else ''}); remove them or choose another --out")
+                         f"not a previous evaluation's ({shown}: someone else's, or those of a run cut short); "
+                         f"pass --overwrite to replace them, or choose another --out")
+    removed += in_the_way
     for path in removed:
         path.unlink()
     return removed

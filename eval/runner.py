@@ -129,7 +129,7 @@ def resolve_split(split: str, split_name: str | None = None) -> tuple[Path, str]
             raise ValueError(f"--split-name {split_name!r} applies to a split directory, not to --split {split!r}")
         return DEFAULT_DATA_DIR, split
     data_dir = Path(split)
-    if not split.strip() or not data_dir.is_dir():   # "" is pathlib's ".": not a directory named on purpose
+    if split == "" or not data_dir.is_dir():   # "" is pathlib's ".": not a directory named on purpose
         raise ValueError(f"--split {split!r}: neither one of {', '.join(SHIPPED_SPLITS)} nor a directory")
     found = [d.name for d in sorted(data_dir.iterdir()) if d.is_dir() and episode_files(d)]
     if split_name is not None:

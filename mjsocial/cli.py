@@ -62,7 +62,7 @@ def _output_dir_problem(path: str | Path) -> str | None:
     """Why ``path`` cannot be an output directory, or None: it must be a writable directory, or one that can
     be created (its nearest existing ancestor a writable directory); not an empty string, which pathlib
     reads as the current directory."""
-    if isinstance(path, str) and not path.strip():
+    if isinstance(path, str) and path == "":
         return "an empty path (it would write into the current directory); name a directory, '.' for that one"
     path = Path(path)
     for existing in (path, *path.parents):   # to the nearest that exists: "." or "/" at the latest
@@ -83,7 +83,7 @@ def check_output_dir(path, flag: str = "--out") -> None:
     ValueError naming ``flag``, ``path`` and what is in the way. Creates nothing."""
     problem = _output_dir_problem(path)
     if problem:
-        raise ValueError(f"{flag} {path if str(path).strip() else repr(path)}: {problem}")
+        raise ValueError(f"{flag} {path if str(path) else repr(path)}: {problem}")
 
 
 def output_dir(text: str) -> Path:
@@ -91,7 +91,7 @@ def output_dir(text: str) -> Path:
     line is parsed (``argument --out: PATH: PROBLEM``, exit code 2)."""
     problem = _output_dir_problem(text)
     if problem:
-        raise argparse.ArgumentTypeError(f"{text if text.strip() else repr(text)}: {problem}")
+        raise argparse.ArgumentTypeError(f"{text or repr(text)}: {problem}")
     return Path(text)
 
 

@@ -133,13 +133,23 @@ def test_bad_input_is_a_one_line_error_with_exit_code_2(change, message, tmp_pat
 @pytest.mark.parametrize("argv", [["eval", "--policy", "random", "--episodes", "1", "--max-steps", "2"],
                                   ["video", "--task", "small", "--episodes", "1", "--max-steps", "1"],
                                   ["scenes", "build", "--split", "val", "--num-scenes", "1"],
-                                  ["bench", "--steps", "10", "--blocks", "1"]])
+                                  ["bench", "--steps", "10", "--blocks", "1"],
+                                  ["eval", "compare", "no_such_evaluation"]])
 def test_an_empty_out_is_refused_not_read_as_the_current_directory(argv, tmp_path, monkeypatch, capsys):
     """pathlib reads "" as ".": `eval --out ""` ran the split and wrote its results where it was started."""
     monkeypatch.chdir(tmp_path)
     assert cli.main(argv + ["--out", ""]) == 2
     assert "--out '': an empty path (it would write into the current directory)" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_directory_named_by_spaces_is_an_output_directory(tmp_path, monkeypatch):
+    from mjsocial.cli import check_output_dir
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / " ").mkdir()
+    check_output_dir(" ")
+    check_output_dir(" /sub")
 
 
 @pytest.mark.parametrize("value", ["0", "-8", "inf", "nan", "fast"])
@@ -234,11 +244,16 @@ def test_someone_elses_file_where_a_video_goes_is_refused_before_the_episodes_ru
     assert cli.main(base + ["--video", "1"]) == 2
     err = capsys.readouterr().err
     assert f"--out {out}: 1 of the videos to write are there already and are not a previous evaluation's " \
-           f"({video})" in err
+           f"({video}: someone else's, or those of a run cut short); pass --overwrite" in err
     assert video.read_bytes() == b"mine" and sorted(p.name for p in out.iterdir()) == ["videos"]
     with contextlib.redirect_stdout(io.StringIO()):
         assert cli.main(base) == 0                 # no video to write: nothing in the way
     assert video.read_bytes() == b"mine"
+    for name in (results.RESULTS_FILE, results.TABLE_FILE, results.EPISODES_JSON, results.EPISODES_CSV):
+        (out / name).unlink()                      # as a run cut short before its results leaves it
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base + ["--video", "1", "--overwrite"]) == 0
+    assert video.read_bytes() != b"mine" and (out / results.RESULTS_FILE).is_file()
 
 
 def _in_the_way(tmp_path):
