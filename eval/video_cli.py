@@ -3,8 +3,9 @@
     mjsocial video --task medium --episodes 2 --policy scripted --out videos/
 
 Writes ``OUT/{task}_{episode_id}.mp4`` (``.webm`` or ``.gif`` with ``--format``) per episode, in the split's
-episode order, and prints each path with the episode's metrics (JSON, the task's protocol). Videos already
-there are refused before anything is recorded, unless ``--overwrite`` replaces them. Frames: see
+episode order, and prints each path with the episode's metrics (JSON, the task's protocol); an episode id that
+several of the recorded episodes use (in different scenes) gets its scene's too: ``{task}_{scene_id}_{episode_id}``.
+Videos already there are refused before anything is recorded, unless ``--overwrite`` replaces them. Frames: see
 `mjsocial.video`. The scripted policy reports its goal distance and heading error, drawn in the signals
 strip.
 """
@@ -12,6 +13,7 @@ strip.
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import math
 from pathlib import Path
@@ -109,6 +111,15 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace videos of the same names already in --out")
 
 
+def _video_name(task: str, episode, with_scene: bool, suffix: str) -> str:
+    """``{task}_{episode_id}.{suffix}``, or ``{task}_{scene}_{episode_id}.{suffix}`` (the scene's short name),
+    path separators replaced."""
+    from mjsocial.episodes import scene_name
+
+    name = f"{task}_{scene_name(episode.scene_id) + '_' if with_scene else ''}{episode.episode_id}.{suffix}"
+    return name.replace("/", "_").replace("\\", "_")
+
+
 def run(args) -> int:
     """Record ``args.episodes`` episodes; print one line per video: path, then metrics as JSON."""
     from mjsocial import suite, video
@@ -124,7 +135,9 @@ def run(args) -> int:
         raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {len(episodes)} episode(s) in "
                          f"split {args.split!r}")
     # The task plays the split in file order: these are the files it will write.
-    targets = [out / f"{args.task}_{episode.episode_id}.{args.format}" for episode in episodes[:args.episodes]]
+    chosen = episodes[:args.episodes]
+    shared = {episode_id for episode_id, n in collections.Counter(e.episode_id for e in chosen).items() if n > 1}
+    targets = [out / _video_name(args.task, e, e.episode_id in shared, args.format) for e in chosen]
     for target in targets:
         video.check_video_target(target, args.fps)
     present = [str(target) for target in targets if target.exists()]
@@ -139,7 +152,7 @@ def run(args) -> int:
     for target in targets:
         clip = video.record_episode(env, policy, width=args.width, height=args.height, signals=signals,
                                     camera=args.camera)
-        assert target.name == f"{args.task}_{clip.episode_id}.{args.format}", (target, clip.episode_id)
+        assert clip.episode_id in target.name, (target, clip.episode_id)
         path = video.write_video(clip.frames, target, fps=args.fps)
         print(path, json.dumps(clip.metrics), flush=True)
     return 0

@@ -577,9 +577,9 @@ def write_video(frames, path, fps: float = 8.0) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     final = path.resolve()   # through a symbolic link to its target, as a direct write would go
-    # A fresh hidden name beside it (not someone's file; ffmpeg creates it with the usual permissions), with
-    # the lower-case suffix that ffmpeg and mediapy pick the container by.
-    partial = final.with_name(f".{final.stem}.{secrets.token_hex(8)}.partial{final.suffix.lower()}")
+    # A fresh short hidden name beside it (not someone's file, and short whatever the target's length; ffmpeg
+    # creates it with the usual permissions), with the lower-case suffix ffmpeg and mediapy pick the container by.
+    partial = final.with_name(f".mjsocial-{secrets.token_hex(4)}.partial{final.suffix.lower()}")
     try:
         mediapy.write_video(partial, frames, fps=float(fps), codec=codec, ffmpeg_args=["-fflags", "+bitexact"])
         partial.replace(final)

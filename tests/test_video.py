@@ -204,6 +204,13 @@ def test_a_video_written_through_a_symbolic_link_lands_at_its_target(tmp_path):
     assert (tmp_path / "link.mp4").is_symlink() and len(video.read_video(target)) == 2
 
 
+def test_a_long_file_name_is_written(tmp_path):
+    """The temporary file took the target's name and 26 characters more: a 244-character name failed."""
+    path = tmp_path / ("v" * 240 + ".mp4")
+    video.write_video(np.zeros((2, 8, 8, 3), np.uint8), path, fps=4)
+    assert path.is_file() and [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
 def test_a_failed_encoding_leaves_no_file(tmp_path, monkeypatch):
     import mediapy
 
@@ -285,9 +292,14 @@ def test_cli_refuses_what_is_in_the_way_before_recording(tmp_path, capsys):
     assert f"{tmp_path / 'link'} is a symbolic link to" in capsys.readouterr().err
     assert mjsocial_cli.main(base + ["--fps", "300", "--format", "gif", "--out", str(tmp_path / "v")]) == 2
     assert "fps must be a number of frames per second in [0.1, 100]" in capsys.readouterr().err
-    wide = base[:-4] + ["--width", "20000", "--height", "24", "--out", str(tmp_path / "v")]
+    from mjsocial.sensors import gl
+
+    context = gl.create_context(1, 1)
+    too_wide = gl.max_image_size() + 1   # 16385 on llvmpipe
+    context.free()
+    wide = base[:-4] + ["--width", str(too_wide), "--height", "24", "--out", str(tmp_path / "v")]
     assert mjsocial_cli.main(wide) == 2
-    assert "cannot render 20000×24 pixels: MuJoCo could not make an offscreen buffer" in capsys.readouterr().err
+    assert f"cannot render {too_wide}×24 pixels: MuJoCo could not make an offscreen buffer" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "small_val-000-small_0001.gif"]
 
 
@@ -309,6 +321,29 @@ def test_a_clip_keeps_its_own_metrics_when_the_env_goes_on():
         open_clip.metrics
     open_clip.close()
     env.close()
+
+
+def test_cli_names_apart_the_videos_of_an_episode_id_two_scenes_use(tmp_path, capsys):
+    """Named {task}_{episode_id}, the second replaced the first within one run (11 episodes, 10 files)."""
+    import gzip
+    import shutil
+
+    from mjsocial import suite
+
+    data = tmp_path / "splits"
+    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
+    for scene in ("val-000-small", "val-001-medium"):
+        content = data / "val" / "content" / f"{scene}.json.gz"
+        doc = json.loads(gzip.decompress(content.read_bytes()))
+        doc["episodes"][0]["episode_id"] = "0"
+        content.write_bytes(gzip.compress(json.dumps(doc).encode()))
+    out = tmp_path / "v"
+    assert mjsocial_cli.main(["video", "--task", "all", "--data-dir", str(data), "--episodes", "11", "--max-steps", "1",
+                              "--width", "32", "--height", "24", "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert len(names) == 11 and {"all_val-000-small_0.mp4", "all_val-001-medium_0.mp4"} <= set(names)
+    assert "all_val-000-small_0001.mp4" in names   # ids no other scene uses keep their short names
+    assert len(capsys.readouterr().out.strip().splitlines()) == 11
 
 
 def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):
