@@ -480,8 +480,8 @@ class NavMap:
 
     def geodesic_distance(self, start_xy, goal_xy, search: str = "dijkstra") -> float:
         """Shortest-path length in metres between two navigable points; inf if not connected. ``search``: see
-        `shortest_path` (A* is faster; where paths tie, its string-pulled length may differ by a centimetre
-        or two)."""
+        `shortest_path` (A* is faster; where paths tie, its string-pulled length may differ, by up to 10 cm on
+        an 8 m path measured)."""
         if self.component(start_xy) != self.component(goal_xy) or self.component(start_xy) == 0:
             return float("inf")
         path = self.shortest_path(start_xy, goal_xy, search=search)

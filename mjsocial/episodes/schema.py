@@ -60,7 +60,7 @@ DEFAULT_SCENE_PATH_PREFIX = "data/scene_datasets/"            # habitat-lab stri
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply")
 FLOOR_TOLERANCE = 0.5         # m, a position this far above or below the floor is on another storey
 #: info.geodesic_distance may differ from the scene map's shortest path by this much (m, fraction of it): the
-#: sampler writes the map's own; a search's tie-breaks move it by about 2 cm, another planner's by more.
+#: sampler writes the map's own; A*'s tie-breaks move it by up to 10 cm on 8 m (measured), another planner's more.
 GEODESIC_TOLERANCE = (0.1, 0.1)
 MAX_TILT = 1e-3               # rad, a start_rotation may tilt the up axis this much (round-off)
 

@@ -197,6 +197,13 @@ def renderer_name() -> str:
     return name.decode("utf-8", "replace") if isinstance(name, bytes) else str(name)
 
 
+def max_image_size() -> int:
+    """``GL_MAX_RENDERBUFFER_SIZE`` of the current context: the widest or tallest offscreen buffer, pixels."""
+    from OpenGL import GL
+
+    return int(GL.glGetIntegerv(GL.GL_MAX_RENDERBUFFER_SIZE))
+
+
 def is_software(renderer: str) -> bool:
     """Whether ``renderer`` (a ``GL_RENDERER`` string) is a CPU rasteriser rather than a GPU."""
     return any(word in renderer.lower() for word in SOFTWARE_RENDERERS)

@@ -46,7 +46,9 @@ class RgbCamera(gl.ContextOwner):
             frames), or None for MuJoCo's default free camera.
         width, height: image size, pixels.
         scene_option: the ``MjvOption`` (geom groups, visual flags); default ``MjvOption()``.
-        shadows: cast shadows from the model's lights; None (default) where a GPU draws, not on a CPU.
+        shadows: draw shadows; None (default) where a GPU draws, not on a CPU. A model made without a shadow
+            map (``vis.quality.shadowsize`` 0, as the scene models are) has every light cast them; another
+            keeps its lights' ``castshadow``.
     """
 
     def __init__(self, model: mujoco.MjModel, camera: str | int | mujoco.MjvCamera | None = None,
@@ -69,6 +71,7 @@ class RgbCamera(gl.ContextOwner):
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
         self._ctx = gl.OffscreenContext(model, self.width, self.height, shadows=shadows)
         self.shadows = self._ctx.shadows
+        self._cast_from_every_light = self.shadows and model.vis.quality.shadowsize == 0
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._raw = np.empty((self.height, self.width, 3), np.uint8)
@@ -90,7 +93,7 @@ class RgbCamera(gl.ContextOwner):
             raise ValueError(f"out must be a uint8 array of shape {shape}, got {out.dtype} {out.shape}")
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL,
                                self._scene)
-        if self.shadows:   # the scene models' lights are made not to cast them (the CPU's depth camera)
+        if self._cast_from_every_light:   # the scene models' lights are made not to cast (for the CPU)
             for light in self._scene.lights[:self._scene.nlight]:
                 light.castshadow = not light.headlight
         self._ctx.make_current()

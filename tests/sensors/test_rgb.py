@@ -79,4 +79,9 @@ def test_shadows_are_off_on_a_cpu_rasteriser_and_cast_where_asked():
     darker = images[False].sum(axis=2) - images[True].sum(axis=2)
     assert (darker > 60).mean() > 0.05 and (darker < -10).mean() == 0   # a shadow, and nothing lit up
     assert model.vis.quality.shadowsize == 0 and model.light_castshadow[0] == 0   # the model is not changed
+    # A model made with a shadow map keeps its lights' castshadow="false"
+    own = mujoco.MjModel.from_xml_string(xml.replace('shadowsize="0"', 'shadowsize="1024"'))
+    with RgbCamera(own, view, width=96, height=96, shadows=True) as cam:
+        unshadowed = cam.render(data).astype(int)
+    assert np.abs(unshadowed - images[False]).max() <= 6
     assert not gl.is_software("NVIDIA H100 80GB HBM3/PCIe/SSE2") and gl.is_software("softpipe")
