@@ -41,6 +41,21 @@ def disk(radius_cells: float) -> np.ndarray:
 
 
 @numba.njit(cache=True)
+def _through_neighbours(field, navigable, i, j, x, y, origin_x, origin_y, resolution) -> float:
+    """`NavMap.distance_to_goal` off the line of sight: the least, over cell (i, j) and its 8 neighbours that
+    are navigable, of the field there plus the straight distance from (x, y) to that cell's centre."""
+    h, w = navigable.shape
+    best = math.inf
+    for a in range(max(i - 1, 0), min(i + 2, h)):
+        for b in range(max(j - 1, 0), min(j + 2, w)):
+            if navigable[a, b]:
+                dx = x - (origin_x + (b + 0.5) * resolution)
+                dy = y - (origin_y + (a + 0.5) * resolution)
+                best = min(best, field[a, b] + math.sqrt(dx * dx + dy * dy))
+    return best
+
+
+@numba.njit(cache=True)
 def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by) -> bool:
     """`NavMap.line_of_sight`: the points ``a + t (b - a)`` at ``t = k / (n - 1)`` (numpy's linspace), each
     looked up in its cell as `NavMap.is_navigable` does."""
@@ -375,16 +390,25 @@ class NavMap:
 
     def distance_to_goal(self, field: np.ndarray, xy, goal_xy, *, snap_to_reachable: bool = False) -> float:
         """Geodesic distance (m) from world x, y to ``goal_xy``, whose `distance_field` is ``field``: the
-        straight-line distance where the goal is in line of sight (then it is exact), else the field's
-        (`distance_from_field`), never less than the straight-line distance.
+        straight-line distance where the goal is in line of sight (then it is exact); else, on the map, the
+        least over the point's cell and its neighbours of the field there plus the straight distance to
+        that cell's centre, and off it `distance_from_field`; never less than the straight-line distance.
 
         The field runs between cell centres: read alone, it is up to about a cell off either way (the
         robot's and the goal's offsets in their cells), which near the goal turned a STOP 0.22 m from it in
-        plain sight into one "within 0.2 m".
+        plain sight into one "within 0.2 m"; and it is constant over a cell, so that a step within one
+        (0.05 m) made no progress and the next one a cell's worth. Through the neighbours it is the field
+        at cell centres and changes smoothly between them.
         """
-        straight = math.hypot(float(xy[0]) - float(goal_xy[0]), float(xy[1]) - float(goal_xy[1]))
+        x, y = float(xy[0]), float(xy[1])
+        straight = math.hypot(x - float(goal_xy[0]), y - float(goal_xy[1]))
         if self.line_of_sight(xy, goal_xy):
             return straight
+        (h, w), (x0, y0), res = self.shape, self.origin, self.resolution
+        i, j = math.floor((y - y0) / res), math.floor((x - x0) / res)
+        if 0 <= i < h and 0 <= j < w and self.navigable[i, j] and math.isfinite(field[i, j]):
+            return max(straight, _through_neighbours(field, self.navigable, i, j, x, y, float(x0), float(y0),
+                                                     float(res)))
         return max(straight, self.distance_from_field(field, xy, snap_to_reachable=snap_to_reachable))
 
     def line_of_sight(self, a, b) -> bool:

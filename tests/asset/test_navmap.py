@@ -89,6 +89,30 @@ def test_distance_to_goal_is_exact_in_sight_and_never_below_the_straight_line():
         assert nm.line_of_sight(near, goal) and nm.distance_to_goal(field, near, goal) == pytest.approx(r, abs=1e-12)
 
 
+def test_distance_to_goal_out_of_sight_changes_smoothly_and_is_the_field_at_cell_centres():
+    """Read off the cell alone it was constant over each 5 cm cell: 1 cm steps toward the goal made no
+    progress 4 times in 5, then a cell's worth at once (the progress reward in steps of 1.5 x 5 cm)."""
+    nm = corridor_map()
+    goal = np.array([6.5, 3.5])
+    field = nm.distance_field(goal)
+    # 1 cm steps straight at the gap's corner, from the far corner of the left room: the wall hides the goal,
+    # and the geodesic (around that corner) falls by about a step each
+    start, corner = np.array([0.5, 3.5]), np.array([3.7, 2.2])
+    points = start + np.arange(0.0, 1.0, 0.01 / np.linalg.norm(corner - start))[:, None] * (corner - start)
+    assert not any(nm.line_of_sight(p, goal) for p in points)
+    d = np.array([nm.distance_to_goal(field, p, goal) for p in points])
+    steps = -np.diff(d)
+    assert (steps > 0.004).all() and steps.max() < 0.025, (steps.min(), steps.max())   # 0.0057-0.0184
+    centres = 0
+    for i, j in ((20, 30), (60, 12), (10, 60), (40, 20)):
+        centre = nm.cell_to_world([i, j])
+        assert nm.navigable[i, j]
+        if not nm.line_of_sight(centre, goal):
+            assert nm.distance_to_goal(field, centre, goal) == pytest.approx(field[i, j], abs=1e-12)
+            centres += 1
+    assert centres >= 3
+
+
 def test_distance_field_agrees_with_geodesic_within_grid_error():
     nm = corridor_map()
     goal = np.array([6.5, 3.5])
