@@ -22,7 +22,8 @@
 - ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
   STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
   ``privileged`` (the task's training targets, never part of the observation), after a step also
-  ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics``.
+  ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics`` (numbers: a metric
+  the episode leaves undefined, None in the task's metrics and results files, is NaN here).
 - ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
   follows the robot from behind and above.
 
@@ -39,6 +40,7 @@ task's reset, a ``render()``) hangs; ``SyncVectorEnv`` needs no worker processes
 from __future__ import annotations
 
 import copy
+import math
 
 import gymnasium
 import numpy as np
@@ -150,7 +152,11 @@ class SocialNavEnv(gymnasium.Env):
             self._needs_reset = True
             terminated = bool(timestep.discount == 0.0)
             truncated = not terminated
-            info["episode_metrics"] = copy.deepcopy(self.task.episode_metrics)
+            # A metric the episode leaves undefined (None: no contact for a time to collision, no one for a
+            # closest distance) is NaN here, so that a vector env stacks every metric as floats whichever
+            # env ends first.
+            info["episode_metrics"] = {name: math.nan if value is None else copy.deepcopy(value)
+                                       for name, value in self.task.episode_metrics.items()}
         return self._observation(timestep.observation), float(timestep.reward), terminated, truncated, info
 
     def render(self):

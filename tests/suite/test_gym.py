@@ -7,6 +7,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import math  # noqa: E402
 import warnings  # noqa: E402
 
 import gymnasium  # noqa: E402
@@ -127,6 +128,11 @@ def test_step_limit_truncates_with_metrics():
     assert all("episode_metrics" not in s[4] for s in steps[:4])
     assert steps[-1][4]["episode_metrics"]["episode_length"] == 5
     assert steps[-1][4]["episode_metrics"]["timeout"] == 1.0
+    # No contact, so no time to collision: NaN (the task's None made a vector env's info an object array
+    # or a NaN, depending on which env ended first)
+    metrics = steps[-1][4]["episode_metrics"]
+    assert math.isnan(metrics["time_to_collision"]) and env.task.episode_metrics["time_to_collision"] is None
+    assert all(isinstance(v, (bool, int, float)) for v in metrics.values()), metrics
     assert all(set(s[4]["reward_terms"]) >= {"progress", "total"} for s in steps)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(LEFT)
