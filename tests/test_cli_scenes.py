@@ -83,6 +83,25 @@ def test_two_mesh_files_of_one_name_are_refused_before_building(tmp_path, capsys
     assert not (tmp_path / "o").exists()
 
 
+def test_a_mesh_file_is_named_as_its_episodes_look_its_scene_up():
+    """rooms.v2.obj was built as scene 'rooms.v2' and looked up as 'rooms' (HM3D names its files so)."""
+    from mjsocial.episodes import scene_name
+    from mjsocial.scenes import mesh_scene_name
+
+    for path, name in (("data/rooms.v2.obj", "rooms"), ("hm3d/00800-TEEsavR23oF/TEEsavR23oF.basis.glb", "TEEsavR23oF"),
+                       ("my room.glb", "my room"), ("scene.obj", "scene")):
+        assert mesh_scene_name(path) == name == scene_name(mesh_scene_name(path))
+    with pytest.raises(ValueError, match=r"mesh file .hidden.obj: its name has nothing before the first dot"):
+        mesh_scene_name(".hidden.obj")
+
+
+def test_two_mesh_files_named_alike_up_to_a_dot_are_refused(tmp_path, capsys):
+    first, second = tmp_path / "rooms.v1.obj", tmp_path / "rooms.v2.obj"
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(first), str(second),
+                     "--out", str(tmp_path / "o")]) == 2
+    assert f"mesh files {first} and {second} would both be scene 'rooms'" in capsys.readouterr().err
+
+
 def test_a_single_triangle_is_refused_naming_the_file_and_leaves_no_scene(tmp_path, capsys):
     mesh = tmp_path / "tri.obj"
     mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")

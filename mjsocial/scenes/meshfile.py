@@ -37,8 +37,17 @@ MAX_EXTENT = 200.0
 
 
 def mesh_scene_name(path) -> str:
-    """The scene name `load_mesh_file` gives ``path`` by default: the file name without its suffix."""
-    return pathlib.Path(path).stem
+    """The scene name `load_mesh_file` gives ``path`` by default: the file name up to its first dot, the rule
+    by which episodes find their scene (`mjsocial.episodes.scene_name`: HM3D's ``TEEsavR23oF.basis.glb``
+    is ``TEEsavR23oF``). With the stem instead, ``rooms.v2.obj`` was built as scene ``rooms.v2`` and then
+    looked for as ``rooms``. ValueError for a name with nothing before its first dot."""
+    from mjsocial.episodes.schema import scene_name
+
+    name = scene_name(str(path))
+    if not name:
+        raise ValueError(f"mesh file {path}: its name has nothing before the first dot to name the scene by; "
+                         f"rename it")
+    return name
 
 
 def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> SceneMesh:
