@@ -293,7 +293,9 @@ class FollowCamera:
     """A free camera behind and above the robot, turning with it (robot forward = up in the image).
 
     distance: m from the look-at point; elevation: degrees (< 0 looks down; steep views see over the
-    walls of narrow rooms); lookat_height: m above the robot's floor position.
+    walls of narrow rooms); lookat_height: m above the robot's floor position; cut_height: m above the
+    floor where the near clipping plane cuts the view (on its axis), so that a ceiling or the storey above,
+    which every scan has, does not hide the room (the camera is above it); None draws everything.
 
     The default, 4 m at -80°, shows the robot at the start of each of the 45 first episodes of the shipped
     splits; at 5 m and -65° the wall behind a robot starting near one hid it in 6 of them.
@@ -302,6 +304,16 @@ class FollowCamera:
     distance: float = 4.0
     elevation: float = -80.0
     lookat_height: float = 0.5
+    cut_height: float | None = 2.0
+
+    def near_plane(self) -> float | None:
+        """The near clipping distance (m) that cuts the view at ``cut_height``, or None (nothing to cut: no
+        cut height, a camera not above it, or a view too shallow for a cut to stay above the robot)."""
+        down = math.sin(math.radians(-self.elevation))
+        if self.cut_height is None or down < 0.5:
+            return None
+        near = (self.lookat_height + self.distance * down - self.cut_height) / down
+        return near if near > 0 else None
 
     def place(self, camera, pose, floor_height: float = 0.0) -> None:
         """Aim the ``MjvCamera`` at the robot's pose (x m, y m, yaw rad) on a floor at ``floor_height`` m."""
@@ -426,7 +438,8 @@ class EpisodeVideo:
             camera = FollowCamera()
         self._follow = camera if isinstance(camera, FollowCamera) else None
         view = free_camera(model) if self._follow is not None else camera
-        self._rgb = RgbCamera(model, view, self.width, self.height, scene_option=physics.scene.view_option())
+        self._rgb = RgbCamera(model, view, self.width, self.height, scene_option=physics.scene.view_option(),
+                              near=self._follow.near_plane() if self._follow is not None else None)
         self._map = MapView(task.source.asset(self.scene_id).navmap, (self.height, self.height))
         self._human_colours = [tuple(int(round(255 * c)) for c in rgba[:3])
                                for rgba in model.geom_rgba[physics.scene.humans.geom_ids]] or None

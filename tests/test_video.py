@@ -425,3 +425,32 @@ def test_a_state_task_video_draws_the_hulls_it_collides_with():
         finally:
             clip.close()
             env.close()
+
+
+def test_the_follow_camera_sees_the_robot_under_a_ceiling():
+    """Every scan has a ceiling, and the follow camera (4 m up) looked at its top: 97 % of an RGB panel was
+    the roof. Its near plane now cuts the view 2 m above the floor."""
+    import mujoco
+
+    from mjsocial.sensors.rgb import RgbCamera, free_camera
+
+    xml = """<mujoco><worldbody>
+      <geom type="plane" size="5 5 0.1" rgba="0.5 0.5 0.5 1"/>
+      <geom name="robot" type="cylinder" size="0.25 0.6" pos="0 0 0.6" rgba="1 0 0 1"/>
+      <geom name="ceiling" type="box" size="5 5 0.05" pos="0 0 2.6" rgba="1 1 1 1"/></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    follow = video.FollowCamera()
+    red = {}
+    for near in (None, follow.near_plane()):
+        with RgbCamera(model, free_camera(model), 64, 48, near=near) as cam:
+            follow.place(cam.camera, (0.0, 0.0, 0.3))
+            image = cam.render(data).astype(int)
+        red[near is None] = ((image[..., 0] > 100) & (image[..., 0] > 3 * image[..., 1])).mean()
+    assert red[True] == 0.0 and red[False] > 0.01, red   # the ceiling hid the robot; cut away, it shows
+    assert 2.0 < follow.near_plane() < 4.0   # above the robot (at the look-at point, 4 m away)
+    assert video.FollowCamera(cut_height=None).near_plane() is None
+    assert video.FollowCamera(elevation=-20.0).near_plane() is None
+    with pytest.raises(ValueError, match="near must be a clipping distance > 0 m or None, got -1"):
+        RgbCamera(model, free_camera(model), 8, 8, near=-1)

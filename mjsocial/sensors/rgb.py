@@ -15,8 +15,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjsocial import checks
 from mjsocial.sensors import gl
-from mjsocial.sensors.depth import camera_id
+from mjsocial.sensors.depth import camera_id, set_clip_planes
 
 
 
@@ -46,6 +47,8 @@ class RgbCamera(gl.ContextOwner):
             frames), or None for MuJoCo's default free camera.
         width, height: image size, pixels.
         scene_option: the ``MjvOption`` (geom groups, visual flags); default ``MjvOption()``.
+        near: the near clipping distance, m; None: the model's (``vis.map.znear`` × extent). Geometry
+            nearer is cut away (a top-down view sees through a ceiling above the cut).
         shadows: draw shadows; None (default) where a GPU draws, not on a CPU. A model made without a shadow
             map (``vis.quality.shadowsize`` 0, as the scene models are) has every light cast them; another
             keeps its lights' ``castshadow``.
@@ -53,7 +56,7 @@ class RgbCamera(gl.ContextOwner):
 
     def __init__(self, model: mujoco.MjModel, camera: str | int | mujoco.MjvCamera | None = None,
                  width: int = 320, height: int = 240, scene_option: mujoco.MjvOption | None = None,
-                 shadows: bool | None = None):
+                 shadows: bool | None = None, near: float | None = None):
         if width < 1 or height < 1:
             raise ValueError(f"width and height must be positive pixels, got {width}×{height}")
         self.model = model
@@ -67,6 +70,9 @@ class RgbCamera(gl.ContextOwner):
             self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
             self.camera.fixedcamid = camera_id(model, camera)
         self.option = scene_option if scene_option is not None else mujoco.MjvOption()
+        if near is not None and not (checks.is_finite(near) and near > 0):
+            raise ValueError(f"near must be a clipping distance > 0 m or None, got {near!r}")
+        self.near = near
         self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom + 100))
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
         self._ctx = gl.OffscreenContext(model, self.width, self.height, shadows=shadows)
@@ -93,6 +99,8 @@ class RgbCamera(gl.ContextOwner):
             raise ValueError(f"out must be a uint8 array of shape {shape}, got {out.dtype} {out.shape}")
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL,
                                self._scene)
+        if self.near is not None:
+            set_clip_planes(self._scene, self.near, max(self._scene.camera[0].frustum_far, 2.0 * self.near))
         if self._cast_from_every_light:   # the scene models' lights are made not to cast (for the CPU)
             for light in self._scene.lights[:self._scene.nlight]:
                 light.castshadow = not light.headlight
