@@ -57,10 +57,10 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     up_axis: "y" (rotate Y-up to Z-up), "z" (keep as is) or "auto": "y" for .glb/.gltf, else "z".
              Some glTF files break the convention (habitat-sim's simple_room.glb is Z-up, as its
              stage config says): pass "z" for those.
-    name:    scene name; default the file name without its suffix.
+    name:    scene name; default the file name up to its first dot (`mesh_scene_name`).
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
-    mesh; a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
+    mesh (faces wound either way: `detect_floor_height`); a mesh with no such area covering FLOOR_MIN_COVER of its footprint (a single object)
     stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file: for
     NaN or infinite vertex coordinates (counted in the file as written, before trimesh's processing
     would drop them and their faces), fewer than MIN_VERTICES distinct corners, less than MIN_AREA
@@ -152,21 +152,38 @@ def _flatten(loaded, path: pathlib.Path) -> trimesh.Trimesh:
 
 
 def detect_floor_height(mesh: trimesh.Trimesh) -> float:
-    """z (metres) of the floor of a Z-up ``mesh``; see ``load_mesh_file``."""
-    normals, centers, areas = mesh.face_normals, mesh.triangles_center, mesh.area_faces
+    """z (metres) of the floor of a Z-up ``mesh``; see ``load_mesh_file``.
+
+    Faces wound the other way round are read as such: a closed mesh whose volume comes out negative is
+    inside out (its floor faces "down", and a floor slab's underside "up": that underside was taken for the
+    floor); an open one (a scan) whose upward faces cover no floor is tried with its downward ones.
+    """
+    normal_z = mesh.face_normals[:, 2]
+    if mesh.is_watertight and mesh.volume < 0:
+        normal_z = -normal_z
+    height = _floor_facing(mesh, normal_z)
+    if height is None and not mesh.is_watertight:
+        height = _floor_facing(mesh, -normal_z)
+    return float(mesh.bounds[0, 2]) if height is None else height
+
+
+def _floor_facing(mesh: trimesh.Trimesh, normal_z: np.ndarray) -> float | None:
+    """The height of the largest horizontal area facing +z (by ``normal_z``) in the lower part of ``mesh``,
+    or None if there is none covering `FLOOR_MIN_COVER` of the footprint."""
+    centers, areas = mesh.triangles_center, mesh.area_faces
     zmin, zmax = mesh.bounds[:, 2]
     top = zmin + FLOOR_SEARCH_SHARE * (zmax - zmin)
-    up = (normals[:, 2] > FLOOR_MAX_TILT_COS) & (centers[:, 2] <= top)
+    up = (normal_z > FLOOR_MAX_TILT_COS) & (centers[:, 2] <= top)
     extent = mesh.bounds[1, :2] - mesh.bounds[0, :2]
     if not up.any():
-        return float(zmin)
+        return None
     z, a = centers[up, 2], areas[up]
     # A triangle's centre can round to just below the mesh's lowest corner: clip, or bincount refuses it.
     bins = np.maximum(np.floor((z - zmin) / FLOOR_BIN).astype(np.int64), 0)
     best = int(np.argmax(np.bincount(bins, weights=a)))
     sel = np.abs(bins - best) <= 1              # a floor on a bin edge falls into two bins
     if a[sel].sum() < FLOOR_MIN_COVER * extent[0] * extent[1]:
-        return float(zmin)
+        return None
     return float(np.average(z[sel], weights=a[sel]))
 
 

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from mjsocial.scenes import load_mesh_file
-from mjsocial.scenes.meshfile import MAX_EXTENT, Y_UP_TO_Z_UP
+from mjsocial.scenes.meshfile import MAX_EXTENT, Y_UP_TO_Z_UP, detect_floor_height
 
 REAL = pathlib.Path("/work/shared/real-meshes")
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"{REAL} not present")
@@ -190,3 +190,31 @@ def test_a_bare_floor_plane_below_its_walls_is_found_at_any_height(tmp_path, hei
     walls = [box((0, 0, h), (5, 0.1, h + 2.5)), box((0, 3.9, h), (5, 4, h + 2.5)), box((0, 0, h), (0.1, 4, h + 2.5))]
     trimesh.util.concatenate([floor] + walls).export(tmp_path / "room.obj")
     assert load_mesh_file(tmp_path / "room.obj").floor_height == pytest.approx(h, abs=1e-9)
+
+
+def _room_on_a_slab():
+    """A 6 x 4 m floor slab 0.1 m thick (top at z = 0) and a 2.5 m wall on it: closed, wound outward."""
+    slab = trimesh.creation.box([6, 4, 0.1])
+    slab.apply_translation([0, 0, -0.05])
+    wall = trimesh.creation.box([0.2, 4, 2.5])
+    wall.apply_translation([3, 0, 1.25])
+    return trimesh.util.concatenate([slab, wall]), wall
+
+
+def test_the_floor_is_found_whichever_way_the_faces_are_wound(tmp_path):
+    """Only faces pointing up counted: an inside-out mesh stood on its slab's underside (z = -0.1), and a scan
+    whose floor faces down on a stray triangle 0.3 m below it."""
+    room, wall = _room_on_a_slab()
+    assert detect_floor_height(room) == pytest.approx(0.0, abs=1e-9)
+    inside_out = room.copy()
+    inside_out.invert()
+    assert inside_out.is_watertight and inside_out.volume < 0
+    assert detect_floor_height(inside_out) == pytest.approx(0.0, abs=1e-9)
+    inside_out.export(tmp_path / "inside_out.obj")
+    assert load_mesh_file(tmp_path / "inside_out.obj").floor_height == pytest.approx(0.0, abs=1e-6)
+    sheet = trimesh.creation.box([6, 4, 0.001])
+    floor_down = trimesh.Trimesh(sheet.vertices, sheet.faces[sheet.face_normals[:, 2] < -0.9])   # at z = -0.0005
+    stray = trimesh.Trimesh([[0, 0, -0.3], [0.1, 0, -0.3], [0, 0.1, -0.3]], [[0, 1, 2]])
+    scan = trimesh.util.concatenate([floor_down, stray, wall])
+    assert not scan.is_watertight
+    assert detect_floor_height(scan) == pytest.approx(0.0, abs=1e-3)   # the sheet and the wall's underside
