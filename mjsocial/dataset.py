@@ -23,6 +23,16 @@ from mjsocial.asset.scene_asset import AssetParams, SceneAsset, build_scene_asse
 
 log = logging.getLogger(__name__)
 
+#: m² of navigable floor cut off from the region episodes are drawn in (the largest) that a build reports
+UNREACHABLE_REPORT_M2 = 0.5
+
+
+def unreachable_area(navmap) -> float:
+    """m² of navigable floor outside the largest connected region, where the episodes are drawn: a room
+    behind a doorway narrower than the robot, say, that no episode ever goes to."""
+    areas = navmap.component_areas()[1:]
+    return float(areas.sum() - areas.max()) if len(areas) else 0.0
+
 SPLITS = ("train", "val", "test")
 SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000}
 
@@ -109,6 +119,11 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             num_episodes=spec.episodes_per_scene, seed=spec.episode_seed, floor_height=asset.floor_height)
         rows.append(scene_summary(asset) | {"seconds_this_run": round(seconds, 2)})
         log.info("scene %s: %s", asset.name, rows[-1])
+        cut_off = unreachable_area(asset.navmap)
+        if cut_off > UNREACHABLE_REPORT_M2:
+            log.warning("scene %s: %.1f m² of its navigable floor is cut off from the %.1f m² its episodes are "
+                        "drawn in (a doorway narrower than the robot?): no episode goes there", asset.name,
+                        cut_off, asset.navmap.navigable_area - cut_off)
     write_split(out, spec.split, episodes_by_scene)
     return rows
 
@@ -142,6 +157,7 @@ def scene_summary(asset: SceneAsset) -> dict:
         "doorways": f"{q['doorways_passable']}/{q['doorways_total']}",
         "quality_ok": q["ok"],
         "navigable_m2": round(info["navigable_area"], 1),
+        "unreachable_m2": round(unreachable_area(asset.navmap), 1),
         "triangles": info["visual_faces"],
         "build_s": round(info["build_seconds"], 1),
     }

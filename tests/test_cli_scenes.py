@@ -25,6 +25,25 @@ def test_info_describes_the_shipped_scenes(capsys):
             assert f"{split}-" in out and area in out
 
 
+def test_navigable_floor_cut_off_from_the_episodes_is_reported():
+    """A room behind a doorway narrower than the robot was dropped without a word: the episodes are drawn in
+    the largest region only, while navigable_m2 counted both rooms."""
+    from mjsocial.asset.navmap import NavMap
+
+    free = np.zeros((80, 170), bool)
+    free[:, :80] = True    # 4 x 4 m
+    free[:, 90:] = True    # 4 x 4 m, behind a 0.5 m wall with no door
+    free[:40, 90:] = False   # now 4 x 2 m
+    two_rooms = NavMap(free=free, origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+    areas = two_rooms.component_areas()[1:]
+    assert len(areas) == 2 and dataset.unreachable_area(two_rooms) == pytest.approx(areas.min())
+    assert 2.0 < dataset.unreachable_area(two_rooms) < 8.0 > dataset.UNREACHABLE_REPORT_M2
+    one_room = NavMap(free=free[:, :80].copy(), origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+    assert dataset.unreachable_area(one_room) == 0.0
+    rows = dataset.read_summaries(SHIPPED)
+    assert all(row["unreachable_m2"] <= 0.1 for row in rows)   # slivers of a few cells at most
+
+
 def test_verbose_logs_mjsocial_not_pyopengls_info(monkeypatch):
     """-v shows progress; PyOpenGL's INFO line about its missing C speed-ups read like an error."""
     monkeypatch.setattr(logging.getLogger("OpenGL"), "level", logging.NOTSET)
