@@ -96,7 +96,6 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             if name in taken:
                 raise ValueError(f"mesh files {taken[name]} and {path} would both be scene {name!r}: rename one")
             taken[name] = path
-            sources.append(lambda p=path: load_mesh_file(p, up_axis=up_axis))
         names = list(taken)
     else:
         names = []
@@ -106,6 +105,11 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             sources.append(lambda i=i, area=area: generate_apartment(
                 scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
     check_split_target(out, spec.split, names)   # a clash with an existing split, before any work
+    if mesh_files:
+        # Every file is read and checked before the first is decomposed (minutes each): a bad second file
+        # used to fail only after the first's decomposition.
+        loaded = [load_mesh_file(path, up_axis=up_axis) for path in taken.values()]
+        sources = [lambda scene=scene: scene for scene in loaded]
 
     episodes_by_scene, rows = {}, []
     for make in sources:

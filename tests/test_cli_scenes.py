@@ -130,6 +130,48 @@ def test_a_single_triangle_is_refused_naming_the_file_and_leaves_no_scene(tmp_pa
     assert not (out / "scenes" / "tri" / "scene.json").exists()
 
 
+def test_every_mesh_file_is_checked_before_the_first_is_decomposed(tmp_path, capsys, monkeypatch):
+    """A bad second file failed only after the first one's decomposition (minutes)."""
+    import trimesh
+
+    good, bad = tmp_path / "room.obj", tmp_path / "tri.obj"
+    trimesh.creation.box([4.0, 3.0, 0.1]).export(good)
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+
+    def decompose(*args, **kwargs):
+        raise AssertionError("a scene was decomposed before every file was checked")
+
+    monkeypatch.setattr(dataset, "build_scene_asset", decompose)
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(good), str(bad), "--out",
+                     str(tmp_path / "o")]) == 2
+    assert f"mesh file {bad}: its triangles have 3 distinct corners" in capsys.readouterr().err
+
+
+def test_the_build_warns_of_floor_cut_off_from_the_episodes(tmp_path, monkeypatch, caplog):
+    """Through `build_split`, its decomposition replaced by a shipped asset on a map of two rooms with no
+    way between them."""
+    import dataclasses
+
+    import trimesh
+    from mjsocial.asset.navmap import NavMap
+
+    free = np.zeros((80, 170), bool)
+    free[:, :80] = True
+    free[40:, 90:] = True
+    two_rooms = NavMap(free=free, origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+    shipped = SceneAsset.load(SHIPPED / "scenes" / "val-000-small")
+    monkeypatch.setattr(dataset, "build_scene_asset", lambda scene, *args, **kwargs: dataclasses.replace(
+        shipped, name=scene.name, navmap=two_rooms, floor_height=0.0))
+    mesh = tmp_path / "room.obj"
+    trimesh.creation.box([4.0, 3.0, 0.1]).export(mesh)
+    with caplog.at_level("WARNING", logger="mjsocial.dataset"):
+        [row] = dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=2),
+                                    mesh_files=[mesh])
+    cut_off = dataset.unreachable_area(two_rooms)
+    assert row["unreachable_m2"] == round(cut_off, 1) and cut_off > 1.0
+    assert f"scene room: {cut_off:.1f} m² of its navigable floor is cut off" in caplog.text
+
+
 def _asset(vertices, faces) -> SceneAsset:
     free = np.ones((20, 20), bool)
     return SceneAsset(name="tri", visual_vertices=np.array(vertices, float), visual_faces=np.array(faces),
