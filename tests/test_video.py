@@ -323,21 +323,11 @@ def test_a_clip_keeps_its_own_metrics_when_the_env_goes_on():
     env.close()
 
 
-def test_cli_names_apart_the_videos_of_an_episode_id_two_scenes_use(tmp_path, capsys):
+def test_cli_names_apart_the_videos_of_an_episode_id_two_scenes_use(split_with_a_shared_episode_id, tmp_path,
+                                                                     capsys):
     """Named {task}_{episode_id}, the second replaced the first within one run (11 episodes, 10 files)."""
-    import gzip
-    import shutil
-
-    from mjsocial import suite
-
-    data = tmp_path / "splits"
-    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
-    for scene in ("val-000-small", "val-001-medium"):
-        content = data / "val" / "content" / f"{scene}.json.gz"
-        doc = json.loads(gzip.decompress(content.read_bytes()))
-        doc["episodes"][0]["episode_id"] = "0"
-        content.write_bytes(gzip.compress(json.dumps(doc).encode()))
     out = tmp_path / "v"
+    data = split_with_a_shared_episode_id
     assert mjsocial_cli.main(["video", "--task", "all", "--data-dir", str(data), "--episodes", "11", "--max-steps", "1",
                               "--width", "32", "--height", "24", "--out", str(out)]) == 0
     names = sorted(p.name for p in out.iterdir())

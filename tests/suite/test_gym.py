@@ -171,22 +171,9 @@ def test_reset_options_select_an_episode(discrete_env):
             discrete_env.reset(options={"episode_index": bad})
 
 
-def test_an_episode_id_two_scenes_use_is_refused_unless_its_scene_is_given(tmp_path):
+def test_an_episode_id_two_scenes_use_is_refused_unless_its_scene_is_given(split_with_a_shared_episode_id):
     """It picked the first scene's without a word (task_kwargs' episode_ids refuse it as ambiguous)."""
-    import gzip
-    import json
-    import shutil
-
-    from mjsocial import suite
-
-    data = tmp_path / "splits"
-    shutil.copytree(suite.socialnav.EpisodeSource(None, "val").data_dir, data)
-    for scene in ("val-000-small", "val-001-medium"):
-        content = data / "val" / "content" / f"{scene}.json.gz"
-        doc = json.loads(gzip.decompress(content.read_bytes()))
-        doc["episodes"][0]["episode_id"] = "0"
-        content.write_bytes(gzip.compress(json.dumps(doc).encode()))
-    env = SocialNavEnv("all_state", task_kwargs={"data_dir": data})
+    env = SocialNavEnv("all_state", task_kwargs={"data_dir": split_with_a_shared_episode_id})
     with pytest.raises(ValueError, match=r"episode_id '0' is in several scenes of this task \(val-000-small, "
                                          r"val-001-medium\): give \(scene_id, episode_id\)"):
         env.reset(options={"episode_id": "0"})
