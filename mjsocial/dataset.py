@@ -23,16 +23,6 @@ from mjsocial.asset.scene_asset import AssetParams, SceneAsset, build_scene_asse
 
 log = logging.getLogger(__name__)
 
-#: m² of navigable floor cut off from the region episodes are drawn in (the largest) that a build reports
-UNREACHABLE_REPORT_M2 = 0.5
-
-
-def unreachable_area(navmap) -> float:
-    """m² of navigable floor outside the largest connected region, where the episodes are drawn: a room
-    behind a doorway narrower than the robot, say, that no episode ever goes to."""
-    areas = navmap.component_areas()[1:]
-    return float(areas.sum() - areas.max()) if len(areas) else 0.0
-
 SPLITS = ("train", "val", "test")
 SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000}
 
@@ -147,6 +137,17 @@ def save_asset(asset: SceneAsset, directory: Path) -> None:
                          f"its MJCF: {err}") from err
     cache.atomic_write_bytes(directory / "scene.xml", spec.to_xml().encode())
     asset.save(directory)
+
+
+#: m² of navigable floor cut off from the region episodes are drawn in (the largest) that a build reports
+UNREACHABLE_REPORT_M2 = 0.5
+
+
+def unreachable_area(navmap) -> float:
+    """m² of navigable floor outside the largest connected region, where the episodes are drawn: a room
+    behind a doorway narrower than the robot, say, that no episode ever goes to."""
+    areas = navmap.component_areas()[1:]
+    return float(areas.sum() - areas.max()) if len(areas) else 0.0
 
 
 def scene_summary(asset: SceneAsset) -> dict:

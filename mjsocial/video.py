@@ -44,8 +44,8 @@ import numpy as np
 
 from mjsocial import checks, constants
 
-__all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "depth_panel", "draw_text", "read_video",
-           "record_episode", "text_size", "topdown_map", "write_video", "check_video_target"]
+__all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "check_video_target", "depth_panel", "draw_text",
+           "read_video", "record_episode", "text_size", "topdown_map", "write_video"]
 
 # Colours (RGB uint8).
 BACKGROUND = (24, 24, 28)

@@ -61,11 +61,11 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
     mesh (faces wound either way: `detect_floor_height`); a mesh with no such area covering
-    FLOOR_MIN_COVER of its footprint (a single object) stands on its lowest point instead. Raises FileNotFoundError or ValueError naming the file: for
-    NaN or infinite vertex coordinates (counted in the file as written, before trimesh's processing
-    would drop them and their faces), fewer than MIN_VERTICES distinct corners, less than MIN_AREA
-    of surface, no extent along x or y, or more than MAX_EXTENT metres along any axis (a unit
-    mistake: the mesh must be in metres; nothing is rescaled).
+    FLOOR_MIN_COVER of its footprint (a single object) stands on its lowest point instead. Raises
+    FileNotFoundError or ValueError naming the file: for NaN or infinite vertex coordinates (counted in
+    the file as written, before trimesh's processing would drop them and their faces), fewer than
+    MIN_VERTICES distinct corners, less than MIN_AREA of surface, no extent along x or y, or more than
+    MAX_EXTENT metres along any axis (a unit mistake: the mesh must be in metres; nothing is rescaled).
     """
     path = pathlib.Path(path).expanduser().resolve()
     if up_axis not in UP_AXES:

@@ -20,7 +20,6 @@ from mjsocial.sensors import gl
 from mjsocial.sensors.depth import camera_id, set_clip_planes
 
 
-
 def free_camera(model: mujoco.MjModel, lookat=None, distance: float | None = None,
                 azimuth: float = 90.0, elevation: float = -45.0) -> mujoco.MjvCamera:
     """A free ``MjvCamera`` orbiting ``lookat`` (world frame, metres; default: the model's centre).
