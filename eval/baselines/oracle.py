@@ -98,20 +98,33 @@ class PathTracker:
 
 
 class GoalStop:
-    """Whether the robot is close enough to the goal to call STOP, as the task's protocol measures it.
+    """Whether a STOP now ends the episode within the protocol's success distance of the goal (geodesic
+    along the navmap, or straight, as the protocol measures it).
 
-    Reads ``task.geodesic`` (the task's geodesic distance from the robot to the goal after the last step,
-    m) for protocols that measure success along the navmap, else the straight distance.
+    The robot rolls on through the STOP step (0.12 m on average, up to 0.15 m from 1 m/s): the test is on
+    where it comes to rest, predicted `COAST` m × (forward speed / 1 m/s)² ahead along its heading (a
+    braking distance, quadratic in the speed). Tested on where the robot stood, STOPs called 0.06 m from
+    the goal at full speed ended 0.204 m away, outside falcon's 0.2 m.
     """
+
+    COAST = 0.149  # m, how far the robot rolls after a STOP at 1 m/s (measured on the val split)
 
     def __init__(self, task):
         self.task = task
         self.distance = task.protocol.success_distance  # m
 
-    def __call__(self, position) -> bool:
-        if self.task.protocol.success_distance_kind == "geodesic":
-            return self.task.geodesic < self.distance
-        return float(np.linalg.norm(self.task.goal - np.asarray(position))) < self.distance
+    def __call__(self, physics) -> bool:
+        x, y, yaw = physics.robot_pose()
+        forward = float(physics.robot_velocity()[0])
+        roll = self.COAST * forward * abs(forward)
+        rest = np.array([x + roll * math.cos(yaw), y + roll * math.sin(yaw)])
+        task = self.task
+        if task.protocol.success_distance_kind == "geodesic":
+            distance = physics.scene.asset.navmap.distance_to_goal(task.distance_field, rest, task.goal,
+                                                                   snap_to_reachable=True)
+        else:
+            distance = float(np.linalg.norm(task.goal - rest))
+        return distance < self.distance
 
 
 class OraclePolicy(Policy):
@@ -149,6 +162,6 @@ class OraclePolicy(Policy):
         error = heading_error(pose, self._tracker.target(pose[:2]))
         if not self._discrete:
             return heading_twist(error)
-        if self._at_goal(pose[:2]):
+        if self._at_goal(self._env.physics):
             return int(DiscreteAction.STOP)
         return heading_action(error)

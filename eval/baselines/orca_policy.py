@@ -116,7 +116,7 @@ class OrcaPolicy(OraclePolicy):
             if along < 0:  # ORCA says back off: reverse along the heading while turning
                 return np.array([max(along, -V_MAX), heading_twist(error)[1]]), signals
             return heading_twist(error, speed=speed), signals
-        if self._at_goal(pose[:2]):
+        if self._at_goal(self._env.physics):
             return int(DiscreteAction.STOP), signals
         if speed < self.stand_speed:
             if self._stop_to_wait:

@@ -153,6 +153,21 @@ def test_oracle_calls_stop_within_the_falcon_distance():
         assert metrics["success"] == 1 and env.task.geodesic < 0.2
 
 
+@pytest.mark.parametrize("name", ["oracle", "orca"])
+def test_the_privileged_baselines_stop_where_the_robot_comes_to_rest_within_falcons_distance(name):
+    """They tested the distance before the STOP step, through which the robot rolls on up to 0.15 m: STOPs
+    0.04-0.06 m from the goal at full speed ended 0.204-0.208 m away (val-000-small_0006 and
+    val-002-large_0007 failed, SR 0.933 and 0.967 without people)."""
+    env = load("falcon", humans=False, observation="state")
+    episodes = env.task.source.episodes
+    failed = []
+    for index in range(len(episodes)):
+        actions, metrics = rollout(env, make_baseline(name, seed=0), index)
+        if not metrics["success"]:
+            failed.append((episodes[index].episode_id, round(env.task.geodesic, 3)))
+    assert failed == []
+
+
 def stand_person_on_the_path(env, along=2.0):
     """Replace the (empty) crowd with one person standing on the oracle's path, ``along`` m from the start.
 
