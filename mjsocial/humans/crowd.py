@@ -12,7 +12,9 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   scene's free space eroded by the person's radius plus a cell, so that a path clears walls and furniture for
   a person, not only for the robot. Where a leg has no such path (a gap the robot fits through but a person
   does not) the leg follows the scene navmap's path instead, and ORCA and the stuck rule below sort it out.
-  Endpoints off the walk map are moved to its nearest cell.
+  Endpoints off the walk map are moved to its nearest cell where the straight way there stays on the scene
+  navmap; where it does not (that cell beyond a wall, or beyond a gap the person does not fit), the leg
+  follows the scene navmap's path too.
 - **Speed.** ``robot_speed * U(speed_factor)``, drawn once per person per episode.
 - **Pauses.** On reaching a waypoint (the start included, on later laps) it stops walking for
   ``U(pause)`` seconds, rounded up to whole control steps: its preferred velocity is zero, but like any
@@ -174,14 +176,19 @@ class Crowd:
         return self._legs[i][leg]
 
     def _plan(self, a, b) -> np.ndarray:
-        """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects."""
-        for navmap in (self._walk, self._scene):
+        """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects.
+
+        An endpoint off the walk map moves to its nearest cell only if the straight way there stays on the
+        scene navmap: a person starting in a gap only the robot fits through was moved beyond a wall it could
+        not pass, walked into it for the whole episode, and every re-plan moved it there again."""
+        walk, scene = self._walk, self._scene
+        a_walk, b_walk = walk.nearest_navigable(a), walk.nearest_navigable(b)
+        if scene.line_of_sight(a, a_walk) and scene.line_of_sight(b_walk, b):
             try:
-                return navmap.shortest_path(navmap.nearest_navigable(a), navmap.nearest_navigable(b),
-                                            search="astar")
+                return walk.shortest_path(a_walk, b_walk, search="astar")
             except ValueError:
-                if navmap is self._scene:
-                    raise
+                pass
+        return scene.shortest_path(scene.nearest_navigable(a), scene.nearest_navigable(b), search="astar")
 
     # --- State ------------------------------------------------------------------------------------------
 

@@ -483,3 +483,21 @@ def test_no_one_walks_into_a_person_held_still_by_the_robot():
         gaps = np.linalg.norm(positions[:, None] - positions[None], axis=-1)[np.triu_indices(len(positions), 1)]
         closest = min(closest, gaps.min())
     assert closest >= 2 * HUMAN_RADIUS - 0.01, closest
+
+
+def test_a_person_starting_in_a_gap_only_the_robot_fits_walks_out_of_it():
+    """Off the walk map, a start moved to its nearest walk-map cell as the crow flies: here that cell lies
+    beyond the thin wall beside the gap, and the walk-map plan from it succeeds (round by a door), so the
+    person walked into the wall for the whole episode, and every re-plan moved it there again."""
+    free = _room(100, 210)             # 10 x 4 m, x in [0.5, 10], y in [0.5, 4.5]
+    free[10:40, 90:140] = False        # below the gap, x in [4.5, 7]
+    free[53:55, 90:140] = False        # the thin wall above it, y in [2.65, 2.75]
+    free[55:90, 140:142] = False       # the wall between the upper room and the right one, ...
+    free[66:86, 140:142] = True        # ... with a 1 m door in it
+    world = _scene(free)               # the gap, y in [2.0, 2.65]: 0.65 m, the robot fits (0.5), a person not
+    start, goal = (5.75, 2.325), (8.5, 2.3)
+    navmap = world[0]
+    assert navmap.is_navigable(start) and not navmap.with_robot_radius(HUMAN_RADIUS + RES).is_navigable(start)
+    crowd = _crowd(world, [_human(start, goal, (2.0, 2.3))], pause=(0.0, 0.0))
+    trace = _run(crowd, 40)[:, 0]
+    assert np.linalg.norm(trace - goal, axis=1).min() < 0.3, trace[-1]   # 2.75 m along the gap
