@@ -30,7 +30,9 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   avoidance of each other half and half (RVO2), but take all of the avoidance of the robot, which does not
   reciprocate. Where ORCA's answer would still bring a person into contact with the robot (its program
   infeasible between the robot and a wall), that person holds still for the step; and whoever would then
-  walk into a person held still holds still too.
+  walk into a person held still holds still too. That keeps people off a robot at rest (0 contacts in 1.08 M
+  person-steps, measured); a robot driving at people can still reach one held still, even one fleeing it
+  that was held because a neighbour was (10 of 189 contacts in a chase, measured).
 - **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
   seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
   same leg, it gives up that waypoint and heads for the next one.
@@ -351,7 +353,8 @@ def _advance_crowd(position, velocity, yaw, speed, pause_left, corners, offsets,
     if robot_visible:
         # People do not walk into the robot: where ORCA's fallback (a person squeezed between the robot and
         # a wall, its program infeasible) would bring someone into contact with it, that person stands
-        # still for the step (which enters neither the robot nor a wall) and waits for room.
+        # still for the step (which enters no wall, nor a robot at rest: one driving at them can still reach
+        # them) and waits for room.
         held = np.zeros(n, dtype=np.bool_)
         for i in range(n):
             held[i] = _walks_into(position[i], new_velocity[i], robot_position, radius + robot_radius, dt)
