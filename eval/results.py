@@ -162,12 +162,15 @@ def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> P
     return out_dir
 
 
-def video_name(scene_id: str, episode_id: str) -> str:
-    """The file name of an episode's video, in an evaluation's ``videos/``: the scene's short name (a
-    Social-HM3D scene id is a path) and the episode id, path separators replaced."""
+def video_name(scene_id: str, episode_id: str, *, prefix: str = "", with_scene: bool = True,
+               suffix: str = "mp4") -> str:
+    """The file name of an episode's video, as an evaluation's ``videos/`` holds it: the scene's short name
+    (a Social-HM3D scene id is a path) and the episode id, path separators replaced; after ``prefix`` (and
+    without the scene if not ``with_scene``: `mjsocial video`'s names)."""
     from mjsocial.episodes import scene_name
 
-    return f"{scene_name(scene_id)}_{episode_id}.mp4".replace("/", "_").replace("\\", "_")
+    parts = ([prefix] if prefix else []) + ([scene_name(scene_id)] if with_scene else []) + [episode_id]
+    return f"{'_'.join(parts)}.{suffix}".replace("/", "_").replace("\\", "_")
 
 
 def video_path(out_dir: str | Path, scene_id: str, episode_id: str) -> Path:

@@ -111,17 +111,9 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace videos of the same names already in --out")
 
 
-def _video_name(task: str, episode, with_scene: bool, suffix: str) -> str:
-    """``{task}_{episode_id}.{suffix}``, or ``{task}_{scene}_{episode_id}.{suffix}`` (the scene's short name),
-    path separators replaced."""
-    from mjsocial.episodes import scene_name
-
-    name = f"{task}_{scene_name(episode.scene_id) + '_' if with_scene else ''}{episode.episode_id}.{suffix}"
-    return name.replace("/", "_").replace("\\", "_")
-
-
 def run(args) -> int:
     """Record ``args.episodes`` episodes; print one line per video: path, then metrics as JSON."""
+    from eval import results
     from mjsocial import suite, video
 
     check_output_dir(args.out)  # before the recording, not after it
@@ -137,7 +129,8 @@ def run(args) -> int:
     # The task plays the split in file order: these are the files it will write.
     chosen = episodes[:args.episodes]
     shared = {episode_id for episode_id, n in collections.Counter(e.episode_id for e in chosen).items() if n > 1}
-    targets = [out / _video_name(args.task, e, e.episode_id in shared, args.format) for e in chosen]
+    targets = [out / results.video_name(e.scene_id, e.episode_id, prefix=args.task, with_scene=e.episode_id in shared,
+                                        suffix=args.format) for e in chosen]
     for target in targets:
         video.check_video_target(target, args.fps)
     present = [str(target) for target in targets if target.exists()]
