@@ -36,6 +36,13 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 - **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
   seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
   same leg, it gives up that waypoint and heads for the next one.
+- **Giving way.** Two people face to face in a passage too narrow for both stop each other, and every
+  re-plan sends them through each other again (in a 1.1 m corridor of a small scene, two stood so for the
+  whole episode). So a stuck person within ``give_way_distance`` of another, each ahead of the other along
+  its path, sorts it out with that one: one of them (the later in the episode's list, unless only the
+  earlier can) walks to the nearest spot it reaches without touching the other and from which the other's
+  path is clear (`giving_way.refuge`), waits there until the other has walked past at its speed, then
+  re-plans its leg. The other re-plans its own leg from where it stands.
 - **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
   standing.
 """
@@ -53,10 +60,12 @@ from mjsocial.asset.navmap import NavMap
 from mjsocial.checks import is_bool, is_finite, is_integer
 from mjsocial.constants import CONTROL_DT, HUMAN_RADIUS, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
-from mjsocial.humans import path_following
+from mjsocial.humans import giving_way, path_following
 from mjsocial.humans.orca import ObstacleSet, obstacle_arrays, solve_uniform
 
 __all__ = ["Crowd", "CrowdParams"]
+
+_PASSING_GAP = 0.1   # m, beyond contact: how far a refuge lies from the path of the one it gives way to
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,6 +90,7 @@ class CrowdParams:
     perturbation: float = 0.01                      # m/s, random nudge of preferred velocities (symmetry)
     reach_tolerance: float = 0.1                    # m, a corner or waypoint within this is reached
     stuck_time: float = 8.0                         # s without progress before re-planning
+    give_way_distance: float = 1.0                  # m between centres: stuck face to face within it, one gives way
     yaw_time_constant: float = 0.3                  # s
 
     def __post_init__(self):
@@ -90,7 +100,7 @@ class CrowdParams:
                 raise ValueError(f"CrowdParams.{name} must be (low, high), finite, with 0 <= low <= high, "
                                  f"got {(lo, hi)}")
         for name in ("radius", "robot_radius", "time_horizon", "reach_tolerance", "stuck_time",
-                     "yaw_time_constant"):
+                     "give_way_distance", "yaw_time_constant"):
             if not (is_finite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"CrowdParams.{name} must be finite and > 0, got {getattr(self, name)!r}")
         for name in ("neighbor_dist", "perturbation"):
@@ -153,6 +163,8 @@ class Crowd:
         self._best_remaining = np.full(n, np.inf)       # m, shortest remaining path length on this leg
         self._stalled = np.zeros(n)                     # s since the remaining path last shrank
         self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
+        self._refuge_wait = np.full(n, np.nan)          # s to wait at the refuge it walks to; NaN: not giving way
+        self._robot_position = np.full(2, np.nan)       # m, world x, y of the robot at the last step
 
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
         """The stops of person ``index``'s tour, checked: all navigable, each leg connected."""
@@ -247,6 +259,7 @@ class Crowd:
         # people head-on on one line) deadlock.
         nudge_angle = self._rng.uniform(0.0, 2.0 * np.pi, size=n)
         self._previous, self._previous_yaw = self._position, self._yaw
+        self._robot_position = robot_position   # whoever gives way keeps clear of it
         self._position, self._velocity, self._yaw, events = _advance_crowd(
             self._position, self._velocity, self._yaw, self._speed, self._pause_left, self._corners, self._offsets,
             self._corner, self._best_remaining, self._stalled, nudge_angle, p.perturbation, robot_position,
@@ -254,24 +267,73 @@ class Crowd:
             p.neighbor_dist, min(p.max_neighbors, n + 1), p.reach_tolerance, p.stuck_time,   # n + 1: all, robot too
             1.0 - math.exp(-CONTROL_DT / p.yaw_time_constant), CONTROL_DT, *obstacle_arrays(self._obstacles))
         for i in np.flatnonzero(events):
-            if events[i] == path_following.ARRIVED:
+            if events[i] == path_following.ARRIVED and self._giving_way(i):   # at the refuge: wait, then the leg
+                self._start_leg(i, self._leg[i], self._plan_from_here(i, self._leg[i]), pause=self._refuge_wait[i])
+            elif events[i] == path_following.ARRIVED:
                 self._start_leg(i, self._leg[i] + 1, self._leg_path(i, self._leg[i] + 1), pause=self._end_pause[i])
             else:
                 self._replan(i)
 
     def _replan(self, i: int) -> None:
-        """Person ``i`` is stuck (`path_following.follow_all`): plan its leg again from where it stands, or,
-        stuck again on the same leg, give up that waypoint and head for the next one."""
-        position = self._position[i]
+        """Person ``i`` is stuck (`path_following.follow_all`): sort it out with whoever it stands face to
+        face with (one gives way); else plan its leg again from where it stands, or, stuck again on the same
+        leg, give up that waypoint and head for the next one."""
+        j = self._face_to_face(i)
+        if j is not None and self._give_way(i, j):
+            return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)
-        goal = self._leg_path(i, leg)[-1]
-        try:
-            path = self._plan(position, goal)
-        except ValueError:  # pushed somewhere cut off from the goal: keep the old path, try again later
-            path = self._leg_path(i, leg)
         replanned = leg == self._leg[i]
-        self._start_leg(i, leg, path, pause=0.0)
+        self._start_leg(i, leg, self._plan_from_here(i, leg), pause=0.0)
         self._replanned[i] = replanned
+
+    def _plan_from_here(self, i: int, leg: int) -> np.ndarray:
+        """Corners from person ``i``'s position to the end of leg ``leg``; the leg's own path where none
+        connects (pushed somewhere cut off from it: it tries again when stuck next)."""
+        try:
+            return self._plan(self._position[i], self._leg_path(i, leg)[-1])
+        except ValueError:
+            return self._leg_path(i, leg)
+
+    def _face_to_face(self, i: int) -> int | None:
+        """The nearest person within ``give_way_distance`` of person ``i``, each ahead of the other along
+        its path (closer to the corner it heads for); None if nobody is."""
+        offsets = self._position - self._position[i]
+        distances = np.hypot(offsets[:, 0], offsets[:, 1])
+        for j in np.argsort(distances):
+            if distances[j] >= self.params.give_way_distance:
+                return None
+            if j != i and offsets[j] @ self._heading(i) > 0 and -offsets[j] @ self._heading(int(j)) > 0:
+                return int(j)
+        return None
+
+    def _heading(self, i: int) -> np.ndarray:
+        """(2,) from person ``i`` to the corner of its path it heads for, m (zeros once at the end)."""
+        path = self._path[i]
+        return path[min(self._corner[i], len(path) - 1)] - self._position[i]
+
+    def _give_way(self, i: int, j: int) -> bool:
+        """Persons ``i`` and ``j`` stand face to face: the later in the list gives way, else the earlier;
+        the other re-plans its leg from where it stands. False if neither has anywhere to go."""
+        p = self.params
+        robot = [(self._robot_position, p.robot_radius + p.radius)] if p.robot_visible else []
+        for yielder, other in ((max(i, j), min(i, j)), (min(i, j), max(i, j))):
+            remaining = self._path[other][self._corner[other]:]
+            found = giving_way.refuge(self._walk, self._scene, self._position[yielder], self._position[other],
+                                      remaining, self.params.radius, 2.0 * self.params.radius + _PASSING_GAP,
+                                      standing=robot)
+            if found is None:
+                continue
+            wait = found.passing_distance / self._speed[other] + max(self._pause_left[other], 0.0)
+            self._start_leg(yielder, self._leg[yielder], found.path, pause=0.0)
+            self._refuge_wait[yielder] = wait
+            self._start_leg(other, self._leg[other], self._plan_from_here(other, self._leg[other]),
+                            pause=max(self._pause_left[other], 0.0))
+            return True
+        return False
+
+    def _giving_way(self, i: int) -> bool:
+        """Whether person ``i`` is on its way to a refuge (`_give_way`)."""
+        return not math.isnan(self._refuge_wait[i])
 
     def _start_leg(self, i: int, leg: int, path: np.ndarray, pause: float) -> None:
         """Person ``i`` stands for ``pause`` s, then walks ``path`` (leg ``leg`` of its tour)."""
@@ -281,6 +343,7 @@ class Crowd:
         self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause
         self._best_remaining[i], self._stalled[i], self._replanned[i] = np.inf, 0.0, False
+        self._refuge_wait[i] = np.nan
 
     def poses_at_substeps(self, substeps: int) -> tuple[np.ndarray, np.ndarray]:
         """Poses for the physics substeps of the last control step, interpolated linearly.
@@ -300,7 +363,8 @@ class Crowd:
         """(N, horizon, 2) where each person plans to be after each of the next ``horizon`` control steps.
 
         Its own walk along its path at its speed, pauses included, with no one to avoid. A pause not drawn
-        yet (at the end of the leg after the current one) counts as standing there to the horizon.
+        yet (at the end of the leg after the current one), and the wait of someone giving way, count as
+        standing there to the horizon.
         """
         if not is_integer(horizon) or horizon < 1:
             raise ValueError(f"horizon must be a whole number >= 1, got {horizon!r}")
@@ -311,6 +375,9 @@ class Crowd:
         for i in np.flatnonzero(filled < horizon):  # the path ends within the horizon: go on along the next legs
             k, leg, end_pause = int(filled[i]), int(self._leg[i]), self._end_pause[i]
             position = plan[i, k - 1]
+            if self._giving_way(i):
+                plan[i, k:] = position
+                continue
             while k < horizon:
                 leg += 1  # after the pause at the end of the last one
                 path, pause_left, end_pause = self._leg_path(i, leg), end_pause, math.inf

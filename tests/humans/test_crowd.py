@@ -11,7 +11,7 @@ import shapely
 from mjsocial.asset.navmap import NavMap
 from mjsocial.constants import CONTROL_DT, GROUP_HUMANS, HUMAN_HEIGHT, HUMAN_RADIUS, PHYSICS_DT, ROBOT_RADIUS
 from mjsocial.episodes.episode import HumanSpec
-from mjsocial.humans import Crowd, CrowdParams, Humans, ObstacleSet, add_humans, wall_polygons
+from mjsocial.humans import Crowd, CrowdParams, Humans, ObstacleSet, add_humans, giving_way, wall_polygons
 
 RES = 0.05  # m per cell
 SUBSTEPS = round(CONTROL_DT / PHYSICS_DT)
@@ -245,7 +245,7 @@ def test_a_neighbour_count_beyond_the_crowd_steps_like_everyone(two_rooms):
     ("neighbor_dist", -5.0), ("neighbor_dist", float("nan")), ("max_neighbors", -3), ("max_neighbors", 2.5),
     ("perturbation", float("nan")), ("perturbation", -0.1), ("radius", float("inf")), ("robot_visible", "no"),
     ("pause", (0.0, float("inf"))), ("speed_factor", (0.8, float("inf"))), ("time_horizon_obst", float("inf")),
-    ("stuck_time", float("nan")),
+    ("stuck_time", float("nan")), ("give_way_distance", -1.0), ("give_way_distance", float("inf")),
 ])
 def test_crowd_params_out_of_range_are_errors_naming_the_field(field, value):
     """Each used to be taken: a negative or NaN neighbour distance or count switched avoidance off, a NaN
@@ -501,3 +501,92 @@ def test_a_person_starting_in_a_gap_only_the_robot_fits_walks_out_of_it():
     crowd = _crowd(world, [_human(start, goal, (2.0, 2.3))], pause=(0.0, 0.0))
     trace = _run(crowd, 40)[:, 0]
     assert np.linalg.norm(trace - goal, axis=1).min() < 0.3, trace[-1]   # 2.75 m along the gap
+
+
+@pytest.fixture(scope="module")
+def narrow_passage():
+    """Rooms x in [0.5, 3.5] and [6.5, 9.5], y in [0.5, 4.5], joined by a 3 m corridor 1.0 m wide (y in
+    [2.0, 3.0]): too narrow for two people (1.2 m side by side)."""
+    free = _room(100, 200)
+    free[10:90, 70:130] = False
+    free[40:60, 70:130] = True
+    return _scene(free)
+
+
+def test_face_to_face_in_a_passage_too_narrow_for_both_they_get_past(narrow_passage):
+    """Two people meet in a corridor too narrow for both: one ends up out of the other's way (pushed back
+    along the corridor, or giving way), and both reach their waypoints without overlapping."""
+    goals = np.array([(8.5, 2.5), (1.5, 2.5)])
+    # Each tour's next waypoint lies beyond the other as well: giving up a waypoint does not end it.
+    humans = [_human((1.5, 2.5), goals[0], (8.5, 4.0)), _human((8.5, 2.5), goals[1], (1.5, 1.0))]
+    crowd = _crowd(narrow_passage, humans, pause=(0.0, 0.0))
+    trace = _run(crowd, 240)   # 60 s; 7 m at about 1 m/s each, alone
+    gaps = np.linalg.norm(trace[:, 0] - trace[:, 1], axis=1)
+    assert gaps.min() >= 2 * HUMAN_RADIUS - 0.05
+    for i in range(2):
+        assert np.linalg.norm(trace[:, i] - goals[i], axis=1).min() < 0.2, f"person {i} ends at {trace[-1, i]}"
+
+
+def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
+    """In this scene's 1.1 m corridor, walls at an angle wedge two people so that neither ORCA nor pushing
+    parts them; re-planning sent them through each other again, and they stood there for the whole episode
+    (from 5 s on, in seeds 3 and 6). Now person 1 backs out to a spot off person 0's path and waits: it
+    reaches its first waypoint in 18.5 s. (Person 0's first waypoint lies beside the robot, which stands still.)"""
+    from mjsocial import suite
+
+    for seed in (3, 6):
+        env = suite.load("socialnav", "all_state", task_kwargs={"split": "val", "seed": seed,
+                                                                "episode_ids": ["val-000-small_0002"]})
+        env.reset()
+        crowd = env.task.crowd
+        waypoint = env.task.episode.humans[1].waypoints[0, :2]
+        closest = np.inf
+        for _ in range(120):   # 30 s
+            env.step(0)
+            closest = min(closest, float(np.linalg.norm(crowd.positions[1] - waypoint)))
+        assert closest < 0.2, f"seed {seed}: person 1 came no closer than {closest:.2f} m to {waypoint}"
+
+
+def test_a_refuge_is_off_the_others_path_and_reached_without_touching_it(narrow_passage):
+    navmap, _ = narrow_passage
+    walk = navmap.with_robot_radius(HUMAN_RADIUS + RES)
+    position, other = np.array([5.0, 2.5]), np.array([5.6, 2.5])   # face to face, 0.6 m: touching
+    other_path = np.array([(1.5, 2.5)])                            # it walks west, through the person
+    found = giving_way.refuge(walk, navmap, position, other, other_path, HUMAN_RADIUS, 2 * HUMAN_RADIUS + 0.1)
+    path = found.path
+    assert np.array_equal(path[0], position)
+    # Out of the corridor, west (the way it came) into the left room, off the line the other walks.
+    refuge = path[-1]
+    assert refuge[0] < 3.5 and abs(refuge[1] - 2.5) >= 2 * HUMAN_RADIUS + 0.1 - RES
+    # On the way, never nearer the (standing) other than when it started, and never through a wall.
+    along = np.concatenate([a + np.linspace(0, 1, 20)[:, None] * (b - a) for a, b in zip(path[:-1], path[1:])])
+    assert np.linalg.norm(along - other, axis=1).min() >= 0.6 - 1e-9
+    assert all(navmap.line_of_sight(a, b) for a, b in zip(path[:-1], path[1:]))
+    # The other is past the refuge after walking to the point of its path beside it, plus a contact distance.
+    assert found.passing_distance == pytest.approx(5.6 - refuge[0] + 2 * HUMAN_RADIUS, abs=2 * RES)
+
+
+def test_a_refuge_keeps_clear_of_the_robot_standing_in_the_way(narrow_passage):
+    """The robot standing at the corridor's west mouth closes the way the person would back out by; the
+    other person closes the east one."""
+    navmap, _ = narrow_passage
+    walk = navmap.with_robot_radius(HUMAN_RADIUS + RES)
+    args = (walk, navmap, (5.0, 2.5), (5.6, 2.5), np.array([(1.5, 2.5)]), HUMAN_RADIUS, 2 * HUMAN_RADIUS + 0.1)
+    keep = ROBOT_RADIUS + 0.1 + HUMAN_RADIUS      # the crowd's robot radius plus a person's
+    assert giving_way.refuge(*args, standing=[((3.0, 2.5), keep)]) is None
+    robot = np.array([2.0, 1.5])                  # in the left room, beside the way out
+    path = giving_way.refuge(*args, standing=[(robot, keep)]).path
+    along = np.concatenate([a + np.linspace(0, 1, 20)[:, None] * (b - a) for a, b in zip(path[:-1], path[1:])])
+    assert np.linalg.norm(along - robot, axis=1).min() >= keep - 1e-9
+
+
+def test_no_refuge_in_a_dead_end(narrow_passage):
+    """A person at the closed end of a dead end, the other in its mouth: it has nowhere to go."""
+    navmap, _ = narrow_passage
+    free = navmap.free.copy()
+    free[:, 130:] = False              # close the corridor's east end: a dead end from x = 3.5 to 6.5
+    dead_end = _navmap(free)
+    walk = dead_end.with_robot_radius(HUMAN_RADIUS + RES)
+    found = giving_way.refuge(walk, dead_end, (6.0, 2.5), (5.4, 2.5), np.array([(6.1, 2.5)]), HUMAN_RADIUS,
+                              2 * HUMAN_RADIUS + 0.1)
+    assert found is None

@@ -1,0 +1,191 @@
+"""Giving way: where a person stuck face to face with another in a narrow passage steps aside to.
+
+Two people meeting in a passage too narrow for both (a 1.1 m corridor) stop each other: ORCA gives both
+about 0 m/s between the walls, and re-planning sends them through each other again. One of them has to
+leave the passage first. `refuge` finds where that one goes: the nearest spot it reaches without coming
+within contact of the other, from which the other's remaining path is far enough away for it to walk past.
+
+Frame and units: MuJoCo world frame (x, y), metres. The search is a compiled Dijkstra over the walk map's
+cells within ``MAX_DETOUR`` of the person, stopping at the first refuge; it runs only when someone is stuck.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import math
+
+import numba
+import numpy as np
+
+from mjsocial.asset.navmap import NavMap
+
+__all__ = ["MAX_DETOUR", "Refuge", "refuge"]
+
+#: m, the longest way to a refuge that is searched (a refuge farther away is not one: the person would
+#: walk off for longer than the other takes to pass).
+MAX_DETOUR = 6.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Refuge:
+    """Where a person gives way to."""
+
+    path: np.ndarray         # (K, 2) corners from the person's position to the refuge, m
+    passing_distance: float  # m the other walks along its path until it is past the refuge
+
+
+def refuge(walk: NavMap, scene: NavMap, position, other_position, other_path, radius: float,
+           clearance: float, standing=()) -> Refuge | None:
+    """The nearest refuge of a person at ``position`` from one at ``other_position``, or None.
+
+    Args:
+      walk: the people's walk map (free space eroded by a person's radius and a cell: `Crowd`).
+      scene: the scene's navmap: the straight way from ``position`` onto the walk map must stay on it (a
+        person pushed off the walk map may stand nearer a wall than it allows).
+      position, other_position: (2,) the two centres, m.
+      other_path: (K, 2) the corners the other still walks, after ``other_position``.
+      radius: a person's radius, m: on the way, the centres stay over 2 ``radius`` and a cell apart.
+      clearance: m, how far from the other's path (its centre line) the refuge must be.
+      standing: ``(xy, distance)`` pairs: whatever else stands in the way for now (the robot), and how far
+        (m, centre to centre, plus a cell) the person keeps from it on the way and at the refuge.
+
+    Returns None where no refuge lies within `MAX_DETOUR` (a dead end behind the person), or the person
+    cannot get onto the walk map out of the other's reach without a wall in the way.
+    """
+    position, other_position = np.asarray(position, float), np.asarray(other_position, float)
+    contact = 2.0 * radius
+    discs = np.array([(*other_position, contact + walk.resolution),
+                      *((*np.asarray(xy, float), d + walk.resolution) for xy, d in standing)]).reshape(-1, 3)
+    route = np.vstack([other_position, np.asarray(other_path, float).reshape(-1, 2)])
+    start = _nearest_open_cell(walk, discs, position)
+    if start is None or not scene.line_of_sight(position, walk.cell_to_world(start)):
+        return None
+    found, predecessor = _search(walk.navigable, float(walk.origin[0]), float(walk.origin[1]),
+                                 float(walk.resolution), discs, route, float(clearance), int(start[0]),
+                                 int(start[1]), MAX_DETOUR)
+    if found < 0:
+        return None
+    cells = [found]
+    while predecessor[cells[-1]] >= 0:
+        cells.append(int(predecessor[cells[-1]]))
+    grid_path = walk.cell_to_world(np.stack(np.divmod(np.array(cells[::-1]), walk.shape[1]), axis=-1))
+    keep = discs.copy()
+    keep[:, 2] -= walk.resolution   # the cells keep a cell more
+    path = _string_pull(np.vstack([position, grid_path]), walk, keep)
+    return Refuge(path, _distance_along(route, path[-1]) + contact)
+
+
+def _nearest_open_cell(walk: NavMap, discs: np.ndarray, point: np.ndarray, within: float = 1.0):
+    """(row, col) of the walk-map cell nearest ``point`` within ``within`` m and outside every disc, or None."""
+    reach = int(math.ceil(within / walk.resolution))
+    i, j = walk.world_to_cell(point)
+    rows = np.arange(max(i - reach, 0), min(i + reach + 1, walk.shape[0]))
+    cols = np.arange(max(j - reach, 0), min(j + reach + 1, walk.shape[1]))
+    ij = np.stack(np.meshgrid(rows, cols, indexing="ij"), axis=-1).reshape(-1, 2)
+    centres = walk.cell_to_world(ij)
+    open_ = walk.navigable[ij[:, 0], ij[:, 1]] & (np.hypot(*(point - centres).T) <= within)
+    for x, y, distance in discs:
+        open_ &= np.hypot(centres[:, 0] - x, centres[:, 1] - y) >= distance
+    if not open_.any():
+        return None
+    return ij[open_][np.argmin(np.hypot(*(centres[open_] - point).T))]
+
+
+@numba.njit(cache=True)
+def _search(navigable, origin_x, origin_y, resolution, discs, route, clearance, start_i, start_j, max_distance):
+    """Dijkstra from cell (start_i, start_j) over 8-connected navigable cells outside the discs (x, y,
+    distance), a diagonal only past a navigable side cell, up to ``max_distance`` m; stops at the first
+    cell at least ``clearance`` from the polyline ``route``. Returns (that cell's flat index or -1,
+    flat predecessors: -1 at the start and where not reached)."""
+    h, w = navigable.shape
+    distance = np.full(h * w, np.inf)
+    predecessor = np.full(h * w, -1, dtype=np.int64)
+    done = np.zeros(h * w, dtype=np.bool_)
+    start = start_i * w + start_j
+    distance[start] = 0.0
+    heap = [(0.0, start)]
+    while heap:
+        d, cell = heapq.heappop(heap)
+        if done[cell]:
+            continue
+        done[cell] = True
+        i, j = cell // w, cell % w
+        x, y = origin_x + (j + 0.5) * resolution, origin_y + (i + 0.5) * resolution
+        if _polyline_distance(route, x, y) >= clearance:
+            return cell, predecessor
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                ti, tj = i + di, j + dj
+                if (di == 0 and dj == 0) or ti < 0 or tj < 0 or ti >= h or tj >= w or not navigable[ti, tj]:
+                    continue
+                if di != 0 and dj != 0 and not (navigable[i + di, j] or navigable[i, j + dj]):
+                    continue
+                tx, ty = origin_x + (tj + 0.5) * resolution, origin_y + (ti + 0.5) * resolution
+                if _in_a_disc(discs, tx, ty):
+                    continue
+                nd = d + resolution * math.sqrt(di * di + dj * dj)
+                target = ti * w + tj
+                if nd < distance[target] and nd <= max_distance:
+                    distance[target] = nd
+                    predecessor[target] = cell
+                    heapq.heappush(heap, (nd, target))
+    return -1, predecessor
+
+
+@numba.njit(cache=True)
+def _in_a_disc(discs, x, y) -> bool:
+    for k in range(len(discs)):
+        if math.hypot(x - discs[k, 0], y - discs[k, 1]) < discs[k, 2]:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _polyline_distance(route, x, y) -> float:
+    """Distance (m) from (x, y) to the polyline through the rows of ``route``."""
+    best = math.hypot(x - route[0, 0], y - route[0, 1])
+    for k in range(len(route) - 1):
+        ax, ay = route[k, 0], route[k, 1]
+        dx, dy = route[k + 1, 0] - ax, route[k + 1, 1] - ay
+        length2 = dx * dx + dy * dy
+        t = 0.0 if length2 == 0.0 else min(max(((x - ax) * dx + (y - ay) * dy) / length2, 0.0), 1.0)
+        best = min(best, math.hypot(x - ax - t * dx, y - ay - t * dy))
+    return best
+
+
+def _distance_along(route: np.ndarray, point: np.ndarray) -> float:
+    """Distance (m) along the polyline ``route`` to its point nearest ``point``."""
+    best, at, walked = math.inf, 0.0, 0.0
+    for a, b in zip(route[:-1], route[1:]):
+        d = b - a
+        length = float(np.hypot(*d))
+        t = 0.0 if length == 0.0 else float(np.clip(np.dot(point - a, d) / length**2, 0.0, 1.0))
+        gap = float(np.hypot(*(a + t * d - point)))
+        if gap < best:
+            best, at = gap, walked + t * length
+        walked += length
+    return at
+
+
+def _string_pull(path: np.ndarray, walk: NavMap, discs: np.ndarray) -> np.ndarray:
+    """``path`` without the corners that a straight way past them makes unnecessary: on the walk map, and
+    outside the discs (x, y, distance; or no nearer a disc's centre than the segment's start, for a person
+    starting within it)."""
+    def clear(a, b):
+        d = b - a
+        for x, y, distance in discs:
+            centre = np.array([x, y])
+            t = np.clip(np.dot(centre - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0)
+            if np.hypot(*(a + t * d - centre)) < min(distance, float(np.hypot(*(a - centre)))) - 1e-9:
+                return False
+        return walk.line_of_sight(a, b)
+
+    out, k = [path[0]], 0
+    while k < len(path) - 1:
+        m = k + 1
+        while m + 1 < len(path) and clear(path[k], path[m + 1]):
+            m += 1
+        out.append(path[m])
+        k = m
+    return np.array(out)
