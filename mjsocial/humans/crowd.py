@@ -39,10 +39,13 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
 - **Giving way.** Two people face to face in a passage too narrow for both stop each other, and every
   re-plan sends them through each other again (in a 1.1 m corridor of a small scene, two stood so for the
   whole episode). So a stuck person within ``give_way_distance`` of another, each ahead of the other along
-  its path, sorts it out with that one: one of them (the later in the episode's list, unless only the
-  earlier can) walks to the nearest spot it reaches without touching the other and from which the other's
-  path is clear (`giving_way.refuge`), waits there until the other has walked past at its speed, then
-  re-plans its leg. The other re-plans its own leg from where it stands.
+  its path, sorts it out with that one: the other re-plans its leg from where it stands, and one of them
+  (the later in the episode's list, unless only the earlier can) walks to the nearest spot it reaches
+  without touching the other (or the robot) from which the other's new path is clear
+  (`giving_way.refuge`), waits there about as long as the other takes to walk past (its way to the spot
+  beside the refuge, at its speed, counted from the decision), then re-plans its leg. One stuck on its
+  way to the refuge does not give way to that one again on this leg: the two re-plan and give up
+  waypoints as above.
 - **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
   standing.
 """
@@ -164,6 +167,8 @@ class Crowd:
         self._stalled = np.zeros(n)                     # s since the remaining path last shrank
         self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
         self._refuge_wait = np.full(n, np.nan)          # s to wait at the refuge it walks to; NaN: not giving way
+        self._giving_way_to = np.full(n, -1)            # whom it walks to its refuge for (while _refuge_wait is set)
+        self._failed_with = np.full(n, -1)              # whom giving way to failed on this leg (stuck on the way)
         self._robot_position = np.full(2, np.nan)       # m, world x, y of the robot at the last step
 
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
@@ -266,7 +271,10 @@ class Crowd:
             robot_velocity, p.robot_visible, p.radius, p.robot_radius, p.time_horizon, p.time_horizon_obst,
             p.neighbor_dist, min(p.max_neighbors, n + 1), p.reach_tolerance, p.stuck_time,   # n + 1: all, robot too
             1.0 - math.exp(-CONTROL_DT / p.yaw_time_constant), CONTROL_DT, *obstacle_arrays(self._obstacles))
+        paths = list(self._path)
         for i in np.flatnonzero(events):
+            if self._path[i] is not paths[i]:   # someone's give-way earlier in this loop gave it a new path
+                continue
             if events[i] == path_following.ARRIVED and self._giving_way(i):   # at the refuge: wait, then the leg
                 self._start_leg(i, self._leg[i], self._plan_from_here(i, self._leg[i]), pause=self._refuge_wait[i])
             elif events[i] == path_following.ARRIVED:
@@ -278,8 +286,10 @@ class Crowd:
         """Person ``i`` is stuck (`path_following.follow_all`): sort it out with whoever it stands face to
         face with (one gives way); else plan its leg again from where it stands, or, stuck again on the same
         leg, give up that waypoint and head for the next one."""
+        if self._giving_way(i):   # stuck on its way to a refuge: giving way to that one does not work here
+            self._failed_with[i] = self._giving_way_to[i]
         j = self._face_to_face(i)
-        if j is not None and self._give_way(i, j):
+        if j is not None and self._failed_with[i] != j and self._failed_with[j] != i and self._give_way(i, j):
             return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)
         replanned = leg == self._leg[i]
@@ -295,8 +305,8 @@ class Crowd:
             return self._leg_path(i, leg)
 
     def _face_to_face(self, i: int) -> int | None:
-        """The nearest person within ``give_way_distance`` of person ``i``, each ahead of the other along
-        its path (closer to the corner it heads for); None if nobody is."""
+        """The nearest person within ``give_way_distance`` of person ``i``, each ahead of the other (in the
+        half-plane toward the corner of its path it heads for); None if nobody is."""
         offsets = self._position - self._position[i]
         distances = np.hypot(offsets[:, 0], offsets[:, 1])
         for j in np.argsort(distances):
@@ -312,22 +322,21 @@ class Crowd:
         return path[min(self._corner[i], len(path) - 1)] - self._position[i]
 
     def _give_way(self, i: int, j: int) -> bool:
-        """Persons ``i`` and ``j`` stand face to face: the later in the list gives way, else the earlier;
-        the other re-plans its leg from where it stands. False if neither has anywhere to go."""
+        """Persons ``i`` and ``j`` stand face to face: the later in the list gives way, else the earlier,
+        to the other's leg re-planned from where it stands. False if neither has anywhere to go."""
         p = self.params
         robot = [(self._robot_position, p.robot_radius + p.radius)] if p.robot_visible else []
         for yielder, other in ((max(i, j), min(i, j)), (min(i, j), max(i, j))):
-            remaining = self._path[other][self._corner[other]:]
+            other_path = self._plan_from_here(other, self._leg[other])
             found = giving_way.refuge(self._walk, self._scene, self._position[yielder], self._position[other],
-                                      remaining, self.params.radius, 2.0 * self.params.radius + _PASSING_GAP,
-                                      standing=robot)
+                                      other_path, p.radius, 2.0 * p.radius + _PASSING_GAP, standing=robot)
             if found is None:
                 continue
-            wait = found.passing_distance / self._speed[other] + max(self._pause_left[other], 0.0)
+            pause = max(self._pause_left[other], 0.0)
+            self._start_leg(other, self._leg[other], other_path, pause=pause)
             self._start_leg(yielder, self._leg[yielder], found.path, pause=0.0)
-            self._refuge_wait[yielder] = wait
-            self._start_leg(other, self._leg[other], self._plan_from_here(other, self._leg[other]),
-                            pause=max(self._pause_left[other], 0.0))
+            self._refuge_wait[yielder] = found.passing_distance / self._speed[other] + pause
+            self._giving_way_to[yielder] = other
             return True
         return False
 
@@ -339,6 +348,7 @@ class Crowd:
         """Person ``i`` stands for ``pause`` s, then walks ``path`` (leg ``leg`` of its tour)."""
         if leg != self._leg[i]:
             self._end_pause[i] = self._rng.uniform(*self.params.pause)
+            self._failed_with[i] = -1
         self._leg[i], self._path[i], self._corner[i] = leg, path, 0
         self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause

@@ -41,55 +41,73 @@ def refuge(walk: NavMap, scene: NavMap, position, other_position, other_path, ra
 
     Args:
       walk: the people's walk map (free space eroded by a person's radius and a cell: `Crowd`).
-      scene: the scene's navmap: the straight way from ``position`` onto the walk map must stay on it (a
+      scene: the scene's navmap: the first step, from ``position`` onto the walk map, must stay on it (a
         person pushed off the walk map may stand nearer a wall than it allows).
       position, other_position: (2,) the two centres, m.
-      other_path: (K, 2) the corners the other still walks, after ``other_position``.
-      radius: a person's radius, m: on the way, the centres stay over 2 ``radius`` and a cell apart.
+      other_path: (K, 2) the corners the other walks, after ``other_position``.
+      radius: a person's radius, m: on the way, the centres stay 2 ``radius`` apart (the cells the way is
+        searched over, a cell more), or, for a person already closer, come no closer than at the start.
       clearance: m, how far from the other's path (its centre line) the refuge must be.
       standing: ``(xy, distance)`` pairs: whatever else stands in the way for now (the robot), and how far
-        (m, centre to centre, plus a cell) the person keeps from it on the way and at the refuge.
+        (m, centre to centre) the person keeps from it on the way and at the refuge, as from the other.
 
     Returns None where no refuge lies within `MAX_DETOUR` (a dead end behind the person), or the person
-    cannot get onto the walk map out of the other's reach without a wall in the way.
+    cannot step onto the walk map out of reach (within 1 m, by a straight way that keeps those distances
+    and meets no wall).
     """
     position, other_position = np.asarray(position, float), np.asarray(other_position, float)
     contact = 2.0 * radius
-    discs = np.array([(*other_position, contact + walk.resolution),
-                      *((*np.asarray(xy, float), d + walk.resolution) for xy, d in standing)]).reshape(-1, 3)
+    keep = np.array([(*other_position, contact),
+                     *((*np.asarray(xy, float), d) for xy, d in standing)]).reshape(-1, 3)
+    cells = keep + np.array([0.0, 0.0, walk.resolution])   # the searched cells keep a cell more
     route = np.vstack([other_position, np.asarray(other_path, float).reshape(-1, 2)])
-    start = _nearest_open_cell(walk, discs, position)
-    if start is None or not scene.line_of_sight(position, walk.cell_to_world(start)):
+    start = _first_step(walk, scene, cells, keep, position)
+    if start is None:
         return None
     found, predecessor = _search(walk.navigable, float(walk.origin[0]), float(walk.origin[1]),
-                                 float(walk.resolution), discs, route, float(clearance), int(start[0]),
+                                 float(walk.resolution), cells, route, float(clearance), int(start[0]),
                                  int(start[1]), MAX_DETOUR)
     if found < 0:
         return None
-    cells = [found]
-    while predecessor[cells[-1]] >= 0:
-        cells.append(int(predecessor[cells[-1]]))
-    grid_path = walk.cell_to_world(np.stack(np.divmod(np.array(cells[::-1]), walk.shape[1]), axis=-1))
-    keep = discs.copy()
-    keep[:, 2] -= walk.resolution   # the cells keep a cell more
+    trail = [found]
+    while predecessor[trail[-1]] >= 0:
+        trail.append(int(predecessor[trail[-1]]))
+    grid_path = walk.cell_to_world(np.stack(np.divmod(np.array(trail[::-1]), walk.shape[1]), axis=-1))
     path = _string_pull(np.vstack([position, grid_path]), walk, keep)
     return Refuge(path, _distance_along(route, path[-1]) + contact)
 
 
-def _nearest_open_cell(walk: NavMap, discs: np.ndarray, point: np.ndarray, within: float = 1.0):
-    """(row, col) of the walk-map cell nearest ``point`` within ``within`` m and outside every disc, or None."""
+def _first_step(walk: NavMap, scene: NavMap, cells: np.ndarray, keep: np.ndarray, point: np.ndarray,
+                within: float = 1.0):
+    """(row, col) of the nearest walk-map cell within ``within`` m of ``point`` and outside the ``cells``
+    discs whose straight way from ``point`` keeps clear of the ``keep`` discs (`_clear`) and stays on
+    ``scene``; None if there is none."""
     reach = int(math.ceil(within / walk.resolution))
     i, j = walk.world_to_cell(point)
     rows = np.arange(max(i - reach, 0), min(i + reach + 1, walk.shape[0]))
     cols = np.arange(max(j - reach, 0), min(j + reach + 1, walk.shape[1]))
     ij = np.stack(np.meshgrid(rows, cols, indexing="ij"), axis=-1).reshape(-1, 2)
     centres = walk.cell_to_world(ij)
-    open_ = walk.navigable[ij[:, 0], ij[:, 1]] & (np.hypot(*(point - centres).T) <= within)
+    distance = np.hypot(*(point - centres).T)
+    open_ = walk.navigable[ij[:, 0], ij[:, 1]] & (distance <= within)
+    for x, y, d in cells:
+        open_ &= np.hypot(centres[:, 0] - x, centres[:, 1] - y) >= d
+    for k in np.flatnonzero(open_)[np.argsort(distance[open_], kind="stable")]:
+        if _clear(point, centres[k], keep) and scene.line_of_sight(point, centres[k]):
+            return ij[k]
+    return None
+
+
+def _clear(a: np.ndarray, b: np.ndarray, discs: np.ndarray) -> bool:
+    """Whether the segment a -> b keeps out of every disc (x, y, distance), or, where ``a`` lies inside
+    one, comes no closer to its centre than ``a``."""
+    d = b - a
     for x, y, distance in discs:
-        open_ &= np.hypot(centres[:, 0] - x, centres[:, 1] - y) >= distance
-    if not open_.any():
-        return None
-    return ij[open_][np.argmin(np.hypot(*(centres[open_] - point).T))]
+        centre = np.array([x, y])
+        t = np.clip(np.dot(centre - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0)
+        if np.hypot(*(a + t * d - centre)) < min(distance, float(np.hypot(*(a - centre)))) - 1e-9:
+            return False
+    return True
 
 
 @numba.njit(cache=True)
@@ -169,22 +187,12 @@ def _distance_along(route: np.ndarray, point: np.ndarray) -> float:
 
 
 def _string_pull(path: np.ndarray, walk: NavMap, discs: np.ndarray) -> np.ndarray:
-    """``path`` without the corners that a straight way past them makes unnecessary: on the walk map, and
-    outside the discs (x, y, distance; or no nearer a disc's centre than the segment's start, for a person
-    starting within it)."""
-    def clear(a, b):
-        d = b - a
-        for x, y, distance in discs:
-            centre = np.array([x, y])
-            t = np.clip(np.dot(centre - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0)
-            if np.hypot(*(a + t * d - centre)) < min(distance, float(np.hypot(*(a - centre)))) - 1e-9:
-                return False
-        return walk.line_of_sight(a, b)
-
+    """``path`` without the corners that a straight way past them makes unnecessary: on the walk map and
+    clear of the discs (`_clear`)."""
     out, k = [path[0]], 0
     while k < len(path) - 1:
         m = k + 1
-        while m + 1 < len(path) and clear(path[k], path[m + 1]):
+        while m + 1 < len(path) and _clear(path[k], path[m + 1], discs) and walk.line_of_sight(path[k], path[m + 1]):
             m += 1
         out.append(path[m])
         k = m

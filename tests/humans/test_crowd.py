@@ -527,6 +527,18 @@ def test_face_to_face_in_a_passage_too_narrow_for_both_they_get_past(narrow_pass
         assert np.linalg.norm(trace[:, i] - goals[i], axis=1).min() < 0.2, f"person {i} ends at {trace[-1, i]}"
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_face_to_face_stuck_on_the_same_step_one_still_gives_way(narrow_passage, seed):
+    """Starting face to face, both get stuck on the same step. The give-way decided at the first one's
+    event was undone by the second one's, handled next in the same step: its re-plan dropped the refuge,
+    and neither ever got past (every seed here). Without giving way, none got past in these 40 s either."""
+    goals = np.array([(8.5, 2.5), (1.5, 2.5)])
+    humans = [_human((5.0, 2.5), goals[0], (8.5, 4.0)), _human((5.6, 2.5), goals[1], (1.5, 1.0))]
+    trace = _run(_crowd(narrow_passage, humans, seed=seed, pause=(0.0, 0.0)), 160)   # 40 s
+    for i in range(2):
+        assert np.linalg.norm(trace[:, i] - goals[i], axis=1).min() < 0.2, f"person {i} ends at {trace[-1, i]}"
+
+
 def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
     """In this scene's 1.1 m corridor, walls at an angle wedge two people so that neither ORCA nor pushing
     parts them; re-planning sent them through each other again, and they stood there for the whole episode
@@ -590,3 +602,42 @@ def test_no_refuge_in_a_dead_end(narrow_passage):
     found = giving_way.refuge(walk, dead_end, (6.0, 2.5), (5.4, 2.5), np.array([(6.1, 2.5)]), HUMAN_RADIUS,
                               2 * HUMAN_RADIUS + 0.1)
     assert found is None
+
+
+def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_way(monkeypatch):
+    """Over shipped episodes with the robot standing: every refuge lies off the path the other then walks
+    (it was found against the other's old path, and 43 of 698 refuges lay within contact of the new one),
+    and the way there, first step included, comes no nearer the other or the robot than allowed (the first
+    step was not checked: 69 of 698 cut into the other's contact distance)."""
+    from mjsocial import suite
+    from mjsocial.humans import crowd as crowd_module
+
+    checked = []
+    give_way = crowd_module.Crowd._give_way
+
+    def checking(self, i, j):
+        waiting = np.isnan(self._refuge_wait)
+        if not give_way(self, i, j):
+            return False
+        yielder = i if waiting[i] and not np.isnan(self._refuge_wait[i]) else j
+        other = j if yielder == i else i
+        refuge, route = self._path[yielder][-1], np.vstack([self._position[other], self._path[other]])
+        off_route = giving_way._polyline_distance(route, refuge[0], refuge[1])
+        assert off_route >= 2 * HUMAN_RADIUS + crowd_module._PASSING_GAP - 1e-9
+        path = self._path[yielder]
+        along = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(path[:-1], path[1:])])
+        for centre, keep in ((self._position[other], 2 * HUMAN_RADIUS),
+                             (self._robot_position, self.params.robot_radius + HUMAN_RADIUS)):
+            start = np.linalg.norm(path[0] - centre)
+            assert np.linalg.norm(along - centre, axis=1).min() >= min(keep, start) - 1e-6
+        checked.append(yielder)
+        return True
+
+    monkeypatch.setattr(crowd_module.Crowd, "_give_way", checking)
+    env = suite.load("socialnav", "all_state", task_kwargs={"split": "val", "seed": 3})
+    for k in range(len(env.task.source.episodes)):
+        env.task.set_next_episode(k)
+        env.reset()
+        for _ in range(200):
+            env.step(0)
+    assert len(checked) >= 20, len(checked)
