@@ -539,6 +539,25 @@ def test_face_to_face_stuck_on_the_same_step_one_still_gives_way(narrow_passage,
         assert np.linalg.norm(trace[:, i] - goals[i], axis=1).min() < 0.2, f"person {i} ends at {trace[-1, i]}"
 
 
+def test_a_give_way_that_fails_is_not_repeated_with_the_same_one():
+    """Here, beside the standing robot, persons 0 and 1 stood locked from 48 s to the end of the episode:
+    the one giving way got stuck on its way, and the same give-way was ordered again at every stuck event.
+    Now, stuck on its way, it does not give way to that one again on this leg: the lock lasts 37 s."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "all_state", task_kwargs={"split": "val", "seed": 6,
+                                                            "episode_ids": ["val-001-medium_0000"]})
+    env.reset()
+    crowd, locked, longest = env.task.crowd, 0, 0
+    for _ in range(500):
+        env.step(0)
+        slow = (np.hypot(*crowd.velocities.T) < 0.05) & ~crowd.paused
+        close = np.linalg.norm(crowd.positions[0] - crowd.positions[1]) < 1.0
+        locked = locked + 1 if slow[0] and slow[1] and close else 0
+        longest = max(longest, locked)
+    assert longest * CONTROL_DT < 60.0, longest * CONTROL_DT
+
+
 def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
     """In this scene's 1.1 m corridor, walls at an angle wedge two people so that neither ORCA nor pushing
     parts them; re-planning sent them through each other again, and they stood there for the whole episode
@@ -616,10 +635,9 @@ def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_w
     give_way = crowd_module.Crowd._give_way
 
     def checking(self, i, j):
-        waiting = np.isnan(self._refuge_wait)
         if not give_way(self, i, j):
             return False
-        yielder = i if waiting[i] and not np.isnan(self._refuge_wait[i]) else j
+        yielder = i if not np.isnan(self._refuge_wait[i]) else j   # the other's wait was cleared
         other = j if yielder == i else i
         refuge, route = self._path[yielder][-1], np.vstack([self._position[other], self._path[other]])
         off_route = giving_way._polyline_distance(route, refuge[0], refuge[1])
