@@ -22,8 +22,7 @@ from mjsocial.asset.navmap import NavMap
 
 __all__ = ["MAX_DETOUR", "Refuge", "refuge"]
 
-#: m, the longest way to a refuge that is searched (a refuge farther away is not one: the person would
-#: walk off for longer than the other takes to pass).
+#: m, the longest way to a refuge that is searched: a detour stays local, and the search small (about 1 ms).
 MAX_DETOUR = 6.0
 
 

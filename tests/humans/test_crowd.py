@@ -562,7 +562,7 @@ def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
     """In this scene's 1.1 m corridor, walls at an angle wedge two people so that neither ORCA nor pushing
     parts them; re-planning sent them through each other again, and they stood there for the whole episode
     (from 5 s on, in seeds 3 and 6). Now person 1 backs out to a spot off person 0's path and waits: it
-    reaches its first waypoint in 18.5 s. (Person 0's first waypoint lies beside the robot, which stands still.)"""
+    reaches its first waypoint in 10 s. (Person 0's first waypoint lies beside the robot, which stands still.)"""
     from mjsocial import suite
 
     for seed in (3, 6):
