@@ -43,9 +43,9 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   (the later in the episode's list, unless only the earlier can) walks to the nearest spot it reaches
   without touching the other (or the robot) from which the other's new path is clear
   (`giving_way.refuge`), waits there about as long as the other takes to walk past (its way to the spot
-  beside the refuge, at its speed, counted from the decision), then re-plans its leg. One stuck on its
-  way to the refuge does not give way to that one again on this leg: the two re-plan and give up
-  waypoints as above.
+  beside the refuge, at its speed, counted from the decision), then re-plans its leg. The two do not give
+  way to each other again until one of them starts another leg; stuck again, they re-plan and give up
+  waypoints as above (the stuck one's re-plan in the give-way counts as its re-plan).
 - **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
   standing.
 """
@@ -167,8 +167,7 @@ class Crowd:
         self._stalled = np.zeros(n)                     # s since the remaining path last shrank
         self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
         self._refuge_wait = np.full(n, np.nan)          # s to wait at the refuge it walks to; NaN: not giving way
-        self._giving_way_to = np.full(n, -1)            # whom it walks to its refuge for (while _refuge_wait is set)
-        self._failed_with = np.full(n, -1)              # whom giving way to failed on this leg (stuck on the way)
+        self._gave_way_with = np.full(n, -1)            # with whom it last gave way, either side, on this leg
         self._robot_position = np.full(2, np.nan)       # m, world x, y of the robot at the last step
 
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
@@ -286,10 +285,8 @@ class Crowd:
         """Person ``i`` is stuck (`path_following.follow_all`): sort it out with whoever it stands face to
         face with (one gives way); else plan its leg again from where it stands, or, stuck again on the same
         leg, give up that waypoint and head for the next one."""
-        if self._giving_way(i):   # stuck on its way to a refuge: giving way to that one does not work here
-            self._failed_with[i] = self._giving_way_to[i]
         j = self._face_to_face(i)
-        if j is not None and self._failed_with[i] != j and self._failed_with[j] != i and self._give_way(i, j):
+        if j is not None and self._gave_way_with[i] != j and self._gave_way_with[j] != i and self._give_way(i, j):
             return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)
         replanned = leg == self._leg[i]
@@ -332,11 +329,12 @@ class Crowd:
                                       other_path, p.radius, 2.0 * p.radius + _PASSING_GAP, standing=robot)
             if found is None:
                 continue
-            pause = max(self._pause_left[other], 0.0)
+            pause, replanned = max(self._pause_left[other], 0.0), self._replanned[other] or other == i
             self._start_leg(other, self._leg[other], other_path, pause=pause)
+            self._replanned[other] = replanned   # a stuck one's re-plan: stuck again, it gives up the waypoint
             self._start_leg(yielder, self._leg[yielder], found.path, pause=0.0)
             self._refuge_wait[yielder] = found.passing_distance / self._speed[other] + pause
-            self._giving_way_to[yielder] = other
+            self._gave_way_with[yielder], self._gave_way_with[other] = other, yielder
             return True
         return False
 
@@ -348,7 +346,7 @@ class Crowd:
         """Person ``i`` stands for ``pause`` s, then walks ``path`` (leg ``leg`` of its tour)."""
         if leg != self._leg[i]:
             self._end_pause[i] = self._rng.uniform(*self.params.pause)
-            self._failed_with[i] = -1
+            self._gave_way_with[i] = -1
         self._leg[i], self._path[i], self._corner[i] = leg, path, 0
         self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause

@@ -558,6 +558,32 @@ def test_a_give_way_that_fails_is_not_repeated_with_the_same_one():
     assert longest * CONTROL_DT < 60.0, longest * CONTROL_DT
 
 
+def test_two_people_give_way_to_each_other_once_on_the_same_legs(monkeypatch):
+    """Beside the standing robot, which blocked person 0's way, persons 1 and 0 took turns: person 1 gave
+    way, came back, and gave way again, 9 times on the same legs, and person 0, re-planned by every one of
+    them, never gave up its waypoint (14 stuck events on one leg; without giving way, at most 2)."""
+    from mjsocial import suite
+    from mjsocial.humans import crowd as crowd_module
+
+    orders = []
+    give_way = crowd_module.Crowd._give_way
+
+    def recording(self, i, j):
+        done = give_way(self, i, j)
+        if done:
+            a, b = sorted((int(i), int(j)))
+            orders.append((a, b, int(self._leg[a]), int(self._leg[b])))
+        return done
+
+    monkeypatch.setattr(crowd_module.Crowd, "_give_way", recording)
+    env = suite.load("socialnav", "all_state", task_kwargs={"split": "val", "seed": 0,
+                                                            "episode_ids": ["val-001-medium_0001"]})
+    env.reset()
+    for _ in range(500):
+        env.step(0)
+    assert orders and len(set(orders)) == len(orders), orders
+
+
 def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
     """In this scene's 1.1 m corridor, walls at an angle wedge two people so that neither ORCA nor pushing
     parts them; re-planning sent them through each other again, and they stood there for the whole episode
