@@ -542,7 +542,7 @@ def test_face_to_face_stuck_on_the_same_step_one_still_gives_way(narrow_passage,
 def test_a_give_way_that_fails_is_not_repeated_with_the_same_one():
     """Here, beside the standing robot, persons 0 and 1 stood locked from 48 s to the end of the episode:
     the one giving way got stuck on its way, and the same give-way was ordered again at every stuck event.
-    Now, stuck on its way, it does not give way to that one again on this leg: the lock lasts 37 s."""
+    Now the two do not give way to each other again on these legs: the lock lasts 23 s."""
     from mjsocial import suite
 
     env = suite.load("socialnav", "all_state", task_kwargs={"split": "val", "seed": 6,
