@@ -44,7 +44,7 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   without touching the other (or the robot) from which the other's new path is clear
   (`giving_way.refuge`), waits there about as long as the other takes to walk past (its way to the spot
   beside the refuge, at its speed, counted from the decision), then re-plans its leg. The two do not give
-  way to each other again until one of them starts another leg; stuck again, they re-plan and give up
+  way to each other again until both have started another leg; stuck again, they re-plan and give up
   waypoints as above (the stuck one's re-plan in the give-way counts as its re-plan).
 - **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
   standing.

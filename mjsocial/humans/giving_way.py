@@ -52,7 +52,7 @@ def refuge(walk: NavMap, scene: NavMap, position, other_position, other_path, ra
 
     Returns None where no refuge lies within `MAX_DETOUR` (a dead end behind the person), or the person
     cannot step onto the walk map out of reach (within 1 m, by a straight way that keeps those distances
-    and meets no wall).
+    and stays on ``scene``: so never for a person standing off ``scene``, nearer a wall than it allows).
     """
     position, other_position = np.asarray(position, float), np.asarray(other_position, float)
     contact = 2.0 * radius
