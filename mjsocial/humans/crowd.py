@@ -270,7 +270,7 @@ class Crowd:
             robot_velocity, p.robot_visible, p.radius, p.robot_radius, p.time_horizon, p.time_horizon_obst,
             p.neighbor_dist, min(p.max_neighbors, n + 1), p.reach_tolerance, p.stuck_time,   # n + 1: all, robot too
             1.0 - math.exp(-CONTROL_DT / p.yaw_time_constant), CONTROL_DT, *obstacle_arrays(self._obstacles))
-        paths = list(self._path)
+        paths = list(self._path) if events.any() else None
         for i in np.flatnonzero(events):
             if self._path[i] is not paths[i]:   # someone's give-way earlier in this loop gave it a new path
                 continue

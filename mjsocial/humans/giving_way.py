@@ -73,7 +73,7 @@ def refuge(walk: NavMap, scene: NavMap, position, other_position, other_path, ra
         trail.append(int(predecessor[trail[-1]]))
     grid_path = walk.cell_to_world(np.stack(np.divmod(np.array(trail[::-1]), walk.shape[1]), axis=-1))
     path = _string_pull(np.vstack([position, grid_path]), walk, keep)
-    return Refuge(path, _distance_along(route, path[-1]) + contact)
+    return Refuge(path, _nearest_on_polyline(route, path[-1][0], path[-1][1])[1] + contact)
 
 
 def _first_step(walk: NavMap, scene: NavMap, cells: np.ndarray, keep: np.ndarray, point: np.ndarray,
@@ -100,11 +100,9 @@ def _first_step(walk: NavMap, scene: NavMap, cells: np.ndarray, keep: np.ndarray
 def _clear(a: np.ndarray, b: np.ndarray, discs: np.ndarray) -> bool:
     """Whether the segment a -> b keeps out of every disc (x, y, distance), or, where ``a`` lies inside
     one, comes no closer to its centre than ``a``."""
-    d = b - a
+    segment = np.array([a, b])
     for x, y, distance in discs:
-        centre = np.array([x, y])
-        t = np.clip(np.dot(centre - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0)
-        if np.hypot(*(a + t * d - centre)) < min(distance, float(np.hypot(*(a - centre)))) - 1e-9:
+        if _nearest_on_polyline(segment, x, y)[0] < min(distance, math.hypot(a[0] - x, a[1] - y)) - 1e-9:
             return False
     return True
 
@@ -129,7 +127,7 @@ def _search(navigable, origin_x, origin_y, resolution, discs, route, clearance, 
         done[cell] = True
         i, j = cell // w, cell % w
         x, y = origin_x + (j + 0.5) * resolution, origin_y + (i + 0.5) * resolution
-        if _polyline_distance(route, x, y) >= clearance:
+        if _nearest_on_polyline(route, x, y)[0] >= clearance:
             return cell, predecessor
         for di in range(-1, 2):
             for dj in range(-1, 2):
@@ -159,30 +157,20 @@ def _in_a_disc(discs, x, y) -> bool:
 
 
 @numba.njit(cache=True)
-def _polyline_distance(route, x, y) -> float:
-    """Distance (m) from (x, y) to the polyline through the rows of ``route``."""
-    best = math.hypot(x - route[0, 0], y - route[0, 1])
+def _nearest_on_polyline(route, x, y):
+    """The distance (m) from (x, y) to the polyline through the rows of ``route``, and the distance along
+    the polyline to its point nearest (x, y), m."""
+    best, at, walked = math.hypot(x - route[0, 0], y - route[0, 1]), 0.0, 0.0
     for k in range(len(route) - 1):
         ax, ay = route[k, 0], route[k, 1]
         dx, dy = route[k + 1, 0] - ax, route[k + 1, 1] - ay
         length2 = dx * dx + dy * dy
         t = 0.0 if length2 == 0.0 else min(max(((x - ax) * dx + (y - ay) * dy) / length2, 0.0), 1.0)
-        best = min(best, math.hypot(x - ax - t * dx, y - ay - t * dy))
-    return best
-
-
-def _distance_along(route: np.ndarray, point: np.ndarray) -> float:
-    """Distance (m) along the polyline ``route`` to its point nearest ``point``."""
-    best, at, walked = math.inf, 0.0, 0.0
-    for a, b in zip(route[:-1], route[1:]):
-        d = b - a
-        length = float(np.hypot(*d))
-        t = 0.0 if length == 0.0 else float(np.clip(np.dot(point - a, d) / length**2, 0.0, 1.0))
-        gap = float(np.hypot(*(a + t * d - point)))
+        gap = math.hypot(x - ax - t * dx, y - ay - t * dy)
         if gap < best:
-            best, at = gap, walked + t * length
-        walked += length
-    return at
+            best, at = gap, walked + t * math.sqrt(length2)
+        walked += math.sqrt(length2)
+    return best, at
 
 
 def _string_pull(path: np.ndarray, walk: NavMap, discs: np.ndarray) -> np.ndarray:

@@ -666,7 +666,7 @@ def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_w
         yielder = i if not np.isnan(self._refuge_wait[i]) else j   # the other's wait was cleared
         other = j if yielder == i else i
         refuge, route = self._path[yielder][-1], np.vstack([self._position[other], self._path[other]])
-        off_route = giving_way._polyline_distance(route, refuge[0], refuge[1])
+        off_route, _ = giving_way._nearest_on_polyline(route, refuge[0], refuge[1])
         assert off_route >= 2 * HUMAN_RADIUS + crowd_module._PASSING_GAP - 1e-9
         path = self._path[yielder]
         along = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(path[:-1], path[1:])])
