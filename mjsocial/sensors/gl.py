@@ -18,6 +18,18 @@ Rules (:func:`backend`):
 The result is written back to ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` so that child processes inherit it
 without probing again, and so that dm_control and ``mujoco.Renderer`` pick the same backend.
 
+Rasteriser threads. Mesa's llvmpipe (what both backends use without a GPU) rasterises on
+``LP_NUM_THREADS`` helper threads, one per core by default. For the small frames a policy sees that
+costs more than it gives: handing each 128² frame to the helpers and back is slower than drawing it on
+the calling thread, and with one worker process per core the helpers of every process fight over the
+same cores. :func:`backend` therefore sets ``LP_NUM_THREADS=0`` (draw on the calling thread) unless the
+variable is already set; set it yourself (e.g. ``LP_NUM_THREADS=2``) for large video frames on a machine
+with cores to spare. It takes effect for contexts created after it is set (Mesa reads it when the first
+context of a process is made), and child processes inherit it. GPU drivers ignore it. Measured on a
+2-core CPU machine (`python -m eval.benchmarks.render` and `mjsocial bench`, 2026-12-13): a 128² depth
+frame of the medium apartment 0.28 ms instead of 0.38-0.50 ms, 256² 0.75 instead of 0.80-1.04 ms; the
+depth env 627-789 steps/s instead of 609-661, and 1363-1510 instead of 1241-1387 with 2 workers.
+
 Ordering. ``MUJOCO_GL`` is read when a GL library is first imported: ``import mujoco`` reads it (and
 *raises* on an unknown value; with it unset, ``mujoco.Renderer`` would use GLFW, which needs a display),
 dm_control reads it when ``dm_control.mujoco`` is first imported, and PyOpenGL binds its platform on its
@@ -48,6 +60,10 @@ INSTALL_HINT = {
 }
 
 _LIBRARY = {"egl": "EGL", "osmesa": "OSMesa"}   # ctypes.util.find_library names, as PyOpenGL loads them
+
+#: llvmpipe's rasteriser threads (see the module docstring): set to RASTERISER_THREADS unless already set.
+RASTERISER_THREADS_VARIABLE = "LP_NUM_THREADS"
+RASTERISER_THREADS = "0"
 
 _PROBE = (
     "import sys\n"
@@ -123,6 +139,7 @@ def probe(name: str, timeout: float = 30.0) -> str | None:
 
 def backend() -> str:
     """The offscreen backend of this process (``"egl"`` or ``"osmesa"``), resolved once; see the module doc.
+    Also sets llvmpipe's ``LP_NUM_THREADS`` to 0 unless it is set (module doc, "Rasteriser threads").
 
     Raises:
         GLBackendError: on an invalid ``MUJOCO_GL``, or when no backend can create a context.
@@ -150,6 +167,7 @@ def backend() -> str:
                              f"unset PYOPENGL_PLATFORM or set MUJOCO_GL={platform}")
     os.environ["MUJOCO_GL"] = name
     os.environ["PYOPENGL_PLATFORM"] = name
+    os.environ.setdefault(RASTERISER_THREADS_VARIABLE, RASTERISER_THREADS)
     _resolved = name
     return name
 

@@ -35,6 +35,21 @@ def test_unset_mujoco_gl_resolves_to_egl_and_exports_it():
     assert proc.stdout.split() == ["egl", "egl"]
 
 
+def test_llvmpipe_draws_on_the_calling_thread_unless_lp_num_threads_is_set():
+    """`backend` sets LP_NUM_THREADS=0 when unset, so llvmpipe starts no rasteriser threads (Mesa names them
+    llvmpipe-N); a value the user set is kept and obeyed."""
+    code = ("import os; from mjsocial.sensors import gl; c = gl.create_context(8, 8); "
+            "threads = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]; "
+            "print(os.environ.get('LP_NUM_THREADS', 'unset'), gl.is_software(gl.renderer_name()) and 'llvmpipe' in gl.renderer_name(), "
+            "sum(t.startswith('llvmpipe') for t in threads)); c.free()")
+    default = _run(code, LP_NUM_THREADS=None).stdout.split()
+    chosen = _run(code, LP_NUM_THREADS="2").stdout.split()
+    assert default[0] == "0" and chosen[0] == "2", (default, chosen)
+    if default[1] != "True":
+        pytest.skip(f"the renderer is not llvmpipe: {default}")
+    assert default[2] == "0" and chosen[2] == "2", (default, chosen)
+
+
 def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glfw_warning():
     code = ("import os; from mjsocial import suite; from dm_control import _render; "
             "print(_render.BACKEND, os.environ['MUJOCO_GL'])")
