@@ -41,11 +41,12 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   whole episode). So a stuck person within ``give_way_distance`` of another, each ahead of the other along
   its path, sorts it out with that one: the other re-plans its leg from where it stands, and one of them
   (the later in the episode's list, unless only the earlier can) walks to the nearest spot it reaches
-  without touching the other (or the robot) from which the other's new path is clear
-  (`giving_way.refuge`), waits there about as long as the other takes to walk past (its way to the spot
-  beside the refuge, at its speed, counted from the decision), then re-plans its leg. The two do not give
-  way to each other again until both have started another leg; stuck again, they re-plan and give up
-  waypoints as above (the stuck one's re-plan in the give-way counts as its re-plan).
+  without touching the other (or the robot, or a third person standing still) from which the other's new
+  path is clear (`giving_way.refuge`), waits there about as long as the other takes to walk past (its way
+  to the spot beside the refuge, at its speed, counted from the decision), then re-plans its leg. Two who
+  gave way to each other do not do so again until both have started another leg, whoever else either gave
+  way with meanwhile; stuck again, they re-plan and give up waypoints as above (the stuck one's re-plan in
+  the give-way counts as its re-plan).
 - **Yaw.** Relaxes toward its walking direction with time constant ``yaw_time_constant``; unchanged while
   standing.
 """
@@ -69,6 +70,7 @@ from mjsocial.humans.orca import ObstacleSet, obstacle_arrays, solve_uniform
 __all__ = ["Crowd", "CrowdParams"]
 
 _PASSING_GAP = 0.1   # m, beyond contact: how far a refuge lies from the path of the one it gives way to
+_STANDING_SPEED = 0.05  # m/s: a third person slower than this stands in the way of a refuge
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +169,7 @@ class Crowd:
         self._stalled = np.zeros(n)                     # s since the remaining path last shrank
         self._replanned = np.zeros(n, dtype=bool)       # re-planned on this leg already
         self._refuge_wait = np.full(n, np.nan)          # s to wait at the refuge it walks to; NaN: not giving way
-        self._gave_way_with = np.full(n, -1)            # with whom it last gave way, either side, on this leg
+        self._gave_way_with = [set() for _ in range(n)]  # with whom it gave way, either side, on this leg
         self._robot_position = np.full(2, np.nan)       # m, world x, y of the robot at the last step
 
     def _tour(self, index: int, human: HumanSpec) -> list[np.ndarray]:
@@ -286,7 +288,8 @@ class Crowd:
         face with (one gives way); else plan its leg again from where it stands, or, stuck again on the same
         leg, give up that waypoint and head for the next one."""
         j = self._face_to_face(i)
-        if j is not None and self._gave_way_with[i] != j and self._gave_way_with[j] != i and self._give_way(i, j):
+        barred = j is not None and (j in self._gave_way_with[i] or i in self._gave_way_with[j])
+        if j is not None and not barred and self._give_way(i, j):
             return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)
         replanned = leg == self._leg[i]
@@ -323,10 +326,13 @@ class Crowd:
         to the other's leg re-planned from where it stands. False if neither has anywhere to go."""
         p = self.params
         robot = [(self._robot_position, p.robot_radius + p.radius)] if p.robot_visible else []
+        speeds = np.hypot(self._velocity[:, 0], self._velocity[:, 1])
+        standing = robot + [(self._position[k], 2.0 * p.radius) for k in range(len(self._position))
+                            if k != i and k != j and speeds[k] < _STANDING_SPEED]
         for yielder, other in ((max(i, j), min(i, j)), (min(i, j), max(i, j))):
             other_path = self._plan_from_here(other, self._leg[other])
             found = giving_way.refuge(self._walk, self._scene, self._position[yielder], self._position[other],
-                                      other_path, p.radius, 2.0 * p.radius + _PASSING_GAP, standing=robot)
+                                      other_path, p.radius, 2.0 * p.radius + _PASSING_GAP, standing=standing)
             if found is None:
                 continue
             pause, replanned = max(self._pause_left[other], 0.0), self._replanned[other] or other == i
@@ -334,7 +340,8 @@ class Crowd:
             self._replanned[other] = replanned   # a stuck one's re-plan: stuck again, it gives up the waypoint
             self._start_leg(yielder, self._leg[yielder], found.path, pause=0.0)
             self._refuge_wait[yielder] = found.passing_distance / self._speed[other] + pause
-            self._gave_way_with[yielder], self._gave_way_with[other] = other, yielder
+            self._gave_way_with[yielder].add(other)
+            self._gave_way_with[other].add(yielder)
             return True
         return False
 
@@ -346,7 +353,7 @@ class Crowd:
         """Person ``i`` stands for ``pause`` s, then walks ``path`` (leg ``leg`` of its tour)."""
         if leg != self._leg[i]:
             self._end_pause[i] = self._rng.uniform(*self.params.pause)
-            self._gave_way_with[i] = -1
+            self._gave_way_with[i].clear()
         self._leg[i], self._path[i], self._corner[i] = leg, path, 0
         self._corners, self._offsets = path_following.pack(self._path)
         self._pause_left[i] = pause

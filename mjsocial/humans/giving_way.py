@@ -47,8 +47,9 @@ def refuge(walk: NavMap, scene: NavMap, position, other_position, other_path, ra
       radius: a person's radius, m: on the way, the centres stay 2 ``radius`` apart (the cells the way is
         searched over, a cell more), or, for a person already closer, come no closer than at the start.
       clearance: m, how far from the other's path (its centre line) the refuge must be.
-      standing: ``(xy, distance)`` pairs: whatever else stands in the way for now (the robot), and how far
-        (m, centre to centre) the person keeps from it on the way and at the refuge, as from the other.
+      standing: ``(xy, distance)`` pairs: whatever else stands in the way for now (the robot, people
+        standing still), and how far (m, centre to centre) the person keeps from it on the way and at the
+        refuge, as from the other.
 
     Returns None where no refuge lies within `MAX_DETOUR` (a dead end behind the person), or the person
     cannot step onto the walk map out of reach (within 1 m, by a straight way that keeps those distances

@@ -561,7 +561,9 @@ def test_a_give_way_that_fails_is_not_repeated_with_the_same_one():
 def test_two_people_give_way_to_each_other_once_on_the_same_legs(monkeypatch):
     """Beside the standing robot, which blocked person 0's way, persons 1 and 0 took turns: person 1 gave
     way, came back, and gave way again, 9 times on the same legs, and person 0, re-planned by every one of
-    them, never gave up its waypoint (14 stuck events on one leg; without giving way, at most 2)."""
+    them, never gave up its waypoint (14 stuck events on one leg; without giving way, at most 2). Each
+    person remembered only the last one it gave way with: once refuges kept clear of third people standing
+    still, 0 and 1 gave way to each other twice on legs 2 and 4 here, with 0 giving way to 3 in between."""
     from mjsocial import suite
     from mjsocial.humans import crowd as crowd_module
 
@@ -652,12 +654,13 @@ def test_no_refuge_in_a_dead_end(narrow_passage):
 def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_way(monkeypatch):
     """Over shipped episodes with the robot standing: every refuge lies off the path the other then walks
     (it was found against the other's old path, and 43 of 698 refuges lay within contact of the new one),
-    and the way there, first step included, comes no nearer the other or the robot than allowed (the first
-    step was not checked: 69 of 698 cut into the other's contact distance)."""
+    and the way there, first step included, comes no nearer the other, the robot or a third person standing
+    still than allowed (the first step was not checked: 69 of 698 cut into the other's contact distance;
+    third people were not looked at, and the way to a refuge could run through one standing in it)."""
     from mjsocial import suite
     from mjsocial.humans import crowd as crowd_module
 
-    checked = []
+    checked, thirds = [], []
     give_way = crowd_module.Crowd._give_way
 
     def checking(self, i, j):
@@ -665,16 +668,20 @@ def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_w
             return False
         yielder = i if not np.isnan(self._refuge_wait[i]) else j   # the other's wait was cleared
         other = j if yielder == i else i
+        standing = [k for k in range(len(self._position)) if k not in (i, j)
+                    and np.hypot(*self._velocity[k]) < crowd_module._STANDING_SPEED]
         refuge, route = self._path[yielder][-1], np.vstack([self._position[other], self._path[other]])
         off_route, _ = giving_way._nearest_on_polyline(route, refuge[0], refuge[1])
         assert off_route >= 2 * HUMAN_RADIUS + crowd_module._PASSING_GAP - 1e-9
         path = self._path[yielder]
         along = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(path[:-1], path[1:])])
         for centre, keep in ((self._position[other], 2 * HUMAN_RADIUS),
-                             (self._robot_position, self.params.robot_radius + HUMAN_RADIUS)):
+                             (self._robot_position, self.params.robot_radius + HUMAN_RADIUS),
+                             *((self._position[k], 2 * HUMAN_RADIUS) for k in standing)):
             start = np.linalg.norm(path[0] - centre)
             assert np.linalg.norm(along - centre, axis=1).min() >= min(keep, start) - 1e-6
         checked.append(yielder)
+        thirds.append(len(standing))
         return True
 
     monkeypatch.setattr(crowd_module.Crowd, "_give_way", checking)
@@ -685,3 +692,4 @@ def test_refuges_keep_clear_of_the_path_the_other_walks_and_of_everyone_on_the_w
         for _ in range(200):
             env.step(0)
     assert len(checked) >= 20, len(checked)
+    assert sum(thirds) >= 10, thirds   # third people standing still at give-ways: they were checked
