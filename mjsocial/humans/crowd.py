@@ -326,9 +326,13 @@ class Crowd:
         to the other's leg re-planned from where it stands. False if neither has anywhere to go."""
         p = self.params
         robot = [(self._robot_position, p.robot_radius + p.radius)] if p.robot_visible else []
+        # Third people standing still, within reach of the search (a refuge lies within MAX_DETOUR of the
+        # one giving way, who stands within give_way_distance of person i).
         speeds = np.hypot(self._velocity[:, 0], self._velocity[:, 1])
-        standing = robot + [(self._position[k], 2.0 * p.radius) for k in range(len(self._position))
-                            if k != i and k != j and speeds[k] < _STANDING_SPEED]
+        reach = giving_way.MAX_DETOUR + p.give_way_distance + 2.0 * p.radius
+        near = np.hypot(*(self._position - self._position[i]).T) < reach
+        standing = robot + [(self._position[k], 2.0 * p.radius) for k in range(self.count)
+                            if k != i and k != j and near[k] and speeds[k] < _STANDING_SPEED]
         for yielder, other in ((max(i, j), min(i, j)), (min(i, j), max(i, j))):
             other_path = self._plan_from_here(other, self._leg[other])
             found = giving_way.refuge(self._walk, self._scene, self._position[yielder], self._position[other],

@@ -561,9 +561,10 @@ def test_a_give_way_that_fails_is_not_repeated_with_the_same_one():
 def test_two_people_give_way_to_each_other_once_on_the_same_legs(monkeypatch):
     """Beside the standing robot, which blocked person 0's way, persons 1 and 0 took turns: person 1 gave
     way, came back, and gave way again, 9 times on the same legs, and person 0, re-planned by every one of
-    them, never gave up its waypoint (14 stuck events on one leg; without giving way, at most 2). Each
-    person remembered only the last one it gave way with: once refuges kept clear of third people standing
-    still, 0 and 1 gave way to each other twice on legs 2 and 4 here, with 0 giving way to 3 in between."""
+    them, never gave up its waypoint (14 stuck events on one leg; without giving way, at most 2). Between
+    two give-ways of the same pair, both must have started another leg. Each person used to remember only
+    the last one it gave way with, so a give-way with someone else in between lifted the bar: here 0 and 1
+    gave way to each other 4 times while 1 stayed on its first leg."""
     from mjsocial import suite
     from mjsocial.humans import crowd as crowd_module
 
@@ -573,8 +574,7 @@ def test_two_people_give_way_to_each_other_once_on_the_same_legs(monkeypatch):
     def recording(self, i, j):
         done = give_way(self, i, j)
         if done:
-            a, b = sorted((int(i), int(j)))
-            orders.append((a, b, int(self._leg[a]), int(self._leg[b])))
+            orders.append((*sorted((int(i), int(j))), self._leg.copy()))
         return done
 
     monkeypatch.setattr(crowd_module.Crowd, "_give_way", recording)
@@ -583,7 +583,13 @@ def test_two_people_give_way_to_each_other_once_on_the_same_legs(monkeypatch):
     env.reset()
     for _ in range(500):
         env.step(0)
-    assert orders and len(set(orders)) == len(orders), orders
+    assert orders
+    last = {}   # (a, b) -> the legs of everyone at the pair's last give-way
+    for a, b, legs in orders:
+        if (a, b) in last:
+            before = last[a, b]
+            assert legs[a] > before[a] and legs[b] > before[b], (a, b, before[[a, b]], legs[[a, b]])
+        last[a, b] = legs
 
 
 def test_people_locked_face_to_face_in_a_corridor_one_gives_way():
