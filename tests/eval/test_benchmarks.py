@@ -7,7 +7,7 @@ import statistics
 import numpy as np
 import pytest
 
-from eval.benchmarks import orca, render, report, scenes, sim
+from eval.benchmarks import orca, render, report, scenes, sim, walls
 from mjsocial import cli
 
 
@@ -161,3 +161,44 @@ def test_bench_output_path_in_the_way_is_refused_before_it_runs(argv, shown, tmp
         (tmp_path / name).write_text("x")
     assert cli.main(["bench", *argv]) == 2
     assert capsys.readouterr().err == f"mjsocial: error: --out {shown}: exists and is not a directory\n"
+
+
+def test_wall_benchmark_counts_its_trials_and_repeats_itself():
+    """Every scene of the split runs its trials; stuck trials are pushed ones; the same seed gives the same
+    figures (the scene models are built anew each run)."""
+    results = walls.run("val", trials=3, seed=5)
+    assert set(results["scenes"]) == {"val-000-small", "val-001-medium", "val-002-large"}
+    total = results["all"]
+    assert total["trials"] == 9 == sum(s["trials"] for s in results["scenes"].values())
+    assert total["pushed"] == sum(s["pushed"] for s in results["scenes"].values())
+    for s in (*results["scenes"].values(), total):
+        assert 0 <= s["stuck"] <= s["pushed"] <= s["trials"]
+        assert s["tilted_over_20_deg"] <= s["tilted_over_10_deg"] <= s["trials"]
+        assert 0.0 <= s["max_tilt_deg"] < 90.0
+    assert total["turn_asked_deg"] == pytest.approx(100.0)
+    if total["pushed"]:
+        assert 0.0 <= total["turned_deg"]["p10"] <= total["turned_deg"]["p50"] <= total["turned_deg"]["p90"] <= 180.0
+    assert walls.run("val", trials=3, seed=5) == results
+    assert f"all: {total['stuck']} of {total['pushed']} pushed could not turn" in walls.table(results)
+
+
+def test_a_wall_trial_in_the_open_turns_as_asked():
+    """Away from everything the robot drives 3 m without touching a hull and turns the 100° it is asked."""
+    import mujoco
+
+    from mjsocial.robot import DiscreteAction
+
+    scene = walls._scene_models("val")["val-002-large"]
+    navmap = scene.asset.navmap
+    for cell in np.argwhere(navmap.navigable)[::7]:
+        x, y = navmap.cell_to_world(cell)
+        # 3.6 m of navigable floor ahead (+x), also 0.3 m to either side of the line
+        stretch = [(x + d, y + o) for d in np.linspace(0.0, 3.6, 37) for o in (-0.3, 0.0, 0.3)]
+        if navmap.is_navigable(np.array(stretch)).all():
+            break
+    else:
+        pytest.fail("no open 3.6 m stretch along +x in the large scene")
+    result = walls.trial(scene, mujoco.MjData(scene.model), float(x), float(y), 0.0, int(DiscreteAction.TURN_LEFT))
+    assert not result["pushed"]
+    assert result["turned_deg"] == pytest.approx(100.0, abs=10.0)
+    assert result["max_tilt_deg"] < 10.0
