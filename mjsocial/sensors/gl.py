@@ -23,9 +23,12 @@ Rasteriser threads. Mesa's llvmpipe (what both backends use without a GPU) raste
 costs more than it gives: handing each 128² frame to the helpers and back is slower than drawing it on
 the calling thread, and with one worker process per core the helpers of every process fight over the
 same cores. :func:`backend` therefore sets ``LP_NUM_THREADS=0`` (draw on the calling thread) unless the
-variable is already set; set it yourself (e.g. ``LP_NUM_THREADS=2``) for large video frames on a machine
-with cores to spare. It takes effect for contexts created after it is set (Mesa reads it when the first
-context of a process is made), and child processes inherit it. GPU drivers ignore it. Measured on a
+variable is already set, and so does :func:`check_environment` when ``MUJOCO_GL`` names a backend (it
+runs when ``mjsocial.sensors`` or ``mjsocial.suite`` is imported); set it yourself (e.g.
+``LP_NUM_THREADS=2``) for large video frames on a machine with cores to spare. Mesa reads it when a process
+first initialises its EGL display (or OSMesa), and ``import dm_control.mujoco`` with ``MUJOCO_GL=egl``
+already does that: import mjsocial's suite or sensors first (or set the variable yourself). Child processes
+inherit it. GPU drivers ignore it. Measured on a
 2-core CPU machine (`python -m eval.benchmarks.render` and `mjsocial bench`, 2026-12-13): a 128² depth
 frame of the medium apartment 0.28 ms instead of 0.38-0.50 ms, 256² 0.75 instead of 0.80-1.04 ms; the
 depth env 627-789 steps/s instead of 609-661, and 1363-1510 instead of 1241-1387 with 2 workers.
@@ -107,7 +110,8 @@ def check_environment() -> str | None:
 
     Cheap (no context is made). Run before ``import mujoco``: with ``MUJOCO_GL=osmesa`` and no
     ``libosmesa6``, ``import mujoco`` itself dies with an AttributeError from deep inside PyOpenGL. A valid
-    backend in another spelling (``EGL``) is written back as dm_control needs it (``egl``).
+    backend in another spelling (``EGL``) is written back as dm_control needs it (``egl``). With a backend
+    named, also sets llvmpipe's ``LP_NUM_THREADS`` to 0 unless it is set (module doc, "Rasteriser threads").
 
     Raises:
         GLBackendError: on an invalid value, or when the named backend's library is not installed.
@@ -120,6 +124,8 @@ def check_environment() -> str | None:
         # mujoco reads "EGL" or " egl" as egl; dm_control takes only the exact value and would raise later,
         # in its renderer: hand it the one spelling (the same backend, nothing guessed).
         os.environ["MUJOCO_GL"] = name
+        # Now, before dm_control is imported: with MUJOCO_GL=egl its import initialises the EGL display.
+        os.environ.setdefault(RASTERISER_THREADS_VARIABLE, RASTERISER_THREADS)
     return name
 
 

@@ -50,6 +50,24 @@ def test_llvmpipe_draws_on_the_calling_thread_unless_lp_num_threads_is_set():
     assert default[2] == "0" and chosen[2] == "2", (default, chosen)
 
 
+def test_llvmpipe_draws_on_the_calling_thread_in_a_depth_env_with_mujoco_gl_set():
+    """With MUJOCO_GL=egl, importing dm_control (as the suite does) initialises the EGL display, and with it
+    llvmpipe's thread count: LP_NUM_THREADS must be set before that, when the suite is imported. It was set
+    only when the first mjsocial context was made, too late: the depth env drew on 2 helper threads."""
+    code = ("import os; from mjsocial import suite; env = suite.load('socialnav', 'small', task_kwargs={'seed': 0}); "
+            "env.reset(); env.step(1); from mjsocial.sensors import gl; "
+            "threads = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]; "
+            "print(os.environ.get('LP_NUM_THREADS', 'unset'), 'llvmpipe' in gl.renderer_name(), "
+            "sum(t.startswith('llvmpipe') for t in threads))")
+    proc = _run(code, MUJOCO_GL="egl", LP_NUM_THREADS=None)
+    assert proc.returncode == 0, proc.stderr
+    lp, llvmpipe, threads = proc.stdout.split()[-3:]
+    assert lp == "0"
+    if llvmpipe != "True":
+        pytest.skip("the renderer is not llvmpipe")
+    assert threads == "0"
+
+
 def test_suite_with_mujoco_gl_unset_gives_dm_control_the_same_backend_and_no_glfw_warning():
     code = ("import os; from mjsocial import suite; from dm_control import _render; "
             "print(_render.BACKEND, os.environ['MUJOCO_GL'])")
