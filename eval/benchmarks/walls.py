@@ -49,12 +49,12 @@ def _drive(scene, data, previous: tuple, action: int, steps: int, on_step) -> tu
     from mjsocial.robot import DISCRETE_TWISTS, twist_ramp
 
     model, robot = scene.model, scene.robot
-    substeps = int(round(CONTROL_DT / model.opt.timestep))
+    substeps, actuators = int(round(CONTROL_DT / model.opt.timestep)), list(robot.actuator_ids)
     target = tuple(DISCRETE_TWISTS[action])
     for _ in range(steps):
         controls = robot.controls(twist_ramp(previous, target, substeps, model.opt.timestep, robot.wheel_track))
         for k in range(substeps):
-            data.ctrl[list(robot.actuator_ids)] = controls[k]
+            data.ctrl[actuators] = controls[k]
             mujoco.mj_step(model, data)
             on_step()
         previous = target

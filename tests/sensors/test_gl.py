@@ -35,13 +35,17 @@ def test_unset_mujoco_gl_resolves_to_egl_and_exports_it():
     assert proc.stdout.split() == ["egl", "egl"]
 
 
+#: Prints LP_NUM_THREADS, whether the current context is llvmpipe, and how many threads Mesa named llvmpipe-N.
+_REPORT_THREADS = ("import os; threads = [open(f'/proc/self/task/{t}/comm').read().strip() "
+                   "for t in os.listdir('/proc/self/task')]; "
+                   "print(os.environ.get('LP_NUM_THREADS', 'unset'), 'llvmpipe' in gl.renderer_name(), "
+                   "sum(t.startswith('llvmpipe') for t in threads))")
+
+
 def test_llvmpipe_draws_on_the_calling_thread_unless_lp_num_threads_is_set():
     """`backend` sets LP_NUM_THREADS=0 when unset, so llvmpipe starts no rasteriser threads (Mesa names them
     llvmpipe-N); a value the user set is kept and obeyed."""
-    code = ("import os; from mjsocial.sensors import gl; c = gl.create_context(8, 8); "
-            "threads = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]; "
-            "print(os.environ.get('LP_NUM_THREADS', 'unset'), gl.is_software(gl.renderer_name()) and 'llvmpipe' in gl.renderer_name(), "
-            "sum(t.startswith('llvmpipe') for t in threads)); c.free()")
+    code = "from mjsocial.sensors import gl; c = gl.create_context(8, 8); " + _REPORT_THREADS + "; c.free()"
     default = _run(code, LP_NUM_THREADS=None).stdout.split()
     chosen = _run(code, LP_NUM_THREADS="2").stdout.split()
     assert default[0] == "0" and chosen[0] == "2", (default, chosen)
@@ -54,11 +58,8 @@ def test_llvmpipe_draws_on_the_calling_thread_in_a_depth_env_with_mujoco_gl_set(
     """With MUJOCO_GL=egl, importing dm_control (as the suite does) initialises the EGL display, and with it
     llvmpipe's thread count: LP_NUM_THREADS must be set before that, when the suite is imported. It was set
     only when the first mjsocial context was made, too late: the depth env drew on 2 helper threads."""
-    code = ("import os; from mjsocial import suite; env = suite.load('socialnav', 'small', task_kwargs={'seed': 0}); "
-            "env.reset(); env.step(1); from mjsocial.sensors import gl; "
-            "threads = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]; "
-            "print(os.environ.get('LP_NUM_THREADS', 'unset'), 'llvmpipe' in gl.renderer_name(), "
-            "sum(t.startswith('llvmpipe') for t in threads))")
+    code = ("from mjsocial import suite; env = suite.load('socialnav', 'small', task_kwargs={'seed': 0}); "
+            "env.reset(); env.step(1); from mjsocial.sensors import gl; " + _REPORT_THREADS)
     proc = _run(code, MUJOCO_GL="egl", LP_NUM_THREADS=None)
     assert proc.returncode == 0, proc.stderr
     lp, llvmpipe, threads = proc.stdout.split()[-3:]
