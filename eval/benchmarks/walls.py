@@ -11,6 +11,9 @@ TURN_LEFT or TURN_RIGHT steps (which of the two drawn per trial), driven as the 
 
 - ``pushed``: trials in which the robot touched the collision hulls (walls, furniture) while driving;
 - ``stuck``: pushed trials whose 10 turns turned the robot by less than 60 % of the 100° asked for;
+- ``trapped``: stuck trials in which the other TURN too, driven instead from the same state (the robot
+  pressed where the MOVE_FORWARDs left it), turns less than that: as neither discrete action moves it
+  back, a policy whose robot is trapped so has lost the episode;
 - ``turned_deg``: quantiles of the turn achieved in pushed trials;
 - ``tilted_over_10_deg``, ``tilted_over_20_deg``, ``max_tilt_deg``: the largest tilt of the robot's body
   (its z axis from the vertical) during each trial.
@@ -32,6 +35,7 @@ from mjsocial.cli import integer, output_dir
 FORWARD_STEPS = 12
 TURN_STEPS = 10
 STUCK_FRACTION = 0.6   # a pushed trial is stuck if it turned less than this share of the turn asked for
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)   # all a MuJoCo step depends on (controls, warm start)
 
 
 def _scene_models(split: str) -> dict:
@@ -62,7 +66,8 @@ def _drive(scene, data, previous: tuple, action: int, steps: int, on_step) -> tu
 
 
 def trial(scene, data, x: float, y: float, yaw: float, turn: int) -> dict:
-    """One trial from rest at ``(x, y, yaw)`` (world, m, rad): MOVE_FORWARDs, then ``turn`` (a TURN action)."""
+    """One trial from rest at ``(x, y, yaw)`` (world, m, rad): MOVE_FORWARDs, then ``turn`` (a TURN action);
+    and the other TURN instead, from the same state."""
     from mjsocial.frames import wrap_angle
     from mjsocial.robot import DiscreteAction
     from mjsocial.suite.socialnav import SETTLE_STEPS
@@ -81,11 +86,21 @@ def trial(scene, data, x: float, y: float, yaw: float, turn: int) -> dict:
         state["tilt"] = max(state["tilt"], math.degrees(math.acos(min(1.0, data.xmat[base][8]))))
         state["pushed"] |= bool(data.sensordata[scene.static_contact_sensor] > 0)
 
-    twist = _drive(scene, data, (0.0, 0.0), int(DiscreteAction.MOVE_FORWARD), FORWARD_STEPS, on_step)
-    yaw_before = robot.pose(data)[2]
-    _drive(scene, data, twist, turn, TURN_STEPS, on_step)
-    turned = abs(wrap_angle(robot.pose(data)[2] - yaw_before))
-    return {"pushed": state["pushed"], "turned_deg": math.degrees(turned), "max_tilt_deg": state["tilt"]}
+    def turned_deg(action: int, on_step) -> float:
+        yaw_before = robot.pose(data)[2]
+        _drive(scene, data, forward, action, TURN_STEPS, on_step)
+        return math.degrees(abs(wrap_angle(robot.pose(data)[2] - yaw_before)))
+
+    forward = _drive(scene, data, (0.0, 0.0), int(DiscreteAction.MOVE_FORWARD), FORWARD_STEPS, on_step)
+    pressed = np.empty(mujoco.mj_stateSize(model, _STATE))
+    mujoco.mj_getState(model, data, pressed, _STATE)
+    result = {"turned_deg": turned_deg(turn, on_step), "max_tilt_deg": state["tilt"], "pushed": state["pushed"]}
+    # the other TURN from where the MOVE_FORWARDs left the robot (its tilt and contacts not counted)
+    mujoco.mj_setState(model, data, pressed, _STATE)
+    mujoco.mj_forward(model, data)
+    other = DiscreteAction.TURN_LEFT + DiscreteAction.TURN_RIGHT - turn
+    result["other_turned_deg"] = turned_deg(int(other), lambda: None)
+    return result
 
 
 def _summary(trials: list[dict]) -> dict:
@@ -95,9 +110,11 @@ def _summary(trials: list[dict]) -> dict:
     asked = math.degrees(TURN_RATE * CONTROL_DT) * TURN_STEPS
     pushed = [t for t in trials if t["pushed"]]
     turned = np.array([t["turned_deg"] for t in pushed])
+    either = np.array([max(t["turned_deg"], t["other_turned_deg"]) for t in pushed])
     tilts = np.array([t["max_tilt_deg"] for t in trials])
     return {"trials": len(trials), "pushed": len(pushed),
-            "stuck": int((turned < STUCK_FRACTION * asked).sum()), "turn_asked_deg": asked,
+            "stuck": int((turned < STUCK_FRACTION * asked).sum()),
+            "trapped": int((either < STUCK_FRACTION * asked).sum()), "turn_asked_deg": asked,
             "turned_deg": {q: float(np.percentile(turned, p)) if len(turned) else None
                            for q, p in (("p10", 10), ("p50", 50), ("p90", 90))},
             "tilted_over_10_deg": int((tilts > 10).sum()), "tilted_over_20_deg": int((tilts > 20).sum()),
@@ -128,7 +145,8 @@ def table(results: dict) -> str:
     lines = [f"walls, split {results['split']}, {results['trials_per_scene']} trials per scene ({FORWARD_STEPS} "
              f"MOVE_FORWARD, then {TURN_STEPS} TURNs asking {results['all']['turn_asked_deg']:.0f}°):"]
     for name, s in (*results["scenes"].items(), ("all", results["all"])):
-        lines.append(f"  {name}: {s['stuck']} of {s['pushed']} pushed could not turn (< 60 %); tilted > 10°: "
+        lines.append(f"  {name}: {s['stuck']} of {s['pushed']} pushed could not turn (< 60 %), {s['trapped']} "
+                     f"either way; tilted > 10°: "
                      f"{s['tilted_over_10_deg']}, > 20°: {s['tilted_over_20_deg']}, max {s['max_tilt_deg']:.1f}°")
     return "\n".join(lines)
 

@@ -172,18 +172,20 @@ def test_wall_benchmark_counts_its_trials_and_repeats_itself():
     assert total["trials"] == 9 == sum(s["trials"] for s in results["scenes"].values())
     assert total["pushed"] == sum(s["pushed"] for s in results["scenes"].values())
     for s in (*results["scenes"].values(), total):
-        assert 0 <= s["stuck"] <= s["pushed"] <= s["trials"]
+        assert 0 <= s["trapped"] <= s["stuck"] <= s["pushed"] <= s["trials"]
         assert s["tilted_over_20_deg"] <= s["tilted_over_10_deg"] <= s["trials"]
         assert 0.0 <= s["max_tilt_deg"] < 90.0
     assert total["turn_asked_deg"] == pytest.approx(100.0)
     if total["pushed"]:
         assert 0.0 <= total["turned_deg"]["p10"] <= total["turned_deg"]["p50"] <= total["turned_deg"]["p90"] <= 180.0
     assert walls.run("val", trials=3, seed=5) == results
-    assert f"all: {total['stuck']} of {total['pushed']} pushed could not turn" in walls.table(results)
+    assert f"all: {total['stuck']} of {total['pushed']} pushed could not turn (< 60 %), {total['trapped']} either way" \
+        in walls.table(results)
 
 
 def test_a_wall_trial_in_the_open_turns_as_asked():
-    """Away from everything the robot drives 3 m without touching a hull and turns the 100° it is asked."""
+    """Away from everything the robot drives 3 m without touching a hull and turns the 100° it is asked, either
+    way (the other TURN driven from the same state)."""
     import mujoco
 
     from mjsocial.robot import DiscreteAction
@@ -201,4 +203,5 @@ def test_a_wall_trial_in_the_open_turns_as_asked():
     result = walls.trial(scene, mujoco.MjData(scene.model), float(x), float(y), 0.0, int(DiscreteAction.TURN_LEFT))
     assert not result["pushed"]
     assert result["turned_deg"] == pytest.approx(100.0, abs=10.0)
+    assert result["other_turned_deg"] == pytest.approx(result["turned_deg"], abs=0.5)
     assert result["max_tilt_deg"] < 10.0
