@@ -7,9 +7,10 @@
   Moves only through its two wheels and contact physics (free joint). Loaded by
   mjsocial.robot.add_robot(), which attaches it under a name prefix ("robot/" by default) and documents
   the collision bits (contype/conaffinity):
-    column               contype=1 conaffinity=3  (collides with the scene, bit 1, and with humans, bit 2)
-    wheels, casters      contype=1 conaffinity=1  (collide with the floor and the scene only)
-    chassis, mast, head  contype=0 conaffinity=0  (drawn only; the invisible column holds them)
+    bumper, column       contype=1 conaffinity=3  (collide with the scene, bit 1, and with humans, bit 2)
+    wheels, casters,     contype=1 conaffinity=1  (collide with the floor and the scene only)
+      outriggers
+    chassis, mast, head  contype=0 conaffinity=0  (drawn only; the invisible bumper and column hold them)
   All geoms are in group 2 (GROUP_ROBOT), hidden from the robot's own depth camera.
 
   Calibration (tests/robot), for a 1/60 s timestep (15 steps per 0.25 s control step): 29 kg, centre of
@@ -20,7 +21,7 @@
   values tuned for a 10 ms step (kv = 20, MuJoCo's default solimp) a 10 s arc at 1 m/s and -1.5 rad/s
   ends 4.7 deg off the ideal unicycle at this timestep; 3.8 deg with either change alone, 2.8 deg with
   both. The frictionless casters sit 2 mm above the floor (the robot rests on its wheels and tips onto a
-  caster when it brakes or accelerates).
+  caster when it brakes or accelerates); four frictionless outriggers 4 mm above it catch a sideways roll.
 
   Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
   fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set
@@ -55,15 +56,33 @@
       <!-- 26 kg chassis + 2 x 1.5 kg wheels = 29 kg; centre of mass low, on the wheel axis -->
       <inertial pos="0 0 0.1" mass="26" diaginertia="0.5 0.5 0.81"/>
       <!-- What collides: the column the navigation map keeps clear, radius 0.25 m from 0.1 m (the chassis'
-           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m. Invisible (alpha 0); the chassis,
-           mast and head below are what is drawn. With only the chassis and a thin mast colliding, the chassis
-           went under table tops the map counts as blocked, and the mast, hitting their edge, spun the robot. -->
-      <geom name="column" type="cylinder" size="0.25 0.6" pos="0 0 0.7" rgba="0 0 0 0"/>
+           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m, in two parts. Invisible (alpha 0);
+           the chassis, mast and head below are what is drawn. With only the chassis and a thin mast colliding,
+           the chassis went under table tops the map counts as blocked, and the mast, hitting their edge, spun
+           the robot.
+           - bumper, 0.1-0.4 m: a plastic bumper, friction 0.3; priority makes its friction win against the
+             hulls' 1 (MuJoCo otherwise takes the larger). Pressed against a wall at an angle with friction 1,
+             the robot jammed: the wheel pushing on pressed it harder into the wall, and no TURN freed it
+             (`python -m eval.benchmarks.walls`). It stops at 0.4 m because above that height full thrust
+             against an edge (2 x 7 N m / 0.1 m) would tip the robot back onto its rear supports (weight
+             285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro on lifted wheels.
+           - column, 0.4-1.3 m: friction 1 (the hulls' and the floor's), which holds an edge it presses. -->
+      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
+            rgba="0 0 0 0"/>
+      <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
       <geom name="chassis" class="visual" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
       <geom name="mast" class="visual" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
       <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
       <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
+      <!-- Outriggers, 4 mm above the floor: untouched in ordinary driving (the robot rocks onto the casters,
+           2 mm up, first), they catch a sideways roll over the edge from a caster to a wheel, 0.12 m from the
+           centre of mass, which oblique hits at 1 m/s started (tilts up to 28 deg in eval.benchmarks.walls;
+           9.3 deg with the outriggers and the bumper). -->
+      <geom name="outrigger_front_left" class="caster" pos="0.17 0.14 0.034"/>
+      <geom name="outrigger_front_right" class="caster" pos="0.17 -0.14 0.034"/>
+      <geom name="outrigger_rear_left" class="caster" pos="-0.17 0.14 0.034"/>
+      <geom name="outrigger_rear_right" class="caster" pos="-0.17 -0.14 0.034"/>
       <site name="centre" pos="0 0 0.3" size="0.02" group="2"/>
       <camera name="depth" pos="0 0 1.25" xyaxes="0 -1 0 0 0 1" fovy="90"/>
       <body name="left_wheel" pos="0 0.15 0.1">

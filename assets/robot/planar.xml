@@ -1,13 +1,13 @@
 <!--
   mjsocial idealised planar robot (base="planar"), for ablating the wheel/contact physics.
 
-  Same collision column, chassis, mast, head, site and depth camera as diffdrive.xml (keep the two in
+  Same collision bumper and column, chassis, mast, head, site and depth camera as diffdrive.xml (keep the two in
   sync; a test checks it). Instead of wheels the base body has three joints in world axes: slide "x",
   slide "y" and hinge "yaw". Velocity actuators servo the body-frame twist directly: "forward" and
   "lateral" act through the chassis-centre site (their gear is along the site's own x and y axes, so the
   command is in the robot frame however the robot is turned), "yaw" on the hinge. The base is held at
   floor height (no z joint, no wheel contacts); it still collides with walls and people through its
-  collision column.
+  collision bumper and column.
 
   Frames and units: as diffdrive.xml (robot x forward, y left, z up; metres, kg, s, radians).
 -->
@@ -34,11 +34,11 @@
       <joint name="y" type="slide" axis="0 1 0"/>
       <joint name="yaw" type="hinge" axis="0 0 1"/>
       <inertial pos="0 0 0.1" mass="29" diaginertia="0.5 0.5 0.87"/>
-      <!-- What collides: the column the navigation map keeps clear, radius 0.25 m from 0.1 m (the chassis'
-           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m. Invisible (alpha 0); the chassis,
-           mast and head below are what is drawn. With only the chassis and a thin mast colliding, the chassis
-           went under table tops the map counts as blocked, and the mast, hitting their edge, spun the robot. -->
-      <geom name="column" type="cylinder" size="0.25 0.6" pos="0 0 0.7" rgba="0 0 0 0"/>
+      <!-- What collides: the same bumper (friction 0.3, 0.1-0.4 m) and column (0.4-1.3 m) as diffdrive.xml's,
+           which says why. Invisible (alpha 0); the chassis, mast and head below are what is drawn. -->
+      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
+            rgba="0 0 0 0"/>
+      <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
       <geom name="chassis" class="visual" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
       <geom name="mast" class="visual" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>

@@ -1,12 +1,13 @@
 """The physical robot: MJCF assets, attaching them to a scene spec, and a named accessor.
 
 Two bases share one collision column (radius ``ROBOT_RADIUS`` from 0.1 m up to ``ROBOT_HEIGHT``: the
-column the navigation map keeps clear), chassis, mast and head (drawn), centre site and depth camera
-(``assets/robot/*.xml``):
+column the navigation map keeps clear; its lowest 0.3 m, the ``bumper``, has friction 0.3, the rest, the
+``column``, 1), chassis, mast and head (drawn), centre site and depth camera (``assets/robot/*.xml``):
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels
-  (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s) and two frictionless sphere
-  casters, under full contact physics. Walls block it; people stop it. Total mass 29 kg.
+  (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s), two frictionless sphere
+  casters and four frictionless outriggers, under full contact physics. Walls block it; people stop it.
+  Total mass 29 kg.
 - ``"planar"``: an idealised base with slide ``x``, slide ``y`` and hinge ``yaw`` joints (world axes) whose
   velocity actuators servo the robot-frame twist directly. Same geometry and camera; for ablating physics.
 
@@ -29,9 +30,10 @@ Collision scheme (contype / conaffinity bits; MuJoCo makes a contact between geo
 geoms                                 contype  conaffinity  collides with
 ====================================  =======  ===========  =======================================
 floor, scene collision hulls          1        1            each other (harmless: all static), robot
-human capsules (mocap)                2        0            robot column only (not scene, not humans)
-robot column (invisible)              1        1|2 = 3      scene and humans
-robot wheels, casters                 1        1            floor and scene only
+human capsules (mocap)                2        0            robot bumper and column only (not scene,
+                                                           not humans)
+robot bumper, column (invisible)      1        1|2 = 3      scene and humans
+robot wheels, casters, outriggers     1        1            floor and scene only
 robot chassis, mast, head, visuals    0        0            nothing (drawn only)
 ====================================  =======  ===========  =======================================
 

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from mjsocial.constants import CONTROL_DT, GROUP_HUMANS, GROUP_SCENE_VISUAL, HUMAN_HEIGHT, HUMAN_RADIUS
-from mjsocial.robot import COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, Robot, add_robot, discrete_twist
+from mjsocial.robot import COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, Robot, add_robot, discrete_twist, twist_ramp
 
 BOX = mujoco.mjtGeom.mjGEOM_BOX
 
@@ -59,6 +59,19 @@ def act(model, data, robot, action: int, n: int = 1) -> None:
     """Hold discrete ``action`` for ``n`` control steps."""
     robot.set_twist(data, *discrete_twist(action))
     step(model, data, n * CONTROL_DT)
+
+
+def act_ramped(model, data, robot, previous: tuple, action: int, n: int = 1) -> tuple:
+    """Hold discrete ``action`` for ``n`` control steps as the task drives it: the wheel commands ramp from the
+    ``previous`` twist (v m/s, omega rad/s) over each step (`twist_ramp`). Returns the twist held last."""
+    substeps = round(CONTROL_DT / model.opt.timestep)
+    target = tuple(discrete_twist(action))
+    for _ in range(n):
+        for row in robot.controls(twist_ramp(previous, target, substeps, model.opt.timestep, robot.wheel_track)):
+            data.ctrl[list(robot.actuator_ids)] = row
+            mujoco.mj_step(model, data)
+        previous = target
+    return previous
 
 
 def yaw_diff(a: float, b: float) -> float:

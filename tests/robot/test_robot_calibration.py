@@ -14,7 +14,7 @@ import pytest
 
 from mjsocial.constants import CONTROL_DT, FORWARD_STEP, ROBOT_RADIUS, TURN_ANGLE_DEG
 from mjsocial.robot import BASES, OMEGA_MAX, V_MAX, DiscreteAction, twist_ramp
-from robot_world import act, flat_world, reset, step, yaw_diff
+from robot_world import act, act_ramped, flat_world, reset, step, yaw_diff
 
 A = DiscreteAction
 
@@ -142,6 +142,43 @@ def test_full_speed_into_wall_stops(base):
     assert front[-1] > wall_x - 0.05                              # it did reach the wall
     assert abs(robot.velocity(data)[0]) < 0.05
     assert abs(robot.pose(data)[1]) < 0.05 and abs(robot.pose(data)[2]) < 0.05
+
+
+def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot():
+    """At full speed into a table top's edge (0.71-0.75 m) 17 deg off square, the robot stops at the edge and
+    its body stays within 8 deg of upright. Before the outriggers it rolled over the edge from its rear caster
+    to a wheel: 24 deg, and it swung +-70 deg in yaw on its lifted wheels."""
+    table_x = 2.0
+    model, data, robot = flat_world("diffdrive", table_x=table_x)
+    reset(model, data, robot, yaw=0.3)
+    robot.set_twist(data, V_MAX, 0.0)
+    tilt, front, yaws = 0.0, [], []
+    for _ in range(round(8.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        tilt = max(tilt, math.degrees(math.acos(min(1.0, data.xmat[robot.body_id][8]))))
+        front.append(robot.pose(data)[0] + ROBOT_RADIUS)
+        yaws.append(robot.pose(data)[2])
+    assert table_x - 0.05 < front[-1] < table_x + 0.05   # at the edge, not under the top
+    assert tilt < 8.0   # 5.5 deg as it hits
+    assert math.degrees(np.ptp(yaws[-round(4.0 / model.opt.timestep):])) < 5.0   # held, the wheels pushing on
+
+
+@pytest.mark.parametrize("heading_deg", [50, 60])
+def test_pressed_against_a_wall_at_an_angle_it_turns_either_way(heading_deg):
+    """8 FORWARDs into a wall 50-60 deg off square leave the robot pressed against it; 10 TURNs then turn it by
+    at least 45 deg either way (100 deg asked for). Its bumper's friction (0.3) lets it slide along the wall;
+    with the wall's friction (1) the wheel pushing on wedged the robot against the wall, and a TURN_RIGHT
+    turned it by less than 1 deg (`python -m eval.benchmarks.walls` counts such jams in the val scenes)."""
+    wall_x = 1.0
+    model, data, robot = flat_world("diffdrive", wall_x=wall_x)
+    wall = model.geom("wall").id
+    for turn in (A.TURN_LEFT, A.TURN_RIGHT):
+        reset(model, data, robot, yaw=math.radians(heading_deg))
+        twist = act_ramped(model, data, robot, (0.0, 0.0), A.MOVE_FORWARD, 8)
+        assert any(wall in (c.geom1, c.geom2) for c in data.contact[:data.ncon])   # pressed against it
+        yaw = robot.pose(data)[2]
+        act_ramped(model, data, robot, twist, turn, 10)
+        assert abs(math.degrees(yaw_diff(robot.pose(data)[2], yaw))) >= 45.0, turn
 
 
 def test_person_stops_robot_with_contact():

@@ -29,11 +29,14 @@ def test_names_masses_and_options(base):
     assert 20.0 <= model.body_subtreemass[robot.body_id] <= 40.0
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.opt.timestep == PHYSICS_DT
-    column = model.geom("robot/column")   # what collides: the column the navigation map keeps clear
-    assert column.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and column.size[0] == ROBOT_RADIUS
-    bottom, top = column.pos[2] - column.size[1], column.pos[2] + column.size[1]
-    assert bottom == pytest.approx(0.1) and top == pytest.approx(ROBOT_HEIGHT)
-    assert column.rgba[3] == 0   # drawn: the chassis, mast and head, which collide with nothing
+    # What collides: the column the navigation map keeps clear, a bumper below 0.4 m and the column above it
+    bumper, column = model.geom("robot/bumper"), model.geom("robot/column")
+    for part, (bottom, top) in ((bumper, (0.1, 0.4)), (column, (0.4, ROBOT_HEIGHT))):
+        assert part.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and part.size[0] == ROBOT_RADIUS
+        assert part.pos[2] - part.size[1] == pytest.approx(bottom) and part.pos[2] + part.size[1] == pytest.approx(top)
+        assert part.rgba[3] == 0   # drawn: the chassis, mast and head, which collide with nothing
+    # the bumper's friction wins against the scene's (MuJoCo takes the higher priority's, else the larger)
+    assert bumper.friction[0] == pytest.approx(0.3) and bumper.priority[0] > model.geom("floor").priority[0]
     for name in ("chassis", "mast", "head"):
         assert model.geom(f"robot/{name}").contype[0] == model.geom(f"robot/{name}").conaffinity[0] == 0
     assert all(model.geom_group[i] == GROUP_ROBOT for i in _robot_geoms(model))
@@ -41,20 +44,30 @@ def test_names_masses_and_options(base):
 
 
 def test_diffdrive_wheels_are_spheres_on_hinges_with_velocity_actuators():
-    model, _, robot = flat_world("diffdrive")
+    model, data, robot = flat_world("diffdrive")
     for side in ("left", "right"):
         assert model.geom(f"robot/{side}_wheel").type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
         assert model.joint(f"robot/{side}_wheel").type[0] == mujoco.mjtJoint.mjJNT_HINGE
         act = model.actuator(f"robot/{side}_wheel")
         assert act.biastype[0] == mujoco.mjtBias.mjBIAS_AFFINE and act.biasprm[2] < 0   # velocity servo
     assert model.joint("robot/free").type[0] == mujoco.mjtJoint.mjJNT_FREE
+    # Frictionless supports under the chassis: two casters that the robot tips onto as it brakes or speeds
+    # up, and four outriggers a little higher that only a roll reaches. Heights above the floor at rest:
+    for names, clearance in ((("caster_front", "caster_rear"), 0.002),
+                             (("outrigger_front_left", "outrigger_front_right", "outrigger_rear_left",
+                               "outrigger_rear_right"), 0.004)):
+        for name in names:
+            geom = model.geom(f"robot/{name}")
+            assert geom.condim[0] == 1 and geom.friction[0] == 0.0 and geom.priority[0] > 0, name
+            assert np.hypot(*geom.pos[:2]) + geom.size[0] <= ROBOT_RADIUS + 1e-3, name   # to 1 mm
+            assert data.geom_xpos[geom.id][2] - geom.size[0] == pytest.approx(clearance, abs=1e-3), name
 
 
 def test_bases_share_chassis_and_camera():
     a, _, _ = flat_world("diffdrive")
     b, _, _ = flat_world("planar")
-    for geom in ("robot/column", "robot/chassis", "robot/mast", "robot/head"):
-        for field in ("type", "size", "pos", "contype", "conaffinity", "group"):
+    for geom in ("robot/bumper", "robot/column", "robot/chassis", "robot/mast", "robot/head"):
+        for field in ("type", "size", "pos", "contype", "conaffinity", "group", "friction", "priority"):
             assert np.array_equal(getattr(a.geom(geom), field), getattr(b.geom(geom), field)), (geom, field)
     for field in ("pos", "quat", "fovy"):
         assert np.allclose(getattr(a.camera("robot/depth"), field), getattr(b.camera("robot/depth"), field))
@@ -103,8 +116,8 @@ def test_unknown_base_and_bad_names():
 
 
 def test_collision_bits_human_touches_robot_not_scene():
-    """A human capsule (contype 2, conaffinity 0) overlapping the robot makes a contact with its column;
-    the same capsule standing on the floor and in the wall makes none."""
+    """A human capsule (contype 2, conaffinity 0) overlapping the robot makes contacts with its bumper and
+    column; the same capsule standing on the floor and in the wall makes none."""
     model, data, robot = flat_world("diffdrive", wall_x=0.45, human_xy=(0.5, 0.0))
     mujoco.mj_resetData(model, data)                   # the settling steps pushed the robot away
     robot.set_pose(data, 0.0, 0.0, 0.0)
@@ -112,7 +125,7 @@ def test_collision_bits_human_touches_robot_not_scene():
     human = model.geom("human").id
     pairs = {frozenset((int(c.geom1), int(c.geom2))) for c in data.contact[:data.ncon]}
     touching = {model.geom(g).name for p in pairs if human in p for g in p if g != human}
-    assert touching == {"robot/column"}
+    assert touching == {"robot/bumper", "robot/column"}
 
 
 @pytest.mark.parametrize("base", BASES)

@@ -39,7 +39,7 @@ _spec.loader.exec_module(golden)
 
 POSITION_TOL = 0.02          # m, robot and people
 YAW_TOL = np.radians(1.0)    # rad
-CONTACT_DISTANCE = ROBOT_RADIUS + HUMAN_RADIUS  # m, centre distance at which the robot's column touches a capsule
+CONTACT_DISTANCE = ROBOT_RADIUS + HUMAN_RADIUS  # m, centre distance at which the robot touches a capsule
 
 
 def _wrap(angle):
@@ -123,20 +123,22 @@ def test_another_process_replays_bit_identically():
 # 3. Walls: the robot never passes through one at full speed
 
 WALL_STEPS = 40
-#: m, the deepest the robot's column may sink into a hull at any MuJoCo step of the drive: stiff contacts keep
-#: it to 1.4-3.0 cm at full speed; a hull it passed through would be entered by up to its 0.25 m radius.
+#: m, the deepest the robot's bumper or column may sink into a hull at any MuJoCo step of the drive: stiff
+#: contacts keep it to 1.4-3.0 cm at full speed; a hull it passed through would be entered by up to its 0.25 m
+#: radius.
 MAX_PENETRATION = 0.05
 
 
 class _Penetration:
-    """The deepest the robot's column sinks into any collision hull over the MuJoCo steps of a control step,
-    measured by `mujoco.mj_geomDistance` on the states the step went through: whether or not MuJoCo's
+    """The deepest the robot's bumper or column sinks into any collision hull over the MuJoCo steps of a control
+    step, measured by `mujoco.mj_geomDistance` on the states the step went through: whether or not MuJoCo's
     collision pass sees the pair (a hull that stopped colliding is measured all the same)."""
 
     def __init__(self, physics):
         self.model = model = physics.model.ptr
         self.scratch = mujoco.MjData(model)
-        self.column = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "robot/column")
+        self.parts = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"robot/{name}")
+                      for name in ("bumper", "column")]
         self.hulls = np.array([g for g in range(model.ngeom)
                                if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("hull_")])
         data = physics.data.ptr
@@ -151,11 +153,12 @@ class _Penetration:
         for state in states:
             mujoco.mj_setState(self.model, self.scratch, state, int(mujoco.mjtState.mjSTATE_FULLPHYSICS))
             mujoco.mj_kinematics(self.model, self.scratch)
-            xy = self.scratch.geom_xpos[self.column, :2]
-            near = self.hulls[np.all((self.lo - 0.3 <= xy) & (xy <= self.hi + 0.3), axis=1)]
-            for hull in near:
-                distance = mujoco.mj_geomDistance(self.model, self.scratch, self.column, int(hull), 0.3, None)
-                deepest = max(deepest, -distance)
+            for part in self.parts:
+                xy = self.scratch.geom_xpos[part, :2]
+                near = self.hulls[np.all((self.lo - 0.3 <= xy) & (xy <= self.hi + 0.3), axis=1)]
+                for hull in near:
+                    distance = mujoco.mj_geomDistance(self.model, self.scratch, part, int(hull), 0.3, None)
+                    deepest = max(deepest, -distance)
         return deepest
 
 
@@ -211,7 +214,7 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
         where = f"{area}/{action} from {np.round(xy, 2)} yaw {np.degrees(yaw):.0f} deg"
         assert (labels == start_label).all(), f"{where}: the centre left its free region at {path[labels != start_label][0]}"
         assert any(contact), f"{where}: drove {WALL_STEPS} steps toward a wall without static contact"
-        assert deepest < MAX_PENETRATION, f"{where}: the column sank {deepest:.3f} m into a hull"
+        assert deepest < MAX_PENETRATION, f"{where}: the robot sank {deepest:.3f} m into a hull"
         # It is held by the wall: the last 10 steps (2.5 m at full speed) move it less than 0.5 m in all; a
         # robot that meets the wall at 30 deg may still slide along it.
         assert np.linalg.norm(centres[-1] - centres[-11]) < 0.5, f"{where}: still moving fast after the wall"
