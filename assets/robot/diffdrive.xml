@@ -66,7 +66,8 @@
              (`python -m eval.benchmarks.walls`). It stops at 0.4 m because above that height full thrust
              against an edge (2 x 7 N m / 0.1 m) would tip the robot back onto its rear supports (weight
              285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro on lifted wheels.
-           - column, 0.4-1.3 m: friction 1 (the hulls' and the floor's), which holds an edge it presses. -->
+           - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two), which
+             holds the robot's heading at an edge it presses (it still tips back there). -->
       <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
             rgba="0 0 0 0"/>
       <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
@@ -75,10 +76,11 @@
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
       <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
       <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
-      <!-- Outriggers, 4 mm above the floor: untouched in ordinary driving (the robot rocks onto the casters,
-           2 mm up, first), they catch a sideways roll over the edge from a caster to a wheel, 0.12 m from the
-           centre of mass, which oblique hits at 1 m/s started (tilts up to 28 deg in eval.benchmarks.walls;
-           9.3 deg with the outriggers and the bumper). -->
+      <!-- Outriggers, 4 mm above the floor: untouched while the robot drives freely (it rocks onto the
+           casters, 2 mm up, first), they catch a sideways roll over the edge from a caster to a wheel, 0.12 m
+           from the centre of mass, which oblique hits at 1 m/s started (tilts up to 28 deg in
+           eval.benchmarks.walls; 9.3 deg with the outriggers and the bumper). They do touch as the robot
+           pushes a wall or furniture (in 300 of the benchmark's 433 pushed trials). -->
       <geom name="outrigger_front_left" class="caster" pos="0.17 0.14 0.034"/>
       <geom name="outrigger_front_right" class="caster" pos="0.17 -0.14 0.034"/>
       <geom name="outrigger_rear_left" class="caster" pos="-0.17 0.14 0.034"/>

@@ -12,8 +12,8 @@ TURN_LEFT or TURN_RIGHT steps (which of the two drawn per trial), driven as the 
 - ``pushed``: trials in which the robot touched the collision hulls (walls, furniture) while driving;
 - ``stuck``: pushed trials whose 10 turns turned the robot by less than 60 % of the 100° asked for;
 - ``trapped``: stuck trials in which the other TURN too, driven instead from the same state (the robot
-  pressed where the MOVE_FORWARDs left it), turns less than that: as neither discrete action moves it
-  back, a policy whose robot is trapped so has lost the episode;
+  pressed where the MOVE_FORWARDs left it), turns less than that (no discrete action backs the robot off;
+  most of these turn about 1° one way and 40-57° the other, and some get free with more TURNs);
 - ``turned_deg``: quantiles of the turn achieved in pushed trials;
 - ``tilted_over_10_deg``, ``tilted_over_20_deg``, ``max_tilt_deg``: the largest tilt of the robot's body
   (its z axis from the vertical) during each trial.

@@ -1,8 +1,8 @@
 """The physical robot: MJCF assets, attaching them to a scene spec, and a named accessor.
 
 Two bases share one collision column (radius ``ROBOT_RADIUS`` from 0.1 m up to ``ROBOT_HEIGHT``: the
-column the navigation map keeps clear; its lowest 0.3 m, the ``bumper``, has friction 0.3, the rest, the
-``column``, 1), chassis, mast and head (drawn), centre site and depth camera (``assets/robot/*.xml``):
+column the navigation map keeps clear; its lowest 0.3 m, the ``bumper``, has friction 0.3 against
+everything, the rest, the ``column``, 1 against the scene), chassis, mast and head (drawn), centre site and depth camera (``assets/robot/*.xml``):
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels
   (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s), two frictionless sphere

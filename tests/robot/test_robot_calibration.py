@@ -147,7 +147,8 @@ def test_full_speed_into_wall_stops(base):
 def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot():
     """At full speed into a table top's edge (0.71-0.75 m) 17 deg off square, the robot stops at the edge and
     its body stays within 8 deg of upright. Before the outriggers it rolled over the edge from its rear caster
-    to a wheel: 24 deg, and it swung +-70 deg in yaw on its lifted wheels."""
+    to a wheel: 24 deg, and it swung from -61 to +65 deg in yaw on its lifted wheels (now: one swing as it
+    hits, then held)."""
     table_x = 2.0
     model, data, robot = flat_world("diffdrive", table_x=table_x)
     reset(model, data, robot, yaw=0.3)

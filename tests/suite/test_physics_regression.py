@@ -221,7 +221,7 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
 
 
 # ---------------------------------------------------------------------------------------------------------
-# 4. People: contact is detected exactly when the capsule reaches the robot's column, and ends the episode
+# 4. People: contact is detected exactly when the capsule reaches the robot, and ends the episode
 
 COLLISION_EPISODE = "val-001-medium_0001"
 
