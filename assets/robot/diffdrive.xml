@@ -21,7 +21,7 @@
   values tuned for a 10 ms step (kv = 20, MuJoCo's default solimp) a 10 s arc at 1 m/s and -1.5 rad/s
   ends 4.7 deg off the ideal unicycle at this timestep; 3.8 deg with either change alone, 2.8 deg with
   both. The frictionless casters sit 2 mm above the floor (the robot rests on its wheels and tips onto a
-  caster when it brakes or accelerates); four frictionless outriggers 4 mm above it catch a sideways roll.
+  caster when it brakes or accelerates); four outrigger skids (friction 0.3) 4 mm above it catch a roll.
 
   Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
   fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set
@@ -47,6 +47,17 @@
         <geom type="sphere" size="0.03" contype="1" conaffinity="1" condim="1" priority="1"
               friction="0 0 0" mass="0" rgba="0.6 0.6 0.6 1"/>
       </default>
+      <!-- Outriggers: plastic skid pads (friction 0.3), 4 mm above the floor. Untouched while the robot
+           drives freely (it rocks onto the casters, 2 mm up, first), they catch a sideways roll over the
+           edge from a caster to a wheel, 0.12 m from the centre of mass, which oblique hits at 1 m/s started
+           (tilts up to 28 deg in eval.benchmarks.walls). They do touch as the robot pushes a wall or
+           furniture, and their friction holds its heading when, pushing an edge above 0.43 m (see the
+           bumper), it tips back onto them with its wheels lifted: frictionless, it yawed to and fro there
+           by up to +-42 deg. -->
+      <default class="outrigger">
+        <geom type="sphere" size="0.03" contype="1" conaffinity="1" condim="3" priority="1"
+              friction="0.3 0.005 0.0001" mass="0" rgba="0.6 0.6 0.6 1"/>
+      </default>
     </default>
   </default>
 
@@ -66,8 +77,9 @@
              (`python -m eval.benchmarks.walls`). It stops at 0.4 m because above that height full thrust
              against an edge (2 x 7 N m / 0.1 m) would tip the robot back onto its rear supports (weight
              285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro on lifted wheels.
-           - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two), which
-             holds the robot's heading at an edge it presses (it still tips back there). -->
+           - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two). The
+             robot still tips back against an edge it presses that high, onto its rear caster and outrigger
+             skids, whose friction then holds its heading. -->
       <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
             rgba="0 0 0 0"/>
       <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
@@ -76,15 +88,10 @@
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
       <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
       <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
-      <!-- Outriggers, 4 mm above the floor: untouched while the robot drives freely (it rocks onto the
-           casters, 2 mm up, first), they catch a sideways roll over the edge from a caster to a wheel, 0.12 m
-           from the centre of mass, which oblique hits at 1 m/s started (tilts up to 28 deg in
-           eval.benchmarks.walls; 9.3 deg with the outriggers and the bumper). They do touch as the robot
-           pushes a wall or furniture (in 300 of the benchmark's 433 pushed trials). -->
-      <geom name="outrigger_front_left" class="caster" pos="0.17 0.14 0.034"/>
-      <geom name="outrigger_front_right" class="caster" pos="0.17 -0.14 0.034"/>
-      <geom name="outrigger_rear_left" class="caster" pos="-0.17 0.14 0.034"/>
-      <geom name="outrigger_rear_right" class="caster" pos="-0.17 -0.14 0.034"/>
+      <geom name="outrigger_front_left" class="outrigger" pos="0.17 0.14 0.034"/>
+      <geom name="outrigger_front_right" class="outrigger" pos="0.17 -0.14 0.034"/>
+      <geom name="outrigger_rear_left" class="outrigger" pos="-0.17 0.14 0.034"/>
+      <geom name="outrigger_rear_right" class="outrigger" pos="-0.17 -0.14 0.034"/>
       <site name="centre" pos="0 0 0.3" size="0.02" group="2"/>
       <camera name="depth" pos="0 0 1.25" xyaxes="0 -1 0 0 0 1" fovy="90"/>
       <body name="left_wheel" pos="0 0.15 0.1">

@@ -6,7 +6,7 @@ everything, the rest, the ``column``, 1 against the scene), chassis, mast and he
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels
   (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s), two frictionless sphere
-  casters and four frictionless outriggers, under full contact physics. Walls block it; people stop it.
+  casters and four outrigger skids (friction 0.3), under full contact physics. Walls block it; people stop it.
   Total mass 29 kg.
 - ``"planar"``: an idealised base with slide ``x``, slide ``y`` and hinge ``yaw`` joints (world axes) whose
   velocity actuators servo the robot-frame twist directly. Same geometry and camera; for ablating physics.

@@ -16,10 +16,11 @@ from mjsocial.robot import COLLISION_BIT_HUMAN, COLLISION_BIT_SCENE, Robot, add_
 BOX = mujoco.mjtGeom.mjGEOM_BOX
 
 
-def flat_world(base: str = "diffdrive", wall_x: float | None = None, human_xy=None, table_x: float | None = None):
+def flat_world(base: str = "diffdrive", wall_x: float | None = None, human_xy=None, table_x: float | None = None,
+               table_height: float = 0.75):
     """Compile a flat world with one robot ``"robot"``; returns (model, data, Robot) at rest at the origin.
-    ``table_x``: a table top (z 0.71-0.75 m, no legs: the robot's chassis would pass under it) whose near
-    edge is at x = table_x."""
+    ``table_x``: a table top (4 cm thick, its top ``table_height`` m up, no legs: the robot's chassis would
+    pass under it) whose near edge is at x = table_x."""
     spec = mujoco.MjSpec()
     w = spec.worldbody
     scene = dict(contype=COLLISION_BIT_SCENE, conaffinity=COLLISION_BIT_SCENE, group=GROUP_SCENE_VISUAL)
@@ -27,7 +28,7 @@ def flat_world(base: str = "diffdrive", wall_x: float | None = None, human_xy=No
     if wall_x is not None:
         w.add_geom(name="wall", type=BOX, size=[0.05, 3, 1], pos=[wall_x + 0.05, 0, 1], **scene)
     if table_x is not None:
-        w.add_geom(name="table", type=BOX, size=[0.5, 3, 0.02], pos=[table_x + 0.5, 0, 0.73], **scene)
+        w.add_geom(name="table", type=BOX, size=[0.5, 3, 0.02], pos=[table_x + 0.5, 0, table_height - 0.02], **scene)
     if human_xy is not None:
         body = w.add_body(name="human", mocap=True, pos=[human_xy[0], human_xy[1], HUMAN_HEIGHT / 2])
         body.add_geom(name="human", type=mujoco.mjtGeom.mjGEOM_CAPSULE, group=GROUP_HUMANS,

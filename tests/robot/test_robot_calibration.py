@@ -144,13 +144,16 @@ def test_full_speed_into_wall_stops(base):
     assert abs(robot.pose(data)[1]) < 0.05 and abs(robot.pose(data)[2]) < 0.05
 
 
-def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot():
-    """At full speed into a table top's edge (0.71-0.75 m) 17 deg off square, the robot stops at the edge and
-    its body stays within 8 deg of upright. Before the outriggers it rolled over the edge from its rear caster
-    to a wheel: 24 deg, and it swung from -61 to +65 deg in yaw on its lifted wheels (now: one swing as it
-    hits, then held)."""
+@pytest.mark.parametrize("height", [0.75, 0.9])
+def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot(height):
+    """At full speed into the edge of a table top (0.75 m) or a kitchen worktop (0.9 m) 17 deg off square, the
+    robot stops at the edge, its body stays within 8 deg of upright and, once it has hit, it holds its heading.
+    Before the outriggers it rolled over the edge from its rear caster to a wheel (24 deg at 0.75 m) and swung
+    from -61 to +65 deg in yaw on its lifted wheels; with frictionless outriggers it still swung +-36 deg at
+    0.9 m: pushing an edge that high tips it back onto them, its wheels lifted, and their friction (skids,
+    0.3) is what holds its heading there."""
     table_x = 2.0
-    model, data, robot = flat_world("diffdrive", table_x=table_x)
+    model, data, robot = flat_world("diffdrive", table_x=table_x, table_height=height)
     reset(model, data, robot, yaw=0.3)
     robot.set_twist(data, V_MAX, 0.0)
     tilt, front, yaws = 0.0, [], []
