@@ -1,8 +1,8 @@
 <!--
   mjsocial idealised planar robot (base="planar"), for ablating the wheel/contact physics.
 
-  Same collision bumper and column, chassis, mast, head, site and depth camera as diffdrive.xml (keep the two in
-  sync; a test checks it). Instead of wheels the base body has three joints in world axes: slide "x",
+  Same collision bumper and column, chassis, mast, head, site and depth camera as diffdrive.xml (keep the
+  two in sync; a test checks it). Instead of wheels the base body has three joints in world axes: slide "x",
   slide "y" and hinge "yaw". Velocity actuators servo the body-frame twist directly: "forward" and
   "lateral" act through the chassis-centre site (their gear is along the site's own x and y axes, so the
   command is in the robot frame however the robot is turned), "yaw" on the hinge. The base is held at

@@ -86,20 +86,21 @@ def trial(scene, data, x: float, y: float, yaw: float, turn: int) -> dict:
         state["tilt"] = max(state["tilt"], math.degrees(math.acos(min(1.0, data.xmat[base][8]))))
         state["pushed"] |= bool(data.sensordata[scene.static_contact_sensor] > 0)
 
-    def turned_deg(action: int, on_step) -> float:
+    def turned_deg(previous: tuple, action: int, on_step) -> float:
         yaw_before = robot.pose(data)[2]
-        _drive(scene, data, forward, action, TURN_STEPS, on_step)
+        _drive(scene, data, previous, action, TURN_STEPS, on_step)
         return math.degrees(abs(wrap_angle(robot.pose(data)[2] - yaw_before)))
 
     forward = _drive(scene, data, (0.0, 0.0), int(DiscreteAction.MOVE_FORWARD), FORWARD_STEPS, on_step)
     pressed = np.empty(mujoco.mj_stateSize(model, _STATE))
     mujoco.mj_getState(model, data, pressed, _STATE)
-    result = {"turned_deg": turned_deg(turn, on_step), "max_tilt_deg": state["tilt"], "pushed": state["pushed"]}
+    result = {"turned_deg": turned_deg(forward, turn, on_step), "max_tilt_deg": state["tilt"],
+              "pushed": state["pushed"]}
     # the other TURN from where the MOVE_FORWARDs left the robot (its tilt and contacts not counted)
     mujoco.mj_setState(model, data, pressed, _STATE)
     mujoco.mj_forward(model, data)
     other = DiscreteAction.TURN_LEFT + DiscreteAction.TURN_RIGHT - turn
-    result["other_turned_deg"] = turned_deg(int(other), lambda: None)
+    result["other_turned_deg"] = turned_deg(forward, int(other), lambda: None)
     return result
 
 

@@ -2,12 +2,13 @@
 
 Two bases share one collision column (radius ``ROBOT_RADIUS`` from 0.1 m up to ``ROBOT_HEIGHT``: the
 column the navigation map keeps clear; its lowest 0.3 m, the ``bumper``, has friction 0.3 against
-everything, the rest, the ``column``, 1 against the scene), chassis, mast and head (drawn), centre site and depth camera (``assets/robot/*.xml``):
+everything, the rest, the ``column``, 1 against the scene), chassis, mast and head (drawn), centre site
+and depth camera (``assets/robot/*.xml``):
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels
   (hinges with velocity actuators, ctrl = wheel angular velocity in rad/s), two frictionless sphere
-  casters and four outrigger skids (friction 0.3), under full contact physics. Walls block it; people stop it.
-  Total mass 29 kg.
+  casters and four outrigger skids (friction 0.3), under full contact physics. Walls block it; people
+  stop it. Total mass 29 kg.
 - ``"planar"``: an idealised base with slide ``x``, slide ``y`` and hinge ``yaw`` joints (world axes) whose
   velocity actuators servo the robot-frame twist directly. Same geometry and camera; for ablating physics.
 
