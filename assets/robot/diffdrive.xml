@@ -67,7 +67,8 @@
       <!-- 26 kg chassis + 2 x 1.5 kg wheels = 29 kg; centre of mass low, on the wheel axis -->
       <inertial pos="0 0 0.1" mass="26" diaginertia="0.5 0.5 0.81"/>
       <!-- What collides: the column the navigation map keeps clear, radius 0.25 m from 0.1 m (the chassis'
-           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m, in two parts. Invisible (alpha 0);
+           underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m, in two parts (the upper 5 mm
+           narrower). Invisible (alpha 0);
            the chassis, mast and head below are what is drawn. With only the chassis and a thin mast colliding,
            the chassis went under table tops the map counts as blocked, and the mast, hitting their edge, spun
            the robot.
@@ -77,12 +78,15 @@
              (`python -m eval.benchmarks.walls`). It stops at 0.4 m because above that height full thrust
              against an edge (2 x 7 N m / 0.1 m) would tip the robot back onto its rear supports (weight
              285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro on lifted wheels.
-           - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two). The
-             robot still tips back against an edge it presses that high, onto its rear caster and outrigger
-             skids, whose friction then holds its heading. -->
-      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
-            rgba="0 0 0 0"/>
-      <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
+           - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two), and
+             5 mm narrower than the bumper, so that a wall is pressed by the bumper: of the same radius, the
+             column's lower rim pressed it too, and held most of the robots still jammed (val: 66 of 433
+             pushed trials could not turn 60 %, 26 either way; now 26 and 13). The robot still tips back
+             against an edge it presses that high, onto its rear caster and outrigger skids, whose friction
+             then holds its heading. -->
+      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001"
+            priority="2" rgba="0 0 0 0"/>
+      <geom name="column" type="cylinder" size="0.245 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
       <geom name="chassis" class="visual" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
       <geom name="mast" class="visual" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>

@@ -34,11 +34,12 @@
       <joint name="y" type="slide" axis="0 1 0"/>
       <joint name="yaw" type="hinge" axis="0 0 1"/>
       <inertial pos="0 0 0.1" mass="29" diaginertia="0.5 0.5 0.87"/>
-      <!-- What collides: the same bumper (friction 0.3, 0.1-0.4 m) and column (0.4-1.3 m) as diffdrive.xml's,
-           which says why. Invisible (alpha 0); the chassis, mast and head below are what is drawn. -->
-      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001" priority="2"
-            rgba="0 0 0 0"/>
-      <geom name="column" type="cylinder" size="0.25 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
+      <!-- What collides: the same bumper (friction 0.3, 0.1-0.4 m) and column (0.4-1.3 m, r 0.245) as
+           diffdrive.xml's, which says why. Invisible (alpha 0); the chassis, mast and head below are what is
+           drawn. -->
+      <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001"
+            priority="2" rgba="0 0 0 0"/>
+      <geom name="column" type="cylinder" size="0.245 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
       <geom name="chassis" class="visual" type="cylinder" size="0.25 0.2" pos="0 0 0.3" rgba="0.85 0.45 0.1 1"/>
       <geom name="mast" class="visual" type="cylinder" size="0.04 0.36" pos="0 0 0.86" rgba="0.3 0.3 0.3 1"/>
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>

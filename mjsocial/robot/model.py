@@ -2,7 +2,7 @@
 
 Two bases share one collision column (radius ``ROBOT_RADIUS`` from 0.1 m up to ``ROBOT_HEIGHT``: the
 column the navigation map keeps clear; its lowest 0.3 m, the ``bumper``, has friction 0.3 against
-everything, the rest, the ``column``, 1 against the scene), chassis, mast and head (drawn), centre site
+everything, the rest, the ``column``, 5 mm narrower, 1 against the scene), chassis, mast and head (drawn), centre site
 and depth camera (``assets/robot/*.xml``):
 
 - ``"diffdrive"`` (default): a free-floating body that moves only through two driven sphere wheels

@@ -121,7 +121,10 @@ def test_full_speed_under_a_table_top_stops_at_its_edge(base):
         mujoco.mj_step(model, data)
         depths += [-c.dist for c in data.contact[:data.ncon] if {int(c.geom1), int(c.geom2)} == {table, column}]
         front.append(robot.pose(data)[0] + ROBOT_RADIUS)
-    assert depths and max(depths) < 0.02                          # it hit the edge, < 2 cm deep
+    # It hit the edge, < 2.5 cm deep: at full speed the robot covers 1.7 cm per MuJoCo step, so where in a step
+    # it meets the edge sets how deep the first contact is found (1.0-1.2 cm with a column of the bumper's
+    # radius, 1.9-2.0 cm with today's, 5 mm narrower), and the contact gives a little more in the next step.
+    assert depths and max(depths) < 0.025
     # Held there, the base a few cm on at most (the column tilts back over the wheels as it hits; the wheels
     # pushing on rock it by a few mm), and not turned.
     held = np.array(front[-round(2.0 / model.opt.timestep):])

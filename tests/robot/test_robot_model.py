@@ -30,9 +30,11 @@ def test_names_masses_and_options(base):
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.opt.timestep == PHYSICS_DT
     # What collides: the column the navigation map keeps clear, a bumper below 0.4 m and the column above it
+    # (5 mm narrower: a wall is pressed by the bumper alone)
     bumper, column = model.geom("robot/bumper"), model.geom("robot/column")
-    for part, (bottom, top) in ((bumper, (0.1, 0.4)), (column, (0.4, ROBOT_HEIGHT))):
-        assert part.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and part.size[0] == ROBOT_RADIUS
+    for part, (bottom, top), radius in ((bumper, (0.1, 0.4), ROBOT_RADIUS),
+                                        (column, (0.4, ROBOT_HEIGHT), ROBOT_RADIUS - 0.005)):
+        assert part.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER and part.size[0] == pytest.approx(radius)
         assert part.pos[2] - part.size[1] == pytest.approx(bottom) and part.pos[2] + part.size[1] == pytest.approx(top)
         assert part.rgba[3] == 0   # drawn: the chassis, mast and head, which collide with nothing
     # the bumper's friction wins against the scene's (MuJoCo takes the higher priority's, else the larger)
