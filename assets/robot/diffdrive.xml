@@ -21,7 +21,7 @@
   values tuned for a 10 ms step (kv = 20, MuJoCo's default solimp) a 10 s arc at 1 m/s and -1.5 rad/s
   ends 4.7 deg off the ideal unicycle at this timestep; 3.8 deg with either change alone, 2.8 deg with
   both. The frictionless casters sit 2 mm above the floor (the robot rests on its wheels and tips onto a
-  caster when it brakes or accelerates); four outrigger skids (friction 0.3) 4 mm above it catch a roll.
+  caster when it brakes or accelerates); four outrigger skids (friction 0.3) 5 mm above it catch a roll.
 
   Depth camera: 1.25 m above the floor on the robot's vertical axis, looking along +x with image-up = +z.
   fovy is the vertical field of view; 90 deg gives hfov 90 deg for a square image. For a W x H image set
@@ -47,13 +47,15 @@
         <geom type="sphere" size="0.03" contype="1" conaffinity="1" condim="1" priority="1"
               friction="0 0 0" mass="0" rgba="0.6 0.6 0.6 1"/>
       </default>
-      <!-- Outriggers: plastic skid pads (friction 0.3), 4 mm above the floor. Untouched while the robot
-           drives freely (it rocks onto the casters, 2 mm up, first), they catch a sideways roll over the
-           edge from a caster to a wheel, 0.12 m from the centre of mass, which oblique hits at 1 m/s started
-           (tilts up to 28 deg in eval.benchmarks.walls). They do touch as the robot pushes a wall or
-           furniture, and their friction holds its heading when, pushing an edge above 0.43 m (see the
-           bumper), it tips back onto them with its wheels lifted: frictionless, it yawed to and fro there
-           by up to +-42 deg. -->
+      <!-- Outriggers: plastic skid pads (friction 0.3; priority makes it win against the floor and the
+           hulls), 5 mm above the floor, flush with the chassis. Untouched while the robot drives freely (it
+           rocks onto the casters, 2 mm up, first: at 4 mm, hard speed changes of continuous actions pitched
+           it onto the skids in 14 of 1000 random twists on open floor; at 5 mm in none), they catch a
+           sideways roll over the edge from a caster to a wheel, 0.12 m from the centre of mass, which
+           oblique hits at 1 m/s started (tilts up to 28 deg in eval.benchmarks.walls). They touch walls
+           and furniture the robot pushes, and pushing a high edge tips it back onto the rear ones: their
+           friction damps the yawing to and fro that follows (see the bumper), which frictionless supports
+           let run to +-40 deg and more. -->
       <default class="outrigger">
         <geom type="sphere" size="0.03" contype="1" conaffinity="1" condim="3" priority="1"
               friction="0.3 0.005 0.0001" mass="0" rgba="0.6 0.6 0.6 1"/>
@@ -68,22 +70,23 @@
       <inertial pos="0 0 0.1" mass="26" diaginertia="0.5 0.5 0.81"/>
       <!-- What collides: the column the navigation map keeps clear, radius 0.25 m from 0.1 m (the chassis'
            underside: lower geometry counts as floor) to ROBOT_HEIGHT 1.3 m, in two parts (the upper 5 mm
-           narrower). Invisible (alpha 0);
-           the chassis, mast and head below are what is drawn. With only the chassis and a thin mast colliding,
-           the chassis went under table tops the map counts as blocked, and the mast, hitting their edge, spun
-           the robot.
+           narrower). Invisible (alpha 0); the chassis, mast and head below are what is drawn. With only the
+           chassis and a thin mast colliding, the chassis went under table tops the map counts as blocked,
+           and the mast, hitting their edge, spun the robot.
            - bumper, 0.1-0.4 m: a plastic bumper, friction 0.3; priority makes its friction win against the
              hulls' 1 (MuJoCo otherwise takes the larger). Pressed against a wall at an angle with friction 1,
              the robot jammed: the wheel pushing on pressed it harder into the wall, and no TURN freed it
              (`python -m eval.benchmarks.walls`). It stops at 0.4 m because above that height full thrust
              against an edge (2 x 7 N m / 0.1 m) would tip the robot back onto its rear supports (weight
-             285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro on lifted wheels.
+             285 N x 0.21 m): on a low-friction contact it then rocks and yaws to and fro.
            - column, 0.4-1.3 m: friction 1 against the hulls and the floor (MuJoCo's larger of the two), and
              5 mm narrower than the bumper, so that a wall is pressed by the bumper: of the same radius, the
              column's lower rim pressed it too, and held most of the robots still jammed (val: 66 of 433
-             pushed trials could not turn 60 %, 26 either way; now 26 and 13). The robot still tips back
-             against an edge it presses that high, onto its rear caster and outrigger skids, whose friction
-             then holds its heading. -->
+             pushed trials could not turn 60 %, 26 either way; now 31 and 13). The robot still tips back
+             against an edge it presses that high, onto its rear caster and, at higher edges, its rear
+             skids, and at some heights it still turns or swings in yaw (flat-world table tops hit at full
+             speed: by up to 20-45 deg at 0.68-0.85 m and 1.0-1.2 m; before the bumper and skids it swung
+             to and fro by up to 35-76 deg at 0.69-1.0 m, tilting 13-25 deg). -->
       <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001"
             priority="2" rgba="0 0 0 0"/>
       <geom name="column" type="cylinder" size="0.245 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>
@@ -92,10 +95,10 @@
       <geom name="head" class="visual" type="box" size="0.05 0.1 0.05" pos="0 0 1.25" rgba="0.2 0.2 0.25 1"/>
       <geom name="caster_front" class="caster" pos="0.21 0 0.032"/>
       <geom name="caster_rear" class="caster" pos="-0.21 0 0.032"/>
-      <geom name="outrigger_front_left" class="outrigger" pos="0.17 0.14 0.034"/>
-      <geom name="outrigger_front_right" class="outrigger" pos="0.17 -0.14 0.034"/>
-      <geom name="outrigger_rear_left" class="outrigger" pos="-0.17 0.14 0.034"/>
-      <geom name="outrigger_rear_right" class="outrigger" pos="-0.17 -0.14 0.034"/>
+      <geom name="outrigger_front_left" class="outrigger" pos="0.17 0.14 0.035"/>
+      <geom name="outrigger_front_right" class="outrigger" pos="0.17 -0.14 0.035"/>
+      <geom name="outrigger_rear_left" class="outrigger" pos="-0.17 0.14 0.035"/>
+      <geom name="outrigger_rear_right" class="outrigger" pos="-0.17 -0.14 0.035"/>
       <site name="centre" pos="0 0 0.3" size="0.02" group="2"/>
       <camera name="depth" pos="0 0 1.25" xyaxes="0 -1 0 0 0 1" fovy="90"/>
       <body name="left_wheel" pos="0 0.15 0.1">

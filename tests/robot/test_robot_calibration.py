@@ -152,9 +152,9 @@ def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot(height):
     """At full speed into the edge of a table top (0.75 m) or a kitchen worktop (0.9 m) 17 deg off square, the
     robot stops at the edge, its body stays within 8 deg of upright and, once it has hit, it holds its heading.
     Before the outriggers it rolled over the edge from its rear caster to a wheel (24 deg at 0.75 m) and swung
-    from -61 to +65 deg in yaw on its lifted wheels; with frictionless outriggers it still swung +-36 deg at
-    0.9 m: pushing an edge that high tips it back onto them, its wheels lifted, and their friction (skids,
-    0.3) is what holds its heading there."""
+    from -61 to +65 deg in yaw; with frictionless outriggers it still swung by 67 deg at 0.9 m: pushing an
+    edge that high tips it back onto its rear supports, and the skids' friction (0.3) damps the yawing. At
+    some other heights (0.68-0.85 m, 1.0-1.2 m) it still yaws to and fro by up to 20-45 deg."""
     table_x = 2.0
     model, data, robot = flat_world("diffdrive", table_x=table_x, table_height=height)
     reset(model, data, robot, yaw=0.3)

@@ -54,12 +54,12 @@ def test_diffdrive_wheels_are_spheres_on_hinges_with_velocity_actuators():
         assert act.biastype[0] == mujoco.mjtBias.mjBIAS_AFFINE and act.biasprm[2] < 0   # velocity servo
     assert model.joint("robot/free").type[0] == mujoco.mjtJoint.mjJNT_FREE
     # Supports under the chassis: two frictionless casters that the robot tips onto as it brakes or speeds
-    # up, and four outrigger skids (friction 0.3) a little higher, which it reaches only when it pushes
-    # something or rolls. Heights above the floor at rest:
+    # up, and four outrigger skids (friction 0.3) a little higher, which it reaches when it pushes something
+    # or rolls. Heights above the floor at rest:
     for names, clearance, condim, friction in (
             (("caster_front", "caster_rear"), 0.002, 1, 0.0),
             (("outrigger_front_left", "outrigger_front_right", "outrigger_rear_left", "outrigger_rear_right"),
-             0.004, 3, 0.3)):
+             0.005, 3, 0.3)):
         for name in names:
             geom = model.geom(f"robot/{name}")   # priority: its friction wins against the floor's
             assert geom.condim[0] == condim and geom.friction[0] == pytest.approx(friction), name
