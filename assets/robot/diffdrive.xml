@@ -84,9 +84,10 @@
              column's lower rim pressed it too, and held most of the robots still jammed (val: 66 of 433
              pushed trials could not turn 60 %, 26 either way; now 31 and 13). The robot still tips back
              against an edge it presses that high, onto its rear caster and, at higher edges, its rear
-             skids, and at some heights it still turns or swings in yaw (flat-world table tops hit at full
-             speed: by up to 20-45 deg at 0.68-0.85 m and 1.0-1.2 m; before the bumper and skids it swung
-             to and fro by up to 35-76 deg at 0.69-1.0 m, tilting 13-25 deg). -->
+             skids, and at some heights it still turns or swings in yaw (`python -m eval.benchmarks.edges`:
+             8 of 38 cases swing more than 10 deg, at most 38 deg, at 0.40, 0.70-0.85 and 1.10-1.20 m,
+             tilting at most 3.6 deg; before the bumper and skids 15 did, by up to 141 deg, tilting up to
+             24.5 deg). -->
       <geom name="bumper" type="cylinder" size="0.25 0.15" pos="0 0 0.25" friction="0.3 0.005 0.0001"
             priority="2" rgba="0 0 0 0"/>
       <geom name="column" type="cylinder" size="0.245 0.45" pos="0 0 0.85" rgba="0 0 0 0"/>

@@ -7,7 +7,7 @@ import statistics
 import numpy as np
 import pytest
 
-from eval.benchmarks import orca, render, report, scenes, sim, walls
+from eval.benchmarks import edges, orca, render, report, scenes, sim, walls
 from mjsocial import cli
 
 
@@ -205,3 +205,18 @@ def test_a_wall_trial_in_the_open_turns_as_asked():
     assert result["turned_deg"] == pytest.approx(100.0, abs=10.0)
     assert result["other_turned_deg"] == pytest.approx(result["turned_deg"], abs=0.5)
     assert result["max_tilt_deg"] < 10.0
+
+
+def test_edge_benchmark_reports_each_case_and_repeats():
+    """Each (top height, approach) case stops the robot at the edge; the figures add up and repeat exactly."""
+    results = edges.run(heights=(0.45, 0.9))
+    assert [(c["height_m"], c["yaw_deg"]) for c in results["cases"]] == [
+        (0.45, 0.0), (0.45, edges.OBLIQUE_DEG), (0.9, 0.0), (0.9, edges.OBLIQUE_DEG)]
+    for c in results["cases"]:
+        assert edges.EDGE_X - 0.05 < c["front_m"] < edges.EDGE_X + 0.1   # at the edge, not under the top
+        assert 0.0 <= c["max_tilt_deg"] < 10.0 and c["yaw_swing_deg"] >= 0.0
+    assert results["cases"][0]["yaw_swing_deg"] < 2.0                    # square on at 0.45 m: held
+    assert results["swinging"] == sum(c["yaw_swing_deg"] > edges.SWING_LIMIT_DEG for c in results["cases"])
+    assert results["max_swing_deg"] == max(c["yaw_swing_deg"] for c in results["cases"])
+    assert edges.run(heights=(0.45, 0.9)) == results
+    assert f"{results['swinging']} of 4 cases swing more than" in edges.table(results)

@@ -154,7 +154,7 @@ def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot(height):
     Before the outriggers it rolled over the edge from its rear caster to a wheel (24 deg at 0.75 m) and swung
     from -61 to +65 deg in yaw; with frictionless outriggers it still swung by 67 deg at 0.9 m: pushing an
     edge that high tips it back onto its rear supports, and the skids' friction (0.3) damps the yawing. At
-    some other heights (0.68-0.85 m, 1.0-1.2 m) it still yaws to and fro by up to 20-45 deg."""
+    some other heights it still swings, by up to 38 deg (`python -m eval.benchmarks.edges`)."""
     table_x = 2.0
     model, data, robot = flat_world("diffdrive", table_x=table_x, table_height=height)
     reset(model, data, robot, yaw=0.3)
