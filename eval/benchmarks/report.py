@@ -77,7 +77,7 @@ def markdown(results: dict) -> str:
         f"{st['reset_ms']:.1f} ms | |",
         f"| memory: peak RSS of the simulation benchmarks | {m['peak_rss_mib']:.0f} MiB | |",
         f"| memory: growth over {m['steps']} steps (of which the last {m['steps'] // len(m['growth_by_segment_mib'])}) | "
-        f"{m['growth_mib']:+.1f} MiB ({m['growth_last_segment_mib']:+.1f} MiB) | last ~0 |",
+        f"{_signed(m['growth_mib'])} MiB ({_signed(m['growth_last_segment_mib'])} MiB) | last ~0 |",
     ]
     for name, case in results["scenes"]["cases"].items():
         f = case["first"]
@@ -86,6 +86,11 @@ def markdown(results: dict) -> str:
         if "cached_median_s" in case:
             rows.append(f"| scene `{name}`, from cache | {case['cached_median_s']:.3f} s | ≤ {case['target_cached_s']} s |")
     return "\n".join(rows) + "\n"
+
+
+def _signed(value: float) -> str:
+    """``value`` to one decimal with its sign, and a change that rounds to nothing as +0.0 (not -0.0)."""
+    return f"{round(value, 1) + 0.0:+.1f}"
 
 
 def write(results: dict, out: Path) -> tuple[Path, Path]:

@@ -42,11 +42,12 @@ def test_depth_and_state_cases_report_their_figures():
     assert "2 workers: 1234 steps/s in total" in table
     assert f"(of it ORCA, alone: {state['orca_alone_ms']:.3f})" in table
     assert f"(of it MuJoCo's steps, alone: {depth['mujoco_alone_ms']:.3f})" in table
-    memory = {"peak_rss_mib": 1.0, "steps": 6, "growth_mib": 0.0, "growth_last_segment_mib": 0.0,
-              "growth_by_segment_mib": [0.0, 0.0]}
+    memory = {"peak_rss_mib": 1.0, "steps": 6, "growth_mib": 0.8, "growth_last_segment_mib": -0.012,
+              "growth_by_segment_mib": [0.8, 0.788]}
     md = report.markdown({"simulation": {"depth": depth, "depth_2_workers": workers, "state": state,
                                          "state_2_workers": workers}, "memory": memory, "scenes": {"cases": {}}})
     assert f"| {depth['mujoco_alone_ms']:.3f} / {state['mujoco_alone_ms']:.3f} |" in md
+    assert "| +0.8 MiB (+0.0 MiB) |" in md   # a last segment that shrank by 0.012 MiB: not "-0.0"
 
 
 def test_mujoco_alone_replays_the_steps_the_env_took():
