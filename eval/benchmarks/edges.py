@@ -63,14 +63,14 @@ def case(height: float, yaw_deg: float) -> dict:
         mujoco.mj_step(model, data)
     robot.set_twist(data, V_MAX, 0.0)
     steps, held = round(SECONDS / model.opt.timestep), round(HELD_SECONDS / model.opt.timestep)
-    yaws, tilts = np.empty(held), np.empty(held)
+    yaws, tilts = [], []
     for k in range(steps):
         mujoco.mj_step(model, data)
         if k >= steps - held:
-            yaws[k - steps + held] = robot.pose(data)[2]
-            tilts[k - steps + held] = math.degrees(math.acos(min(1.0, data.xmat[robot.body_id][8])))
+            yaws.append(robot.pose(data)[2])
+            tilts.append(robot.tilt(data))
     return {"height_m": height, "yaw_deg": yaw_deg, "yaw_swing_deg": math.degrees(float(np.ptp(np.unwrap(yaws)))),
-            "max_tilt_deg": float(tilts.max()), "front_m": float(robot.pose(data)[0] + ROBOT_RADIUS)}
+            "max_tilt_deg": math.degrees(max(tilts)), "front_m": float(robot.pose(data)[0] + ROBOT_RADIUS)}
 
 
 def run(heights=HEIGHTS) -> dict:

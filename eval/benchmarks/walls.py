@@ -73,7 +73,6 @@ def trial(scene, data, x: float, y: float, yaw: float, turn: int) -> dict:
     from mjsocial.suite.socialnav import SETTLE_STEPS
 
     model, robot = scene.model, scene.robot
-    base = robot.body_id
     mujoco.mj_resetData(model, data)
     scene.humans.set_poses(data, np.zeros((0, 2)), np.zeros(0), scene.asset.floor_height)   # all parked
     robot.set_pose(data, x, y, yaw, scene.asset.floor_height)
@@ -83,7 +82,7 @@ def trial(scene, data, x: float, y: float, yaw: float, turn: int) -> dict:
     state = {"tilt": 0.0, "pushed": False}
 
     def on_step():
-        state["tilt"] = max(state["tilt"], math.degrees(math.acos(min(1.0, data.xmat[base][8]))))
+        state["tilt"] = max(state["tilt"], math.degrees(robot.tilt(data)))
         state["pushed"] |= bool(data.sensordata[scene.static_contact_sensor] > 0)
 
     def turned_deg(previous: tuple, action: int, on_step) -> float:

@@ -248,6 +248,11 @@ class Robot:
         x, y, yaw = (data.qpos[a] for a in self.qpos_adr)
         return np.array([x, y, wrap_angle(yaw)])
 
+    def tilt(self, data: mujoco.MjData) -> float:
+        """Angle of the body's z axis from the vertical [rad], from ``data.xmat`` (valid after a step or
+        `mj_kinematics`); 0 for the planar base, which has no tilting joint."""
+        return math.acos(min(1.0, float(data.xmat[self.body_id][8])))
+
     def velocity(self, data: mujoco.MjData) -> np.ndarray:
         """Robot-frame twist ``(v_forward [m/s], v_left [m/s], yaw_rate [rad/s])`` from qvel."""
         if self.base == "diffdrive":

@@ -162,7 +162,7 @@ def test_an_oblique_hit_on_a_table_edge_does_not_tip_the_robot(height):
     tilt, front, yaws = 0.0, [], []
     for _ in range(round(8.0 / model.opt.timestep)):
         mujoco.mj_step(model, data)
-        tilt = max(tilt, math.degrees(math.acos(min(1.0, data.xmat[robot.body_id][8]))))
+        tilt = max(tilt, math.degrees(robot.tilt(data)))
         front.append(robot.pose(data)[0] + ROBOT_RADIUS)
         yaws.append(robot.pose(data)[2])
     assert table_x - 0.05 < front[-1] < table_x + 0.05   # at the edge, not under the top

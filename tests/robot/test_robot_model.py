@@ -139,8 +139,9 @@ def test_pose_roundtrip_and_rest(base):
     robot.set_pose(data, 2.0, -1.0, 3.0)
     mujoco.mj_forward(model, data)
     assert robot.pose(data) == pytest.approx([2.0, -1.0, 3.0])
-    step(model, data, 2.0)                              # at rest: stays put
+    step(model, data, 2.0)                              # at rest: stays put, upright
     assert robot.pose(data) == pytest.approx([2.0, -1.0, 3.0], abs=1e-3)
+    assert robot.tilt(data) < math.radians(0.5)
     assert robot.velocity(data) == pytest.approx([0, 0, 0], abs=1e-3)
     if base == "diffdrive":                             # resting on both wheels
         touching = {model.geom(int(g)).name for c in data.contact[:data.ncon] for g in (c.geom1, c.geom2)}
