@@ -35,9 +35,9 @@ class RewardConfig:
     human_collision: float = -0.015       # on a step with robot-human contact (the contact ends the episode)
     proximity: float = -0.003             # per human closer than proximity_distance, times exp(-d / proximity_distance)
     proximity_distance: float = 2.0       # m, centre-to-centre; the cutoff and the decay length (Falcon ties them)
-    path_blocking: float = -0.0005        # per human whose predicted point k the robot stands on, times 1 / (k + 1)
+    path_blocking: float = -0.0005        # per human whose position t steps ahead the robot stands on, times 1 / (1 + t)
     path_blocking_radius: float = 0.05    # m, robot centre to a predicted human centre
-    path_blocking_horizon: int = 5        # predicted points per human (Falcon: the next 5)
+    path_blocking_horizon: int = 4        # predicted positions per human, t = 1 .. 4 steps ahead (Falcon, seed paper)
     social_goal_distance: float = 2.0     # m; proximity and path blocking apply only while the goal is farther
 
     def __post_init__(self):
@@ -134,22 +134,25 @@ def proximity_reward(cfg: RewardConfig, human_distances: np.ndarray) -> float:
 def path_blocking_reward(cfg: RewardConfig, robot_position: np.ndarray, human_future_positions: np.ndarray) -> float:
     """Penalty for standing on the humans' predicted paths.
 
-    For each human, take the first predicted point k (0-based, k = 0 is the next one) whose centre is within
-    ``path_blocking_radius`` of the robot's centre, and add ``path_blocking / (k + 1)``; later points of the
-    same human are not counted. This is Falcon's loop (``1.0 / (1 + t)`` and ``break``), not the seed paper's
-    formula, which sums every matching point with weight 1 / (k - t + 1) over k = t+1 .. t+H: there the next
-    point weighs 1/2, here 1.
+    For each human, take the first predicted position, ``t`` control steps ahead (t = 1 .. H), whose centre
+    is within ``path_blocking_radius`` of the robot's centre, and add ``path_blocking / (1 + t)``: the next
+    one weighs 1/2. Later positions of the same human are not counted. This is Falcon's loop
+    (``1.0 / (1 + t)`` and ``break`` over each human's 5 points) with time samples for its path corners:
+    Falcon's point t = 0 is the human's current position, which the robot's centre cannot come within
+    0.05 m of without touching the person (0.55 m apart), an episode-ending collision, so it is left out;
+    its other 4 are the horizon H = 4. The seed paper's formula gives the same weights, 1 / (k - t + 1) over
+    k = t+1 .. t+H, but sums every matching position of a human, where Falcon counts only the first.
 
     Args:
       robot_position: (2,) robot centre, world XY, metres.
-      human_future_positions: (N, H, 2) predicted human centres at the next H control steps, world XY, metres;
+      human_future_positions: (N, H, 2) predicted human centres 1 .. H control steps ahead, world XY, metres;
         ``inf`` for an absent human.
     """
     offsets = human_future_positions - robot_position            # (N, H, 2)
     within = np.sum(offsets**2, axis=-1) < cfg.path_blocking_radius**2   # (N, H)
     blocked = within.any(axis=1)
     first_k = within.argmax(axis=1)[blocked]
-    return float(np.sum(cfg.path_blocking / (first_k + 1.0)))
+    return float(np.sum(cfg.path_blocking / (first_k + 2.0)))   # first_k = t - 1
 
 
 def _check_array(name: str, value, shape: tuple) -> np.ndarray:
