@@ -23,7 +23,8 @@
   STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
   ``privileged`` (the task's training targets, never part of the observation), after a step also
   ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics`` (numbers: a metric
-  the episode leaves undefined, None in the task's metrics and results files, is NaN here).
+  the episode leaves undefined, None in the task's metrics and results files, is NaN here;
+  `episode_metrics_from_info` turns it back for `mjsocial.metrics.aggregate`).
 - ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
   follows the robot from behind and above.
 
@@ -230,6 +231,13 @@ class SocialNavEnv(gymnasium.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def episode_metrics_from_info(metrics: dict) -> dict:
+    """An ``info["episode_metrics"]`` dict with its undefined metrics (NaN) as None again, the task's form,
+    which `mjsocial.metrics.aggregate` takes (it refuses NaN, which elsewhere would be a bug)."""
+    return {name: None if isinstance(value, float) and math.isnan(value) else value
+            for name, value in metrics.items()}
 
 
 def register_envs() -> None:

@@ -18,7 +18,8 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from mjsocial import suite  # noqa: E402
 from mjsocial.robot import OMEGA_MAX, V_MAX, DiscreteAction  # noqa: E402
-from mjsocial.suite.gym import ENV_ID_FORMAT, SocialNavEnv  # noqa: E402
+from mjsocial.metrics import aggregate  # noqa: E402
+from mjsocial.suite.gym import ENV_ID_FORMAT, SocialNavEnv, episode_metrics_from_info  # noqa: E402
 
 # What check_env warns about spaces the task defines on purpose: the goal vector and the state
 # observations declare no bounds, and the twist is in physical units (m/s, rad/s), not [-1, 1].
@@ -133,6 +134,10 @@ def test_step_limit_truncates_with_metrics():
     metrics = steps[-1][4]["episode_metrics"]
     assert math.isnan(metrics["time_to_collision"]) and env.task.episode_metrics["time_to_collision"] is None
     assert all(isinstance(v, (bool, int, float)) for v in metrics.values()), metrics
+    with pytest.raises(ValueError, match="time_to_collision.*episode_metrics_from_info"):
+        aggregate([metrics])
+    assert episode_metrics_from_info(metrics) == env.task.episode_metrics
+    assert aggregate([episode_metrics_from_info(metrics)]) == aggregate([env.task.episode_metrics])
     assert all(set(s[4]["reward_terms"]) >= {"progress", "total"} for s in steps)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(LEFT)
