@@ -29,13 +29,12 @@ def _metric_table(episodes: Sequence[Mapping[str, float | int | None]]) -> dict[
         column = np.empty(len(episodes))
         for i, episode in enumerate(episodes):
             if set(episode) != set(episodes[0]):
-                raise ValueError(f"episode {i} has metrics {sorted(episode)}, episode 0 has {sorted(episodes[0])}")
+                raise ValueError(f"episode {i} has metrics {sorted(episode)}, episode 0 has {sorted(episodes[0])}"
+                                 " (the Gymnasium adapter's info['episode_metrics'] leaves undefined ones out:"
+                                 " mjsocial.suite.gym.episode_metrics_from_info puts them back as None)")
             value = episode[name]
             if value is not None and not np.isfinite(value):
-                raise ValueError(f"metric {name!r} of episode {i} must be finite or None, got {value!r}"
-                                 + (" (the Gymnasium adapter's info['episode_metrics'] writes an undefined metric"
-                                    " as NaN: mjsocial.suite.gym.episode_metrics_from_info gives None back)"
-                                    if value != value else ""))
+                raise ValueError(f"metric {name!r} of episode {i} must be finite or None, got {value!r}")
             column[i] = np.nan if value is None else value
         table[name] = column
     for name in TOTAL_WEIGHTS:

@@ -28,6 +28,11 @@ from mjsocial.metrics.protocols import Protocol
 # Seed paper, "Total Score": the weights of SR, SPL and PSC.
 TOTAL_WEIGHTS = {"success": 0.4, "spl": 0.3, "psc": 0.3}
 
+#: The keys of `episode_metrics`, in its order.
+METRIC_NAMES = ("success", "spl", "psc", "human_collision", "total", "static_collisions", "static_collision",
+                "timeout", "path_length", "min_human_distance", "time_to_collision", "mean_jerk", "max_jerk",
+                "episode_length")
+
 
 def total_score(success: float, spl: float, psc: float) -> float:
     """Total = 0.4 SR + 0.3 SPL + 0.3 PSC (per episode, or from averaged metrics as the paper does)."""

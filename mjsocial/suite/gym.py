@@ -22,9 +22,10 @@
 - ``step``: ``terminated`` when the episode ends with discount 0 (success, touching a person, falcon's
   STOP), ``truncated`` when it ends at the step limit. ``info`` holds ``episode_id``, ``scene_id`` and
   ``privileged`` (the task's training targets, never part of the observation), after a step also
-  ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics`` (numbers: a metric
-  the episode leaves undefined, None in the task's metrics and results files, is NaN here;
-  `episode_metrics_from_info` turns it back for `mjsocial.metrics.aggregate`).
+  ``reward_terms`` (each reward term, floats) and on the last step ``episode_metrics`` (numbers; a metric
+  the episode leaves undefined, None in the task's metrics and results files, is left out, so that a
+  vector env stacks each metric as numbers with its ``_name`` mask False there;
+  `episode_metrics_from_info` gives the task's form back, for `mjsocial.metrics.aggregate`).
 - ``render()`` (``render_mode="rgb_array"``): a uint8 ``(H, W, 3)`` frame from a free camera that
   follows the robot from behind and above.
 
@@ -41,7 +42,6 @@ task's reset, a ``render()``) hangs; ``SyncVectorEnv`` needs no worker processes
 from __future__ import annotations
 
 import copy
-import math
 
 import gymnasium
 import numpy as np
@@ -49,6 +49,7 @@ from dm_env import specs
 from gymnasium import spaces
 
 from mjsocial import checks, constants, suite
+from mjsocial.metrics.episode import METRIC_NAMES
 from mjsocial.suite.socialnav import check_seed
 
 ENV_ID_FORMAT = "mjsocial/SocialNav-{task}-v0"
@@ -154,10 +155,11 @@ class SocialNavEnv(gymnasium.Env):
             terminated = bool(timestep.discount == 0.0)
             truncated = not terminated
             # A metric the episode leaves undefined (None: no contact for a time to collision, no one for a
-            # closest distance) is NaN here, so that a vector env stacks every metric as floats whichever
-            # env ends first.
-            info["episode_metrics"] = {name: math.nan if value is None else copy.deepcopy(value)
-                                       for name, value in self.task.episode_metrics.items()}
+            # closest distance) is left out: a vector env stacks every metric as numbers whichever env ends
+            # first (None made an object array), and an info holds no NaN (NaN != NaN failed gymnasium's
+            # check_env on a falcon task, whose STOP ends an episode at once).
+            info["episode_metrics"] = {name: copy.deepcopy(value)
+                                       for name, value in self.task.episode_metrics.items() if value is not None}
         return self._observation(timestep.observation), float(timestep.reward), terminated, truncated, info
 
     def render(self):
@@ -234,10 +236,12 @@ class SocialNavEnv(gymnasium.Env):
 
 
 def episode_metrics_from_info(metrics: dict) -> dict:
-    """An ``info["episode_metrics"]`` dict with its undefined metrics (NaN) as None again, the task's form,
-    which `mjsocial.metrics.aggregate` takes (it refuses NaN, which elsewhere would be a bug)."""
-    return {name: None if isinstance(value, float) and math.isnan(value) else value
-            for name, value in metrics.items()}
+    """An ``info["episode_metrics"]`` dict in the task's form, which `mjsocial.metrics.aggregate` takes:
+    every metric, None where the episode left it undefined (the info leaves it out)."""
+    unknown = set(metrics) - set(METRIC_NAMES)
+    if unknown:
+        raise ValueError(f"not episode metrics: {sorted(unknown)} (they are {list(METRIC_NAMES)})")
+    return {name: metrics.get(name) for name in METRIC_NAMES}
 
 
 def register_envs() -> None:

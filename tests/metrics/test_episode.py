@@ -7,7 +7,7 @@ import pytest
 from metric_records import GOAL, record_from_path, straight_line
 
 from mjsocial.metrics import episode_metrics, get_protocol
-from mjsocial.metrics.episode import jerk_magnitudes
+from mjsocial.metrics.episode import METRIC_NAMES, jerk_magnitudes
 
 ROBOSENSE, FALCON = get_protocol("robosense"), get_protocol("falcon")
 
@@ -23,6 +23,7 @@ def test_straight_line_success_has_spl_one(protocol):
     assert metrics["human_collision"] == 0.0 and metrics["time_to_collision"] is None
     assert metrics["min_human_distance"] is None
     assert metrics["timeout"] == 0.0 and metrics["episode_length"] == 20
+    assert tuple(metrics) == METRIC_NAMES
 
 
 def test_detour_spl_is_shortest_over_travelled():

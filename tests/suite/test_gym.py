@@ -7,7 +7,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import math  # noqa: E402
 import warnings  # noqa: E402
 
 import gymnasium  # noqa: E402
@@ -65,9 +64,12 @@ def assert_same_rollout(a, b):
         assert (r_a, term_a, trunc_a, i_a["reward_terms"]) == (r_b, term_b, trunc_b, i_b["reward_terms"])
 
 
-@pytest.mark.parametrize("task", ["small", "small_continuous", "medium_state"])
-def test_check_env_passes_with_only_the_expected_warnings(task):
-    env = gymnasium.make(ENV_ID_FORMAT.format(task=task))
+@pytest.mark.parametrize("task, task_kwargs", [("small", {}), ("small_continuous", {}), ("medium_state", {}),
+                                               # the checker's first action is STOP, which ends a falcon
+                                               # episode with undefined metrics (a NaN there failed it)
+                                               ("small", {"protocol": "falcon"})])
+def test_check_env_passes_with_only_the_expected_warnings(task, task_kwargs):
+    env = gymnasium.make(ENV_ID_FORMAT.format(task=task), task_kwargs=task_kwargs)
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
         check_env(env.unwrapped)  # with a spec, so it also renders a fresh env in rgb_array mode
@@ -129,15 +131,18 @@ def test_step_limit_truncates_with_metrics():
     assert all("episode_metrics" not in s[4] for s in steps[:4])
     assert steps[-1][4]["episode_metrics"]["episode_length"] == 5
     assert steps[-1][4]["episode_metrics"]["timeout"] == 1.0
-    # No contact, so no time to collision: NaN (the task's None made a vector env's info an object array
-    # or a NaN, depending on which env ended first)
+    # No contact, so no time to collision: left out (the task's None made a vector env's info an object
+    # array or a NaN, depending on which env ended first; a NaN failed gymnasium's check_env)
     metrics = steps[-1][4]["episode_metrics"]
-    assert math.isnan(metrics["time_to_collision"]) and env.task.episode_metrics["time_to_collision"] is None
+    assert "time_to_collision" not in metrics and env.task.episode_metrics["time_to_collision"] is None
+    assert metrics == {k: v for k, v in env.task.episode_metrics.items() if v is not None}
     assert all(isinstance(v, (bool, int, float)) for v in metrics.values()), metrics
-    with pytest.raises(ValueError, match="time_to_collision.*episode_metrics_from_info"):
-        aggregate([metrics])
+    with pytest.raises(ValueError, match="episode_metrics_from_info"):
+        aggregate([env.task.episode_metrics, metrics])
     assert episode_metrics_from_info(metrics) == env.task.episode_metrics
-    assert aggregate([episode_metrics_from_info(metrics)]) == aggregate([env.task.episode_metrics])
+    assert list(episode_metrics_from_info(metrics)) == list(env.task.episode_metrics)   # and in its order
+    with pytest.raises(ValueError, match="not episode metrics.*'sr'"):
+        episode_metrics_from_info({**metrics, "sr": 1.0})
     assert all(set(s[4]["reward_terms"]) >= {"progress", "total"} for s in steps)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(LEFT)
