@@ -10,7 +10,10 @@ world origin, far under the floor, where nothing sees or touches them.
 Collisions (see the table in `mjsocial.robot.model`): contype `constants.COLLISION_BIT_HUMAN` (2), conaffinity 0.
 MuJoCo then reports contacts between a capsule and the robot's body (conaffinity 1|2), and none with the
 floor, the scene hulls (contype = conaffinity = 1) or other people: ORCA keeps people apart and off the
-walls; the physics only has to tell the task when the robot touches someone.
+walls, nearly (measured over 783 k person-steps: 0.37 % of them overlap another person by more than 1 cm,
+at most by 15-18 cm, where ORCA's program is infeasible beside a wall and its fallback keeps the wall's
+lines; 0.2 % touch a hull, at most 3.6 cm deep); the physics only has to tell the task when the robot
+touches someone.
 
 Mocap bodies are kinematic: `Humans.set_poses` writes ``data.mocap_pos`` / ``data.mocap_quat``, which
 take effect at the next ``mj_step`` / ``mj_forward``.
