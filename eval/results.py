@@ -85,7 +85,8 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
       num_resamples: bootstrap resamples of the summary.
     """
     import mjsocial
-    from eval.runner import episode_files, sha256_file
+    from eval.runner import sha256_file
+    from mjsocial.episodes import split_files
     from mjsocial.metrics import get_protocol
 
     data_dir, split = spec.data_location()
@@ -99,7 +100,8 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
         "task": {"name": spec.task, "config": dataclasses.asdict(task_config)},
         "seed": spec.seed,
         "split": {"name": split, "data_dir": str(data_dir.resolve()),
-                  "episode_files": {str(p.relative_to(split_dir)): sha256_file(p) for p in episode_files(split_dir)},
+                  "episode_files": {str(p.relative_to(split_dir)): sha256_file(p)
+                                    for p in split_files(data_dir, split)},   # the files the task reads
                   "scenes": _scene_hashes(data_dir, rows)},
         "run": {"workers": workers, "wall_s": round(wall_s, 3), "episodes_per_s": round(len(rows) / wall_s, 3)},
         "summary": summarize(rows, spec.seed, num_resamples),

@@ -114,14 +114,11 @@ class EvalSpec:
 # ------------------------------------------------------------------------------------------------------
 # Splits and policies
 
-def episode_files(split_dir: Path) -> list[Path]:
-    """The episode files (``*.json.gz``) of one split folder, sorted; empty if it has none."""
-    return sorted(split_dir.rglob("*.json.gz")) if split_dir.is_dir() else []
-
-
 def resolve_split(split: str, split_name: str | None = None) -> tuple[Path, str]:
-    """(data_dir, split folder) for ``--split``: a shipped split name, or a directory whose one split
-    folder with episode files is taken (``split_name`` picks one when there are several)."""
+    """(data_dir, split folder) for ``--split``: a shipped split name; a directory whose one split folder
+    (`mjsocial.episodes.split_names`) is taken (``split_name`` picks one when there are several); or a
+    split folder itself (``DIR/val``, holding ``val.json.gz``), which is the split of its parent."""
+    from mjsocial.episodes import split_names
     from mjsocial.suite.scenes import DEFAULT_DATA_DIR
 
     if split in SHIPPED_SPLITS:
@@ -131,15 +128,21 @@ def resolve_split(split: str, split_name: str | None = None) -> tuple[Path, str]
     data_dir = Path(split)
     if split == "" or not data_dir.is_dir():   # "" is pathlib's ".": not a directory named on purpose
         raise ValueError(f"--split {split!r}: neither one of {', '.join(SHIPPED_SPLITS)} nor a directory")
-    found = [d.name for d in sorted(data_dir.iterdir()) if d.is_dir() and episode_files(d)]
+    if (data_dir / f"{data_dir.resolve().name}.json.gz").is_file():   # the split folder itself
+        name = data_dir.resolve().name
+        if split_name not in (None, name):
+            raise ValueError(f"--split {split!r} is the split folder {name!r} (it holds {name}.json.gz), "
+                             f"not a directory of splits: --split-name {split_name!r} does not apply")
+        return data_dir.resolve().parent, name
+    found = split_names(data_dir)
     if split_name is not None:
         if split_name not in found:
             raise ValueError(f"{data_dir}: no split folder {split_name!r} with episode files "
                              f"(found: {', '.join(found) or 'none'})")
         return data_dir, split_name
     if not found:
-        raise ValueError(f"{data_dir}: no split folder with episodes (expected <split>/<split>.json.gz or "
-                         f"<split>/content/*.json.gz, as written by `mjsocial scenes build`)")
+        raise ValueError(f"{data_dir}: no split folder with episodes (expected <split>/<split>.json.gz, with "
+                         f"<split>/content/*.json.gz beside it, as written by `mjsocial scenes build`)")
     if len(found) > 1:
         raise ValueError(f"{data_dir} holds several splits with episodes ({', '.join(found)}); "
                          f"pick one with --split-name")

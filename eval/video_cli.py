@@ -98,7 +98,10 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--policy", default="random", choices=sorted(POLICIES))
     p.add_argument("--seed", type=seed, default=0, help="task and random-policy seed")
-    p.add_argument("--split", default="val")
+    p.add_argument("--split", default="val",
+                   help="val, test, train, or a directory written by `mjsocial scenes build` (as `mjsocial eval` "
+                        "takes it); with --data-dir, a split folder's name in it")
+    p.add_argument("--split-name", default=None, help="which split of a --split directory holding several")
     p.add_argument("--data-dir", type=Path, default=None, help="split directory (default: the shipped one)")
     p.add_argument("--width", type=integer(1), default=320, help="RGB panel width, pixels")
     p.add_argument("--height", type=integer(1), default=240, help="panel height, pixels")
@@ -114,18 +117,26 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     """Record ``args.episodes`` episodes; print one line per video: path, then metrics as JSON."""
     from eval import results
+    from eval.runner import resolve_split
     from mjsocial import suite, video
 
     check_output_dir(args.out)  # before the recording, not after it
     out = Path(args.out)
-    task_kwargs = {"split": args.split, "seed": args.seed, "data_dir": args.data_dir}
+    if args.data_dir is not None:
+        if args.split_name is not None:
+            raise ValueError("--split-name applies to a --split directory, not with --data-dir (name the split "
+                             "with --split)")
+        data_dir, split = args.data_dir, args.split
+    else:
+        data_dir, split = resolve_split(args.split, args.split_name)
+    task_kwargs = {"split": split, "seed": args.seed, "data_dir": data_dir}
     if args.max_steps is not None:
         task_kwargs["max_steps"] = args.max_steps
     env = suite.load("socialnav", args.task, task_kwargs=task_kwargs)
     episodes = env.task.source.episodes
     if args.episodes > len(episodes):
         raise ValueError(f"--episodes {args.episodes}: task {args.task!r} has {len(episodes)} episode(s) in "
-                         f"split {args.split!r}")
+                         f"split {split!r}")
     # The task plays the split in file order: these are the files it will write.
     chosen = episodes[:args.episodes]
     shared = {episode_id for episode_id, n in collections.Counter(e.episode_id for e in chosen).items() if n > 1}

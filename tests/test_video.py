@@ -336,6 +336,16 @@ def test_cli_names_apart_the_videos_of_an_episode_id_two_scenes_use(split_with_a
     assert len(capsys.readouterr().out.strip().splitlines()) == 11
 
 
+def test_cli_takes_a_split_directory_as_eval_does(split_with_a_shared_episode_id, tmp_path, capsys):
+    out = tmp_path / "v"
+    data = split_with_a_shared_episode_id
+    assert mjsocial_cli.main(["video", "--task", "small", "--split", str(data), "--split-name", "val", "--episodes",
+                              "1", "--max-steps", "1", "--width", "32", "--height", "24", "--out", str(out)]) == 0
+    assert [p.name for p in out.iterdir()] == ["small_0.mp4"]   # the copy's episode id, not the shipped one
+    code = mjsocial_cli.main(["video", "--split", str(data), "--out", str(tmp_path / "w")])
+    assert code == 2 and "several splits with episodes (test, train, val)" in capsys.readouterr().err
+
+
 def test_cli_refuses_more_episodes_than_the_split_has(tmp_path, capsys):
     code = mjsocial_cli.main(["video", "--task", "small", "--episodes", "1000", "--out", str(tmp_path)])
     assert code == 2 and "1000" in capsys.readouterr().err

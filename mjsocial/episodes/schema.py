@@ -308,6 +308,15 @@ def read_episode_file(path: str | Path) -> list[Episode]:
     return [_parse_episode(raw, i, path) for i, raw in enumerate(doc["episodes"])]
 
 
+def split_names(directory: str | Path) -> list[str]:
+    """The splits of a split directory, sorted: its folders ``<split>`` holding ``<split>/<split>.json.gz``
+    (`split_files` reads no other; the directory's ``scenes`` folder, say, is not one)."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    return sorted(d.name for d in directory.iterdir() if (d / f"{d.name}.json.gz").is_file())
+
+
 def split_files(directory: str | Path, split: str) -> list[Path]:
     """The episode files of a split in reading order: ``{split}/{split}.json.gz``, then each
     ``content/*.json.gz`` in file-name order (habitat-lab's ``PointNavDatasetV1`` layout)."""

@@ -20,7 +20,7 @@ import numpy as np
 from mjsocial import constants
 from mjsocial.asset.scene_asset import SceneAsset
 from mjsocial.paths import assets_dir
-from mjsocial.episodes import Episode, read_split_files, scene_name, validate_episodes
+from mjsocial.episodes import Episode, read_split_files, scene_name, split_names, validate_episodes
 from mjsocial.humans.model import Humans, add_humans
 from mjsocial.humans.orca import ObstacleSet
 from mjsocial.humans.walls import wall_polygons
@@ -121,12 +121,17 @@ class EpisodeSource:
             raise ValueError(f"data_dir must be a path (str or os.PathLike) or None, got {data_dir!r}")
         if not isinstance(split, str) or not split:
             raise ValueError(f"split must be the name of a split folder, e.g. 'val', got {split!r}")
+        if Path(split).name != split or split in (".", ".."):
+            raise ValueError(f"split must be the name of a split folder in data_dir, e.g. 'val', got the path "
+                             f"{split!r}: for a directory written by `mjsocial scenes build`, pass data_dir=DIR "
+                             f"and split=<name> (its splits: DIR/<name>/<name>.json.gz)")
         self.data_dir = Path(data_dir) if data_dir is not None else DEFAULT_DATA_DIR
         self._assets: dict[str, SceneAsset] = {}
         split_dir = self.data_dir / split
         if not split_dir.is_dir():
-            found = sorted(p.name for p in self.data_dir.iterdir() if p.is_dir()) if self.data_dir.is_dir() else []
-            raise FileNotFoundError(f"{split_dir}: no such split directory (found: {', '.join(found) or 'nothing'})")
+            found = split_names(self.data_dir)
+            raise FileNotFoundError(f"{split_dir}: no such split directory (splits of {self.data_dir}: "
+                                    f"{', '.join(found) or 'none'})")
         if isinstance(area_classes, str):
             raise ValueError(f"area_classes must be a sequence of classes, got the string {area_classes!r}")
         if episode_ids is not None and not isinstance(episode_ids, (str, bytes)):

@@ -151,6 +151,25 @@ def test_a_split_directory_resolves_to_its_one_split(tmp_path):
     assert runner.resolve_split("val") == (DEFAULT_DATA_DIR, "val")
 
 
+def test_a_split_folder_itself_resolves_to_its_parent(tmp_path):
+    """``--split DIR/val`` (the folder holding val.json.gz) took its content/ folder for a split."""
+    root = _split_dir(tmp_path / "built", "test", "val")
+    assert runner.resolve_split(str(root / "val")) == (root.resolve(), "val")
+    assert runner.resolve_split(str(root / "val"), "val") == (root.resolve(), "val")
+    with pytest.raises(ValueError, match="is the split folder 'val'.*--split-name 'test' does not apply"):
+        runner.resolve_split(str(root / "val"), "test")
+
+
+def test_only_folders_holding_their_split_file_are_splits(tmp_path):
+    """A directory of split directories (``data/``, holding ``data/mine/val/...``) is not one split
+    directory of several splits: nested episode files made it look like one."""
+    data = tmp_path / "data"
+    data.mkdir()
+    _split_dir(data / "mine", "val")
+    with pytest.raises(ValueError, match="data: no split folder with episodes"):
+        runner.resolve_split(str(data))
+
+
 def test_bad_splits_are_errors(tmp_path):
     empty = tmp_path / "empty"
     (empty / "val").mkdir(parents=True)

@@ -564,6 +564,12 @@ def test_physics_state_round_trip_restores_the_people():
 def test_missing_split_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such split directory"):
         suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
+    # The splits it offers are folders holding <split>/<split>.json.gz: not the shipped directory's scenes/
+    with pytest.raises(FileNotFoundError, match=r"splits of .*assets/splits: test, train, val\)"):
+        suite.load("socialnav", "small", task_kwargs={"split": "valid"})
+    # A path for a split (the directory `mjsocial eval --split` takes) says how to name one
+    with pytest.raises(ValueError, match="got the path .*: for a directory written by .*pass data_dir=DIR"):
+        suite.load("socialnav", "small", task_kwargs={"split": str(tmp_path)})
 
 
 def test_a_control_step_other_than_the_tasks_is_an_error():
