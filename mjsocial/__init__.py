@@ -1,6 +1,6 @@
 """mjsocial: a physics-based social-navigation benchmark on MuJoCo.
 
-Importing the package is cheap: heavy dependencies (mujoco, trimesh, coacd, torch) are imported by the
+Importing the package is cheap: heavy dependencies (mujoco, trimesh, coacd) are imported by the
 submodules that need them.
 """
 
