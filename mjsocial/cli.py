@@ -19,6 +19,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -175,6 +176,11 @@ def main(argv=None) -> int:
         except RuntimeError as err:
             raise ValueError(str(err)) from None
         return args.func(args)
+    except BrokenPipeError:
+        # The reader went away (`mjsocial scenes info --json DIR | head`): not an error, and nothing more to
+        # write. Python's own recipe: point stdout at devnull, or its flush at exit fails again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE   # 141, as a shell reports a command that SIGPIPE ended
     except (ValueError, OSError) as err:  # OSError: a file or directory that cannot be read or written
         print(f"mjsocial: error: {err}", file=sys.stderr)
         return 2

@@ -1,6 +1,9 @@
 """`mjsocial scenes build` and `mjsocial scenes info` through the command line."""
 
 import logging
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +26,18 @@ def test_info_describes_the_shipped_scenes(capsys):
     for split in ("train", "val", "test"):
         for area in ("small", "medium", "large"):
             assert f"{split}-" in out and area in out
+
+
+def test_a_reader_that_goes_away_is_not_an_error():
+    """``mjsocial scenes info --json DIR | head``: the pipe closed before the output was written. It printed
+    "mjsocial: error: [Errno 32] Broken pipe"; now it stops quietly with the shell's SIGPIPE status."""
+    from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+    child = subprocess.Popen([sys.executable, "-m", "mjsocial.cli", "scenes", "info", "--json", str(DEFAULT_DATA_DIR)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "MUJOCO_GL": "egl"})
+    child.stdout.close()   # no reader left: the child's first write fails
+    _, err = child.communicate(timeout=120)
+    assert (child.returncode, err.decode()) == (141, "")
 
 
 def test_navigable_floor_cut_off_from_the_episodes_is_reported():
