@@ -279,6 +279,8 @@ def read_results(path: str | Path) -> dict:
     leaderboard reads, their types and ranges; raises ValueError/FileNotFoundError naming the file and the field."""
     path = Path(path)
     file = path / RESULTS_FILE if path.is_dir() else path
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such directory (an evaluation's --out, holding {RESULTS_FILE})")
     if not file.is_file():
         raise FileNotFoundError(f"{path}: no {RESULTS_FILE} (write one with `mjsocial eval --out DIR`)")
     try:

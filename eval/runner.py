@@ -201,6 +201,12 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
     from eval.baselines import BASELINES, make_baseline
 
     if spec not in BASELINES:
+        path = Path(spec)
+        if path.is_dir():
+            raise ValueError(f"--policy {spec}: a directory, not a checkpoint file")
+        if path.suffix or os.sep in spec:   # a file's name (baseline names have neither)
+            raise ValueError(f"--policy {spec}: no such checkpoint file ({path.resolve()}); nor a baseline "
+                             f"({', '.join(BASELINES)})")
         raise ValueError(f"unknown policy {spec!r}: not a baseline ({', '.join(BASELINES)}), "
                          f"not a checkpoint file, not module:callable")
     return make_baseline(spec, seed=seed)

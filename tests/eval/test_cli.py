@@ -108,7 +108,9 @@ def _a_file(tmp_path):
     ({"--split": lambda t: str(t / "absent")}, "absent': neither one of train, val, test nor a directory"),
     ({"--split": ""}, "--split '': neither one of train, val, test nor a directory"),
     ({"--policy": "nope"}, "unknown policy 'nope'"),
-    ({"--policy": lambda t: str(t)}, "unknown policy"),  # a directory is not a checkpoint
+    ({"--policy": lambda t: str(t)}, "a directory, not a checkpoint file"),
+    ({"--policy": lambda t: str(t / "missing.pt")}, "missing.pt: no such checkpoint file"),   # said: unknown policy
+    ({"--policy": "missing.pt"}, "no such checkpoint file .*missing.pt.*nor a baseline \\(random"),
     ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),
     ({"--episodes": "999"}, "--episodes 999: split 'val' of .* has only 30 episodes"),
     ({"--task": "tiny"}, "unknown task 'tiny'"),
@@ -164,6 +166,8 @@ def test_a_frame_rate_that_is_not_positive_is_refused_as_the_command_line_is_par
 def test_compare_of_a_directory_without_results_is_an_error(tmp_path, capsys):
     assert cli.main(["eval", "compare", str(tmp_path)]) == 2
     assert "no results.json" in capsys.readouterr().err
+    assert cli.main(["eval", "compare", str(tmp_path / "typo")]) == 2
+    assert "typo: no such directory" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("value", ["glfw", "bogus"])
