@@ -55,6 +55,16 @@ def _through_neighbours(field, navigable, i, j, x, y, origin_x, origin_y, resolu
     return best
 
 
+def _segment_clears(a, b, x: float, y: float, r: float) -> bool:
+    """Whether the segment a -> b (world x, y, metres) keeps r from (x, y), or at least does not come
+    nearer than its nearer end (a start already within r may leave)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    t = 0.0 if not d.any() else min(max(float(np.dot((x, y) - a, d) / np.dot(d, d)), 0.0), 1.0)
+    closest = math.hypot(*(a + t * d - (x, y)))
+    return closest >= min(r, math.hypot(a[0] - x, a[1] - y), math.hypot(b[0] - x, b[1] - y))
+
+
 @numba.njit(cache=True)
 def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by) -> bool:
     """`NavMap.line_of_sight`: the points ``a + t (b - a)`` at ``t = k / (n - 1)`` (numpy's linspace), each
@@ -73,9 +83,13 @@ def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by
 
 
 @numba.njit(cache=True)
-def _astar(indptr, indices, weights, width, resolution, landmarks, source, target):
+def _astar(indptr, indices, weights, width, resolution, landmarks, source, target, avoid):
     """Cells (flat indices) of a shortest path source -> target over the CSR graph of a `NavMap` grid
     ``width`` cells wide, by A*; empty if target is unreachable.
+
+    ``avoid`` = (x, y, r, origin_x, origin_y): no cell whose centre lies closer than r to (x, y) is entered,
+    except outward (a source within r leaves); r <= 0 avoids nothing. Leaving edges out only lengthens
+    paths, so the heuristic below stays a lower bound.
 
     The heuristic is the larger of the straight-line distance (m; every edge costs at least its length)
     and the landmark bound max_k |d(k, target) - d(k, v)| (ALT: Goldberg & Harrelson, SODA 2005) over the
@@ -100,6 +114,14 @@ def _astar(indptr, indices, weights, width, resolution, landmarks, source, targe
             break
         for e in range(indptr[u], indptr[u + 1]):
             v = indices[e]
+            if avoid[2] > 0:
+                vx = avoid[3] + (v % width + 0.5) * resolution - avoid[0]
+                vy = avoid[4] + (v // width + 0.5) * resolution - avoid[1]
+                ux = avoid[3] + (u % width + 0.5) * resolution - avoid[0]
+                uy = avoid[4] + (u // width + 0.5) * resolution - avoid[1]
+                inside = vx * vx + vy * vy
+                if inside < avoid[2] * avoid[2] and inside <= ux * ux + uy * uy:
+                    continue
             c = cost[u] + weights[e]
             if c < cost[v]:
                 cost[v], pred[v] = c, u
@@ -417,7 +439,8 @@ class NavMap:
         return _segment_navigable(self.navigable, self.origin[0], self.origin[1], float(self.resolution),
                                   float(a[0]), float(a[1]), float(b[0]), float(b[1]))
 
-    def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0, search: str = "dijkstra") -> np.ndarray:
+    def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0, search: str = "dijkstra",
+                      avoid=None) -> np.ndarray:
         """(K, 2) waypoints in metres from start to goal (both included).
 
         With ``clearance`` = 0 the geodesic shortest path, string-pulled (it grazes corners). With
@@ -428,26 +451,37 @@ class NavMap:
         same goal then costs no search; the dataset sampler's choice), ``"astar"`` searches from this
         start only, several times faster (people planning their legs). Both find a shortest grid path;
         where several are equally short they may pick different ones.
+        ``avoid`` = (x, y, r), metres (``search="astar"``, ``clearance`` 0 only): the path keeps r from the
+        point (x, y) too, as if a disc stood there (people going round a robot that blocks their way); its
+        first segment may start nearer, from a start within r.
         Raises ValueError if either point is off the navigable map or the goal is unreachable.
         Recent paths are kept, so asking again costs no search.
         """
         if search not in ("dijkstra", "astar"):
             raise ValueError(f"search must be 'dijkstra' or 'astar', got {search!r}")
-        key = (*np.asarray(start_xy, float).tolist(), *np.asarray(goal_xy, float).tolist(), float(clearance), search)
+        if avoid is not None:
+            avoid = tuple(float(v) for v in avoid)
+            if len(avoid) != 3 or not all(math.isfinite(v) for v in avoid) or avoid[2] <= 0:
+                raise ValueError(f"avoid must be (x, y, r) in metres, finite, r > 0, got {avoid!r}")
+            if search != "astar" or clearance > 0:
+                raise ValueError("avoid needs search='astar' and clearance 0")
+        key = (*np.asarray(start_xy, float).tolist(), *np.asarray(goal_xy, float).tolist(), float(clearance), search,
+               avoid)
         path = self._paths.get(key)
         if path is None:
-            path = self._shortest_path(start_xy, goal_xy, clearance, search)
+            path = self._shortest_path(start_xy, goal_xy, clearance, search, avoid)
             path.flags.writeable = False
             self._paths.put(key, path)
         return path.copy()
 
-    def _shortest_path(self, start_xy, goal_xy, clearance: float, search: str) -> np.ndarray:
+    def _shortest_path(self, start_xy, goal_xy, clearance: float, search: str, avoid=None) -> np.ndarray:
         s = self._cell_index(start_xy, "start")
         g = self._cell_index(goal_xy, "goal")
         graph = self._graph if clearance <= 0 else self._clearance_graph(float(clearance))
         if search == "astar":
+            disc = np.array([*(avoid or (0.0, 0.0, 0.0)), *self.origin])
             cells = _astar(graph.indptr, graph.indices, graph.data, self.shape[1], float(self.resolution),
-                           self._landmarks(clearance), s, g)
+                           self._landmarks(clearance), s, g, disc)
         else:
             pred = self._predecessors.get((g, clearance))
             if pred is None:
@@ -459,12 +493,12 @@ class NavMap:
             cells = np.array(cells) if cells[-1] == g else np.empty(0, np.int64)
         if not len(cells):
             raise ValueError(f"goal {np.asarray(goal_xy).tolist()} is not reachable from "
-                             f"start {np.asarray(start_xy).tolist()}")
+                             f"start {np.asarray(start_xy).tolist()}" + (f" keeping clear of {avoid}" if avoid else ""))
         ij = np.stack(np.divmod(cells, self.shape[1]), axis=-1)
         grid_path = self.cell_to_world(ij)
         grid_path[0] = np.asarray(start_xy, float)
         grid_path[-1] = np.asarray(goal_xy, float)
-        return self._string_pull(grid_path) if clearance <= 0 else grid_path
+        return self._string_pull(grid_path, avoid) if clearance <= 0 else grid_path
 
     def _landmarks(self, clearance: float) -> np.ndarray:
         """(K, cells) geodesic distances from `_NUM_LANDMARKS` cells of the largest navigable region, spread
@@ -482,23 +516,26 @@ class NavMap:
             self._landmark_fields[clearance] = np.array(fields)
         return self._landmark_fields[clearance]
 
-    def _string_pull(self, path: np.ndarray) -> np.ndarray:
+    def _string_pull(self, path: np.ndarray, avoid=None) -> np.ndarray:
+        def visible(a, b) -> bool:
+            return self.line_of_sight(a, b) and (avoid is None or _segment_clears(a, b, *avoid))
+
         out = [path[0]]
         k = 0
         while k < len(path) - 1:
             # Farthest point still visible from path[k], by galloping then bisection.
             step, best = 1, k + 1
-            while best + step < len(path) and self.line_of_sight(path[k], path[best + step]):
+            while best + step < len(path) and visible(path[k], path[best + step]):
                 best += step
                 step *= 2
             lo, hi = best, min(best + step, len(path) - 1)
             while hi - lo > 1:
                 mid = (lo + hi) // 2
-                if self.line_of_sight(path[k], path[mid]):
+                if visible(path[k], path[mid]):
                     lo = mid
                 else:
                     hi = mid
-            k = hi if hi != lo and self.line_of_sight(path[k], path[hi]) else lo
+            k = hi if hi != lo and visible(path[k], path[hi]) else lo
             out.append(path[k])
         return np.array(out)
 

@@ -35,7 +35,11 @@ Behaviour of person ``i`` (`HumanSpec`: start, waypoints ``w_1 .. w_K``):
   that was held because a neighbour was (10 of 189 contacts in a chase, measured).
 - **Being stuck.** A person whose remaining path has not shrunk by ``reach_tolerance`` for ``stuck_time``
   seconds re-plans the leg from where it stands (nearest walk-map cell if pushed off it); stuck again on the
-  same leg, it gives up that waypoint and heads for the next one.
+  same leg, it gives up that waypoint and heads for the next one. With the visible robot within
+  ``give_way_distance`` of it, the plan goes round where the robot stands (contact distance less a cell),
+  and where no way round reaches the waypoint, it gives that one up at once, for the next one's way round
+  (else it plans on the map alone, as without a robot): people held still before a robot at rest stood
+  there up to 82 s, their plans leading past it again.
 - **Giving way.** Two people face to face in a passage too narrow for both stop each other, and every
   re-plan sends them through each other again (in a 1.1 m corridor of a small scene, two stood so for the
   whole episode). So a stuck person within ``give_way_distance`` of another, each ahead of the other along
@@ -286,15 +290,47 @@ class Crowd:
     def _replan(self, i: int) -> None:
         """Person ``i`` is stuck (`path_following.follow_all`): sort it out with whoever it stands face to
         face with (one gives way); else plan its leg again from where it stands, or, stuck again on the same
-        leg, give up that waypoint and head for the next one."""
+        leg, give up that waypoint and head for the next one. With the robot near, the plan goes round it
+        (`_plan_round_robot`), giving up the waypoint at once where no way round it reaches it."""
         j = self._face_to_face(i)
         barred = j is not None and (j in self._gave_way_with[i] or i in self._gave_way_with[j])
         if j is not None and not barred and self._give_way(i, j):
             return
         leg = self._leg[i] + (1 if self._replanned[i] else 0)
         replanned = leg == self._leg[i]
+        if self._robot_near(i):
+            for candidate in (leg, self._leg[i] + 1) if replanned else (leg,):
+                path = self._plan_round_robot(i, candidate)
+                if path is not None:
+                    self._start_leg(i, candidate, path, pause=0.0)
+                    self._replanned[i] = candidate == self._leg[i]
+                    return
         self._start_leg(i, leg, self._plan_from_here(i, leg), pause=0.0)
         self._replanned[i] = replanned
+
+    def _robot_near(self, i: int) -> bool:
+        """Whether person ``i`` stands within ``give_way_distance`` of the robot's edge (as people see it)."""
+        p = self.params
+        if not p.robot_visible:
+            return False
+        gap = math.hypot(*(self._position[i] - self._robot_position)) - p.robot_radius - p.radius
+        return gap < p.give_way_distance
+
+    def _plan_round_robot(self, i: int, leg: int) -> np.ndarray | None:
+        """Corners from person ``i``'s position to the end of leg ``leg`` on the walk map that keep a cell
+        less than contact from where the robot stands (people held still beside a robot at rest stood a
+        minute or more: their plans, on the map alone, led past it); None where no such way exists."""
+        p = self.params
+        keep = p.robot_radius + p.radius - self._walk.resolution
+        end = self._leg_path(i, leg)[-1]
+        walk = self._walk
+        a, b = walk.nearest_navigable(self._position[i]), walk.nearest_navigable(end)
+        if not (self._scene.line_of_sight(self._position[i], a) and self._scene.line_of_sight(b, end)):
+            return None
+        try:
+            return walk.shortest_path(a, b, search="astar", avoid=(*self._robot_position, keep))
+        except ValueError:
+            return None
 
     def _plan_from_here(self, i: int, leg: int) -> np.ndarray:
         """Corners from person ``i``'s position to the end of leg ``leg``; the leg's own path where none

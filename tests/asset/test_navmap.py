@@ -221,12 +221,42 @@ def test_astar_finds_a_path_as_short_as_dijkstra():
         a, b = nm.sample_navigable(rng), nm.sample_navigable(rng)
         s, g = nm._cell_index(a, "start"), nm._cell_index(b, "goal")
         cells = _astar(nm._graph.indptr, nm._graph.indices, nm._graph.data, nm.shape[1], nm.resolution,
-                       nm._landmarks(0.0), s, g)
+                       nm._landmarks(0.0), s, g, np.array([0.0, 0.0, 0.0, *nm.origin]))   # avoiding nothing
         assert cells[0] == s and cells[-1] == g
         assert _grid_cost(nm, cells) == pytest.approx(csgraph.dijkstra(nm._graph, indices=g)[s], abs=1e-9)
         by_astar = nm.shortest_path(a, b, search="astar")
         assert np.allclose(by_astar[[0, -1]], [a, b])
         assert _path_length(by_astar) == pytest.approx(_path_length(nm.shortest_path(a, b)), rel=0.03)
+
+
+def _closest_approach(path, point) -> float:
+    """Least distance (m) from ``point`` to the polyline ``path``, sampled every 5 mm."""
+    samples = np.vstack([a + np.linspace(0, 1, max(2, int(np.hypot(*(b - a)) / 0.005)))[:, None] * (b - a)
+                         for a, b in zip(path[:-1], path[1:])])
+    return float(np.hypot(*(samples - point).T).min())
+
+
+def test_a_path_avoiding_a_disc_goes_round_it_or_fails_where_it_blocks_the_way():
+    """Two 4 m rooms joined by a 1 m gap: a disc in the room is gone round; in the gap it cuts the rooms
+    apart (people do not plan through a robot that stands in a doorway)."""
+    nm = NavMap(free=np.ones((80, 80), bool), origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+    a, b, robot = np.array([0.5, 2.0]), np.array([3.5, 2.0]), np.array([2.0, 2.0])
+    assert _closest_approach(nm.shortest_path(a, b, search="astar"), robot) < 0.01   # straight through it
+    around = nm.shortest_path(a, b, search="astar", avoid=(*robot, 0.6))
+    assert np.allclose(around[[0, -1]], [a, b]) and _closest_approach(around, robot) >= 0.6
+    assert 3.0 < _path_length(around) < 3.0 + 0.6 * (np.pi - 2) + 0.1   # about half round the disc
+    # A start within the disc may leave it; no segment comes nearer than where it starts.
+    near = nm.shortest_path([2.3, 2.0], b, search="astar", avoid=(*robot, 0.6))
+    assert _closest_approach(near, robot) == pytest.approx(0.3, abs=1e-6)
+    corridor = corridor_map()
+    with pytest.raises(ValueError, match="not reachable .* keeping clear of"):
+        corridor.shortest_path([2.0, 2.0], [6.5, 2.0], search="astar", avoid=(4.25, 2.0, 0.6))
+    corridor.shortest_path([2.0, 2.0], [6.5, 2.0], search="astar")   # the way the disc closed
+    for bad, match in (((4.25, 2.0), "avoid must be"), ((4.25, 2.0, 0.0), "r > 0"), ((np.nan, 2.0, 0.6), "finite")):
+        with pytest.raises(ValueError, match=match):
+            corridor.shortest_path([2.0, 2.0], [6.5, 2.0], search="astar", avoid=bad)
+    with pytest.raises(ValueError, match="avoid needs search='astar'"):
+        corridor.shortest_path([2.0, 2.0], [6.5, 2.0], avoid=(4.25, 2.0, 0.6))
 
 
 def test_astar_unreachable_and_bad_search():

@@ -197,6 +197,28 @@ def test_a_person_blocked_from_its_waypoint_moves_on(corridor):
     assert trace[:, 0, 0].max() > 10.0
 
 
+def test_a_person_whose_door_the_robot_stands_in_takes_the_other_door():
+    """Two rooms, two 0.9 m doors; the robot stands in the lower one, on the person's shortest way. Held
+    still before it (ORCA finds no way past), the person re-planned on the map alone, through the robot
+    again, then gave up its waypoint and went on through the same door: it never got there. Now its
+    re-plan goes round the robot, through the upper door."""
+    free = _room(100, 180)
+    free[10:90, 90:93] = False        # the wall, x in [4.5, 4.65]
+    free[20:38, 90:93] = True         # the lower door, y in [1.0, 1.9]
+    free[62:80, 90:93] = True         # the upper door, y in [3.1, 4.0]
+    world = _scene(free)
+    goal, robot = np.array([7.0, 1.45]), np.array([4.575, 1.45])
+    crowd = _crowd(world, [_human((2.0, 1.45), goal, (7.5, 4.0))], pause=(0.0, 0.0))
+    trace = _run(crowd, 120, robot=robot)
+    reached = np.flatnonzero(np.hypot(*(trace[:, 0] - goal).T) < 0.2)
+    assert len(reached) and reached[0] < 100, "never reached its waypoint"
+    assert trace[:reached[0] + 1, 0, 1].max() > 3.1           # by the upper door
+    assert np.hypot(*(trace[:, 0] - robot).T).min() >= CrowdParams().robot_radius + HUMAN_RADIUS - 1e-6
+    # Stuck at the robot for `stuck_time` (8 s = 32 steps) before it re-planned, not longer
+    still = np.hypot(*np.diff(trace[:, 0], axis=0).T) < 1e-3
+    assert still.sum() <= 40, still.sum()
+
+
 def test_people_pause_only_at_their_waypoints_not_when_they_re_plan(corridor):
     """The robot stands on the first waypoint: the person re-plans and gives it up without stopping there;
     it stands still only on reaching a stop of its tour (within reach_tolerance of it)."""
