@@ -302,8 +302,9 @@ class Crowd:
             for candidate in (leg, self._leg[i] + 1) if replanned else (leg,):
                 path = self._plan_round_robot(i, candidate)
                 if path is not None:
+                    same_leg = candidate == self._leg[i]   # stuck again on it, it gives the waypoint up
                     self._start_leg(i, candidate, path, pause=0.0)
-                    self._replanned[i] = candidate == self._leg[i]
+                    self._replanned[i] = same_leg
                     return
         self._start_leg(i, leg, self._plan_from_here(i, leg), pause=0.0)
         self._replanned[i] = replanned

@@ -219,6 +219,19 @@ def test_a_person_whose_door_the_robot_stands_in_takes_the_other_door():
     assert still.sum() <= 40, still.sum()
 
 
+def test_a_waypoint_the_robot_stands_on_is_given_up_at_the_first_re_plan(corridor):
+    """No way round the robot reaches a waypoint it stands on: the person gives it up when first stuck,
+    and the next leg counts as not re-planned yet (stuck on it, the person re-plans it before giving up)."""
+    crowd = _crowd(corridor, [_human((1.5, 1.5), (6.0, 1.5), (10.5, 1.5))], pause=(0.0, 0.0))
+    stuck_steps = round(CrowdParams().stuck_time / CONTROL_DT)
+    for step in range(80):
+        crowd.step(np.array([6.0, 1.5]), (0.0, 0.0))
+        if crowd._leg[0] == 1:
+            break
+    assert crowd._leg[0] == 1 and not crowd._replanned[0]
+    assert step < 20 + stuck_steps   # walking to the robot (4.5 m at >= 0.8 m/s), then stuck once
+
+
 def test_people_pause_only_at_their_waypoints_not_when_they_re_plan(corridor):
     """The robot stands on the first waypoint: the person re-plans and gives it up without stopping there;
     it stands still only on reaching a stop of its tour (within reach_tolerance of it)."""
