@@ -35,7 +35,7 @@ class RewardConfig:
     human_collision: float = -0.015       # on a step with robot-human contact (the contact ends the episode)
     proximity: float = -0.003             # per human closer than proximity_distance, times exp(-d / proximity_distance)
     proximity_distance: float = 2.0       # m, centre-to-centre; the cutoff and the decay length (Falcon ties them)
-    path_blocking: float = -0.0005        # per human whose position t steps ahead the robot stands on, times 1 / (1 + t)
+    path_blocking: float = -0.0005        # per human whose position t steps ahead the robot is on, times 1 / (1 + t)
     path_blocking_radius: float = 0.05    # m, robot centre to a predicted human centre
     path_blocking_horizon: int = 4        # predicted positions per human, t = 1 .. 4 steps ahead (Falcon, seed paper)
     social_goal_distance: float = 2.0     # m; proximity and path blocking apply only while the goal is farther

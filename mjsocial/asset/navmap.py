@@ -56,13 +56,13 @@ def _through_neighbours(field, navigable, i, j, x, y, origin_x, origin_y, resolu
 
 
 def _segment_clears(a, b, x: float, y: float, r: float) -> bool:
-    """Whether the segment a -> b (world x, y, metres) keeps r from (x, y), or at least does not come
-    nearer than its nearer end (a start already within r may leave)."""
+    """Whether the segment a -> b (world x, y, metres) keeps r from (x, y), or, from an ``a`` already
+    within r, comes no nearer than ``a`` (it may leave)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     d = b - a
     t = 0.0 if not d.any() else min(max(float(np.dot((x, y) - a, d) / np.dot(d, d)), 0.0), 1.0)
     closest = math.hypot(*(a + t * d - (x, y)))
-    return closest >= min(r, math.hypot(a[0] - x, a[1] - y), math.hypot(b[0] - x, b[1] - y))
+    return closest >= min(r, math.hypot(a[0] - x, a[1] - y))
 
 
 @numba.njit(cache=True)

@@ -248,6 +248,12 @@ def test_a_path_avoiding_a_disc_goes_round_it_or_fails_where_it_blocks_the_way()
     # A start within the disc may leave it; no segment comes nearer than where it starts.
     near = nm.shortest_path([2.3, 2.0], b, search="astar", avoid=(*robot, 0.6))
     assert _closest_approach(near, robot) == pytest.approx(0.3, abs=1e-6)
+    # String pulling's test of a segment: one that ends within the disc does not clear it
+    from mjsocial.asset.navmap import _segment_clears
+
+    assert not _segment_clears((0.5, 2.0), (1.9, 2.0), *robot, 0.6)
+    assert _segment_clears((2.3, 2.0), (3.5, 2.0), *robot, 0.6)        # from within, leaving
+    assert not _segment_clears((2.3, 2.0), (1.9, 2.0), *robot, 0.6)    # from within, nearer
     corridor = corridor_map()
     with pytest.raises(ValueError, match="not reachable .* keeping clear of"):
         corridor.shortest_path([2.0, 2.0], [6.5, 2.0], search="astar", avoid=(4.25, 2.0, 0.6))
