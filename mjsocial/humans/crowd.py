@@ -199,9 +199,8 @@ class Crowd:
             self._legs[i][leg] = self._plan(stops[leg], stops[(leg + 1) % len(stops)])
         return self._legs[i][leg]
 
-    def _plan(self, a, b, avoid=None) -> np.ndarray:
+    def _plan(self, a, b) -> np.ndarray:
         """Corners from ``a`` to ``b`` for a person, else for the robot; ValueError if neither connects.
-        ``avoid``: `NavMap.shortest_path`'s disc to keep clear of, or None.
 
         An endpoint off the walk map moves to its nearest cell only if the straight way there stays on the
         scene navmap: a person starting in a gap only the robot fits through was moved beyond a wall it could
@@ -210,11 +209,10 @@ class Crowd:
         a_walk, b_walk = walk.nearest_navigable(a), walk.nearest_navigable(b)
         if scene.line_of_sight(a, a_walk) and scene.line_of_sight(b_walk, b):
             try:
-                return walk.shortest_path(a_walk, b_walk, search="astar", avoid=avoid)
+                return walk.shortest_path(a_walk, b_walk, search="astar")
             except ValueError:
                 pass
-        return scene.shortest_path(scene.nearest_navigable(a), scene.nearest_navigable(b), search="astar",
-                                   avoid=avoid)
+        return scene.shortest_path(scene.nearest_navigable(a), scene.nearest_navigable(b), search="astar")
 
     # --- State ------------------------------------------------------------------------------------------
 
@@ -320,13 +318,21 @@ class Crowd:
         return gap < p.give_way_distance
 
     def _plan_round_robot(self, i: int, leg: int) -> np.ndarray | None:
-        """`_plan` from person ``i``'s position to the end of leg ``leg``, keeping a cell less than contact
-        from where the robot stands (people held still beside a robot at rest stood a minute or more: their
-        plans, on the map alone, led past it); None where no such way exists."""
+        """Corners from person ``i``'s position to the end of leg ``leg`` on the walk map that keep a cell
+        less than contact from where the robot stands (people held still beside a robot at rest stood a
+        minute or more: their plans, on the map alone, led past it); None where no such way exists.
+        `_plan`'s fallback to the scene navmap is not taken: a way round the robot there led people into
+        gaps only the robot fits (on val, 3 seeds, a robot at rest: standstills over 8 s 73 -> 85, the
+        longest 43 -> 75 s)."""
         p = self.params
         keep = p.robot_radius + p.radius - self._walk.resolution
+        end = self._leg_path(i, leg)[-1]
+        walk = self._walk
+        a, b = walk.nearest_navigable(self._position[i]), walk.nearest_navigable(end)
+        if not (self._scene.line_of_sight(self._position[i], a) and self._scene.line_of_sight(b, end)):
+            return None
         try:
-            return self._plan(self._position[i], self._leg_path(i, leg)[-1], avoid=(*self._robot_position, keep))
+            return walk.shortest_path(a, b, search="astar", avoid=(*self._robot_position, keep))
         except ValueError:
             return None
 
