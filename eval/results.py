@@ -280,7 +280,7 @@ def read_results(path: str | Path) -> dict:
     path = Path(path)
     file = path / RESULTS_FILE if path.is_dir() else path
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no such directory (an evaluation's --out, holding {RESULTS_FILE})")
+        raise FileNotFoundError(f"{path}: no such file or directory (an evaluation's --out, holding {RESULTS_FILE})")
     if not file.is_file():
         raise FileNotFoundError(f"{path}: no {RESULTS_FILE} (write one with `mjsocial eval --out DIR`)")
     try:

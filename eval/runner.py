@@ -128,12 +128,12 @@ def resolve_split(split: str, split_name: str | None = None) -> tuple[Path, str]
     data_dir = Path(split)
     if split == "" or not data_dir.is_dir():   # "" is pathlib's ".": not a directory named on purpose
         raise ValueError(f"--split {split!r}: neither one of {', '.join(SHIPPED_SPLITS)} nor a directory")
-    if (data_dir / f"{data_dir.resolve().name}.json.gz").is_file():   # the split folder itself
-        name = data_dir.resolve().name
-        if split_name not in (None, name):
-            raise ValueError(f"--split {split!r} is the split folder {name!r} (it holds {name}.json.gz), "
+    folder = Path(os.path.abspath(data_dir))   # "DIR/val/", "./val" or ".": its name; links kept (not resolved)
+    if (folder / f"{folder.name}.json.gz").is_file():   # the split folder itself
+        if split_name not in (None, folder.name):
+            raise ValueError(f"--split {split!r} is the split folder {folder.name!r} (it holds {folder.name}.json.gz), "
                              f"not a directory of splits: --split-name {split_name!r} does not apply")
-        return data_dir.resolve().parent, name
+        return folder.parent, folder.name
     found = split_names(data_dir)
     if split_name is not None:
         if split_name not in found:
@@ -204,9 +204,9 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
         path = Path(spec)
         if path.is_dir():
             raise ValueError(f"--policy {spec}: a directory, not a checkpoint file")
-        if path.suffix or os.sep in spec:   # a file's name (baseline names have neither)
+        if path.suffix or os.sep in spec:   # a file's name, or a module's (baseline names have neither)
             raise ValueError(f"--policy {spec}: no such checkpoint file ({path.resolve()}); nor a baseline "
-                             f"({', '.join(BASELINES)})")
+                             f"({', '.join(BASELINES)}); a policy in a module is named module:callable")
         raise ValueError(f"unknown policy {spec!r}: not a baseline ({', '.join(BASELINES)}), "
                          f"not a checkpoint file, not module:callable")
     return make_baseline(spec, seed=seed)

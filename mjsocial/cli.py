@@ -175,7 +175,9 @@ def main(argv=None) -> int:
             import mjsocial.sensors  # noqa: F401
         except RuntimeError as err:
             raise ValueError(str(err)) from None
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()   # inside the try: a reader gone away is found here, not at exit
+        return code
     except BrokenPipeError:
         # The reader went away (`mjsocial scenes info --json DIR | head`): not an error, and nothing more to
         # write. Python's own recipe: point stdout at devnull, or its flush at exit fails again.

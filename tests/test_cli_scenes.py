@@ -34,7 +34,9 @@ def test_a_reader_that_goes_away_is_not_an_error():
     from mjsocial.suite.scenes import DEFAULT_DATA_DIR
 
     child = subprocess.Popen([sys.executable, "-m", "mjsocial.cli", "scenes", "info", "--json", str(DEFAULT_DATA_DIR)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "MUJOCO_GL": "egl"})
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             env={**{k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"},  # buffered
+                                  "MUJOCO_GL": "egl"})
     child.stdout.close()   # no reader left: the child's first write fails
     _, err = child.communicate(timeout=120)
     assert (child.returncode, err.decode()) == (141, "")

@@ -111,6 +111,8 @@ def _a_file(tmp_path):
     ({"--policy": lambda t: str(t)}, "a directory, not a checkpoint file"),
     ({"--policy": lambda t: str(t / "missing.pt")}, "missing.pt: no such checkpoint file"),   # said: unknown policy
     ({"--policy": "missing.pt"}, "no such checkpoint file .*missing.pt.*nor a baseline \\(random"),
+    ({"--policy": "my_policies"}, "unknown policy 'my_policies'"),
+    ({"--policy": "mypkg.policies"}, "a policy in a module is named module:callable"),
     ({"--protocol": "habitat"}, r"unknown protocol 'habitat'; valid protocols: \['falcon', 'robosense'\]"),
     ({"--episodes": "999"}, "--episodes 999: split 'val' of .* has only 30 episodes"),
     ({"--task": "tiny"}, "unknown task 'tiny'"),
@@ -167,7 +169,7 @@ def test_compare_of_a_directory_without_results_is_an_error(tmp_path, capsys):
     assert cli.main(["eval", "compare", str(tmp_path)]) == 2
     assert "no results.json" in capsys.readouterr().err
     assert cli.main(["eval", "compare", str(tmp_path / "typo")]) == 2
-    assert "typo: no such directory" in capsys.readouterr().err
+    assert "typo: no such file or directory" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("value", ["glfw", "bogus"])

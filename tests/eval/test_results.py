@@ -195,7 +195,7 @@ def test_compare_ranks_by_total_and_marks_reference_rows(tmp_path):
 def test_compare_without_reference_has_no_reference_rows(tmp_path):
     board = leaderboard.compare([_fake_results(tmp_path, "only", 1.0)])
     assert "†" not in board and "| 1 | only |" in board
-    with pytest.raises(FileNotFoundError, match="nowhere: no such directory"):
+    with pytest.raises(FileNotFoundError, match="nowhere: no such file or directory"):
         leaderboard.compare([tmp_path / "nowhere"])
 
 

@@ -158,6 +158,11 @@ def test_a_split_folder_itself_resolves_to_its_parent(tmp_path):
     assert runner.resolve_split(str(root / "val"), "val") == (root.resolve(), "val")
     with pytest.raises(ValueError, match="is the split folder 'val'.*--split-name 'test' does not apply"):
         runner.resolve_split(str(root / "val"), "test")
+    # A linked split folder is its link's split, beside the link's scenes/ (resolving the link lost them)
+    store = tmp_path / "store"
+    (root / "val").rename(store)
+    (root / "val").symlink_to(store)
+    assert runner.resolve_split(str(root / "val") + "/") == (root, "val")
 
 
 def test_only_folders_holding_their_split_file_are_splits(tmp_path):
