@@ -42,13 +42,17 @@ _DOMAINS = {"socialnav": socialnav}
 
 ALL_TASKS = tuple((domain, task) for domain, module in _DOMAINS.items() for task in module.SUITE)
 BENCHMARKING = tuple((d, t) for d, m in _DOMAINS.items() for t in m.SUITE.tagged("benchmarking"))
+#: The other tasks (continuous actions, state observations), as `dm_control.suite.EXTRA`.
+EXTRA = tuple(sorted(set(ALL_TASKS) - set(BENCHMARKING), key=ALL_TASKS.index))
 #: {domain: (task, ...)}, as in `dm_control.suite`.
 TASKS_BY_DOMAIN = {domain: tuple(module.SUITE) for domain, module in _DOMAINS.items()}
 
 
 def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=None, visualize_reward=False):
-    """Build a task's `dm_control.rl.control.Environment`; unknown names are a ValueError listing the valid ones."""
-    del visualize_reward  # accepted for dm_control.suite compatibility; the scene has its own colours
+    """Build a task's `dm_control.rl.control.Environment`; unknown names are a ValueError listing the valid ones.
+
+    ``visualize_reward`` is set on the task, as `dm_control.suite.load` does (a bool, or a ValueError), but
+    draws nothing: the scene keeps its own colours."""
     for name, value in (("domain_name", domain_name), ("task_name", task_name)):
         if not isinstance(value, str):
             raise ValueError(f"{name} must be a string, got {value!r}")
@@ -63,4 +67,8 @@ def load(domain_name: str, task_name: str, task_kwargs=None, environment_kwargs=
     kwargs = dict(task_kwargs or {})
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs
-    return module.SUITE[task_name](**kwargs)
+    if not isinstance(visualize_reward, bool):
+        raise ValueError(f"visualize_reward must be True or False, got {visualize_reward!r}")
+    env = module.SUITE[task_name](**kwargs)
+    env.task.visualize_reward = visualize_reward
+    return env

@@ -190,6 +190,9 @@ def _make_factory(task_name: str):
     def factory(data_dir=None, split="val", seed=None, episode_ids=None, shuffle=False,
                 environment_kwargs=None, **config_overrides):
         fields = [f.name for f in dataclasses.fields(TaskConfig)]
+        for theirs, ours in (("time_limit", "max_steps (control steps of 0.25 s)"), ("random", "seed")):
+            if theirs in config_overrides:   # dm_control's names for them
+                raise ValueError(f"task_kwargs {theirs}={config_overrides[theirs]!r}: socialnav tasks take {ours}")
         unknown = sorted(set(config_overrides) - set(fields))
         if unknown:
             raise ValueError(f"task_kwargs: unknown {', '.join(map(repr, unknown))}; valid: data_dir, split, seed, "
@@ -204,6 +207,10 @@ def _make_factory(task_name: str):
                              f"end episodes themselves, at max_steps control steps (now {config.max_steps}, "
                              f"{config.max_steps * constants.CONTROL_DT:g} s), with their metrics; set "
                              f"task_kwargs={{'max_steps': N}} instead")
+        if "n_sub_steps" in environment_kwargs and not (checks.is_integer(environment_kwargs["n_sub_steps"])
+                                                        and environment_kwargs["n_sub_steps"] >= 1):
+            raise ValueError(f"environment_kwargs n_sub_steps={environment_kwargs['n_sub_steps']!r}: a whole number "
+                             f"of physics steps per control step ({round(constants.CONTROL_DT / constants.PHYSICS_DT)})")
         if environment_kwargs.get("legacy_step", True) is not True:
             raise ValueError(f"environment_kwargs legacy_step={environment_kwargs['legacy_step']!r}: socialnav's "
                              f"Physics.step always leaves the positions of the final state computed, as dm_control's "
@@ -354,6 +361,15 @@ class Physics(_MjPhysics):
             self._buffers[nstep] = buffers
         return self._buffers[nstep]
 
+    def render(self, *args, scene_option=None, **kwargs):
+        """dm_control's `Physics.render`; without a ``scene_option``, the scene's own (`SceneModel.view_option`:
+        a state task's model, which has no visual mesh, shows its collision hulls, hidden in MuJoCo's default
+        geom groups, so that the walls are drawn)."""
+        if scene_option is None:
+            scene_option = wrapper.MjvOption()   # dm_control's wrapper of mujoco.MjvOption, which it renders with
+            scene_option.geomgroup[:] = self.scene.view_option().geomgroup
+        return super().render(*args, scene_option=scene_option, **kwargs)
+
     # -- named accessors -------------------------------------------------------------------------------
     def robot_pose(self) -> np.ndarray:
         """(x, y, yaw): robot position in the world (m) and heading (rad)."""
@@ -450,6 +466,11 @@ class Physics(_MjPhysics):
         return bool(found[scene.human_contact_sensors].any()), bool(found[scene.static_contact_sensor])
 
 
+def _fresh_seed() -> int:
+    """A seed in [0, 2**32) from the operating system's entropy (`numpy.random.SeedSequence`)."""
+    return int(np.random.SeedSequence().entropy % 2**32)
+
+
 def check_seed(seed) -> None:
     """Raise ValueError unless ``seed`` is None or an integer in [0, 2**32) (numpy's RandomState range)."""
     if seed is not None and (not checks.is_integer(seed) or not 0 <= seed < 2**32):
@@ -472,7 +493,9 @@ class SocialNav(base.Task):
       source: the episodes and their scenes (`EpisodeSource`).
       seed: seeds the per-episode generators (people's speeds and pauses, odometry noise) and the episode
         order when ``shuffle`` (an episode drawn again then draws anew; in file order it plays alike each
-        time round); the same seed gives the same observations bit for bit.
+        time round); the same seed gives the same observations bit for bit. None (the default) draws one
+        from the operating system's entropy, as dm_control's ``random=None`` does; ``task.seed`` holds it,
+        so such a run can be replayed.
       shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
     """
 
@@ -480,10 +503,11 @@ class SocialNav(base.Task):
         check_seed(seed)
         if not checks.is_bool(shuffle):
             raise ValueError(f"shuffle must be True or False, got {shuffle!r}")
+        seed = _fresh_seed() if seed is None else int(seed)
         super().__init__(random=np.random.RandomState(seed))
         self.config = config
         self.source = source
-        self.seed = 0 if seed is None else int(seed)
+        self.seed = seed
         self.shuffle = bool(shuffle)
         self.protocol = get_protocol(config.protocol)
         self.reward_config = rewards.get_reward_config(config.reward)
@@ -496,10 +520,10 @@ class SocialNav(base.Task):
         self.reward_terms: dict[str, float] = {}
         self.episode_metrics: dict | None = None
 
-    def reseed(self, seed: int) -> None:
-        """Seed the task as the constructor does and restart the episode order."""
+    def reseed(self, seed: int | None) -> None:
+        """Seed the task as the constructor does (None: a fresh seed) and restart the episode order."""
         check_seed(seed)
-        self.seed = int(seed)
+        self.seed = _fresh_seed() if seed is None else int(seed)
         self.random.seed(self.seed)  # dm_control's `random` is read-only: re-seed the RandomState in place
         self._next_index = 0
         self._draws = 0

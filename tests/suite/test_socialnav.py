@@ -762,3 +762,40 @@ def test_final_state_contacts_are_classified_as_the_sensors_count_them():
     mujoco.mj_forward(model, data)
     assert data.sensordata[scene.human_contact_sensors[0]] > 0
     assert physics._final_contacts() == (True, bool(data.sensordata[scene.static_contact_sensor]))
+
+
+def test_no_seed_draws_a_fresh_one_that_replays_the_run():
+    """dm_control's random=None: fresh entropy. It meant seed 0, so every unseeded env played alike."""
+    a, b = (suite.load("socialnav", "medium_state") for _ in range(2))
+    assert a.task.seed != b.task.seed and 0 <= a.task.seed < 2**32
+    replay = suite.load("socialnav", "medium_state", task_kwargs={"seed": a.task.seed})
+    for env in (a, replay):
+        env.reset()
+    np.testing.assert_array_equal(a.task.crowd.speeds, replay.task.crowd.speeds)
+    a.task.reseed(None)   # was a TypeError naming nothing
+    assert a.task.seed != replay.task.seed
+
+
+def test_dm_control_arguments_are_taken_or_pointed_to():
+    with pytest.raises(ValueError, match="n_sub_steps=15.0: a whole number of physics steps per control step"):
+        suite.load("socialnav", "small", environment_kwargs={"n_sub_steps": 15.0})   # failed at the first step
+    for name, hint in (("time_limit", "max_steps"), ("random", "seed")):
+        with pytest.raises(ValueError, match=f"task_kwargs {name}=.*socialnav tasks take {hint}"):
+            suite.load("socialnav", "small", task_kwargs={name: 20})
+    assert suite.load("socialnav", "medium_state", visualize_reward=True).task.visualize_reward is True
+    with pytest.raises(ValueError, match="visualize_reward must be True or False"):
+        suite.load("socialnav", "medium_state", visualize_reward="yes")
+    assert set(suite.EXTRA) == set(suite.ALL_TASKS) - set(suite.BENCHMARKING) and suite.EXTRA
+    assert ("socialnav", "medium_state") in suite.EXTRA
+
+
+def test_a_state_tasks_render_shows_its_walls():
+    """A state model has no visual mesh; its hulls are in a geom group MuJoCo hides by default, so
+    dm_control's `physics.render()` showed the floor and the people only."""
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    env.reset()
+    physics = env.physics
+    model = physics.model.ptr
+    segmentation = physics.render(120, 160, camera_id="robot/depth", segmentation=True)
+    geoms = segmentation[..., 0][segmentation[..., 1] == 5]   # mjOBJ_GEOM
+    assert (model.geom_group[geoms] == constants.GROUP_COLLISION).mean() > 0.2
