@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import secrets
+import warnings
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -337,8 +338,12 @@ class SignalStrip:
     """Draws a policy's named per-step signals as groups of bars in a ``width x height`` strip.
 
     names: the signal names, left to right; ranges: name -> (low, high) of the bar scale (default (0, 1)).
-    Each signal keeps the size it had the first time it was drawn. A value outside its range fills its
-    bar to the edge in ``OUT_OF_RANGE`` red; a name missing at a step leaves its group empty.
+    A signal's bars are as wide as its largest size so far allows (a per-person vector may change length
+    as people come and go). A value outside its range, infinite ones too, fills its bar to the edge in
+    ``OUT_OF_RANGE`` red; a NaN draws no bar; a name missing at a step leaves its group empty. A name not
+    in the strip (a signal first reported after the first frame) is not drawn, with a warning once: the
+    frame's layout is fixed by then. None of it stops a recording: a policy's signals are its own
+    business, and an episode runs the same with a video and without.
     """
 
     def __init__(self, names: Sequence[str], width: int, height: int, ranges: Mapping | None = None):
@@ -352,13 +357,17 @@ class SignalStrip:
                 raise ValueError(f"signal {name!r}: display range must have high > low, got ({low}, {high})")
             self.ranges[name] = (low, high)
         self.sizes: dict[str, int] = {}
+        self._warned: set[str] = set()
 
     def draw(self, signals: Mapping[str, object], step: int) -> np.ndarray:
         image = np.empty((self.height, self.width, 3), np.uint8)
         image[:] = BACKGROUND
-        unknown = sorted(set(signals) - set(self.names))
+        unknown = sorted(set(signals) - set(self.names) - self._warned)
         if unknown:
-            raise ValueError(f"step {step}: policy signals {unknown} are not in the strip's signals {self.names}")
+            warnings.warn(f"step {step}: policy signals {unknown} are not drawn: the signals strip shows "
+                          f"{self.names or 'none'}, fixed at the first frame (name them in `signals` to draw "
+                          f"them from the start)", stacklevel=2)
+            self._warned.update(unknown)
         if not self.names:
             return image
         group = self.width // len(self.names)
@@ -368,12 +377,15 @@ class SignalStrip:
             if name not in signals:
                 draw_text(image, name, x0, 4)
                 continue
-            values = np.asarray(signals[name], float).ravel()
-            size = self.sizes.setdefault(name, values.size)
-            if values.size != size or size == 0:
-                raise ValueError(f"step {step}: signal {name!r} has {values.size} values, expected {size}")
-            if not np.all(np.isfinite(values)):
-                raise ValueError(f"step {step}: signal {name!r} is not finite: {values}")
+            try:
+                values = np.asarray(signals[name], float).ravel()
+            except (TypeError, ValueError):   # not numbers: name it, draw no bars
+                draw_text(image, f"{name} ?", x0, 4)
+                continue
+            size = self.sizes[name] = max(self.sizes.get(name, 0), values.size)
+            if values.size == 0:
+                draw_text(image, name, x0, 4)
+                continue
             draw_text(image, name if size > 1 else f"{name} {values[0]:.3g}", x0, 4)
             low, high = self.ranges[name]
             span = bottom - top
@@ -384,6 +396,8 @@ class SignalStrip:
             base = level(0.0)
             bar_w = min(max(1, (group - 12) // size - 2), 28)  # px
             for k, v in enumerate(values):
+                if math.isnan(v):
+                    continue
                 colour = SCALAR_BAR if size == 1 else HUMAN_COLOURS[k % len(HUMAN_COLOURS)]
                 if not low <= v <= high:
                     colour = OUT_OF_RANGE
@@ -419,7 +433,8 @@ class EpisodeVideo:
         default 320 × 240 it sees 106° across, more than the depth panel beside it.
       signals: the names in the signals strip and their display ranges, ``{name: (low, high)}``; with
         None, the names the policy reports at the first step, each on a (0, 1) scale. The strip is
-        omitted when there are no names.
+        omitted when there are no names; signals reported later under other names are not drawn (a
+        warning says so, once: `SignalStrip`).
     """
 
     def __init__(self, env, width: int = 320, height: int = 240, camera="follow",
@@ -482,11 +497,9 @@ class EpisodeVideo:
         if self._strip is None:
             names = list(self._signal_ranges) if self._signal_ranges is not None else list(signals)
             self._strip = SignalStrip(names, row.shape[1], max(40, self.height // 4), self._signal_ranges)
+        strip = self._strip.draw(signals, step)   # warns of signals it cannot draw
         if self._strip.names:
-            row = np.concatenate([row, self._strip.draw(signals, step)], axis=0)
-        elif signals:
-            raise ValueError(f"step {step}: the policy reported signals {sorted(signals)} but the strip "
-                             f"has none (they must start at the first step, or be named in `signals`)")
+            row = np.concatenate([row, strip], axis=0)
         frame = np.zeros((row.shape[0] + row.shape[0] % 2, row.shape[1] + row.shape[1] % 2, 3), np.uint8)
         frame[:row.shape[0], :row.shape[1]] = row   # even sizes, as h264's yuv420p needs
         self.frames.append(frame)

@@ -5,6 +5,7 @@ import math
 import os
 import pathlib
 import types
+import warnings
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -100,10 +101,19 @@ def test_signal_strip_bars_and_errors():
     risk = image[16:, :100]
     assert (risk == video.HUMAN_COLOURS[1]).all(axis=-1).any()   # element 1 in person 1's colour
     assert (risk == video.OUT_OF_RANGE).all(axis=-1).any()       # 2.0 is beyond (0, 1): shown red
-    with pytest.raises(ValueError, match="expected 3"):
-        strip.draw({"risk": [0.5]}, step=1)
-    with pytest.raises(ValueError, match="not in the strip"):
-        strip.draw({"other": 1.0}, step=1)
+    # What a policy may report without a video is drawn, or warned of, never an error: a recording once
+    # aborted a whole evaluation over a per-person vector that changed length, an infinite time to
+    # collision, or a signal that began after the first step.
+    fewer = strip.draw({"risk": [0.5]}, step=1)[16:, :100]          # one person fewer: one bar
+    assert (fewer == video.HUMAN_COLOURS[0]).all(axis=-1).any() and not (fewer == video.HUMAN_COLOURS[1]).all(-1).any()
+    endless = strip.draw({"risk": [np.inf, np.nan], "v": -np.inf}, step=2)
+    assert (endless[16:, :100] == video.OUT_OF_RANGE).all(axis=-1).any()   # inf: to the edge, red
+    assert (endless[16:, 100:] == video.OUT_OF_RANGE).all(axis=-1).any()
+    with pytest.warns(UserWarning, match=r"step 3: policy signals \['other'\] are not drawn"):
+        strip.draw({"other": 1.0}, step=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        strip.draw({"other": 1.0}, step=4)   # warned once
     with pytest.raises(ValueError, match="high > low"):
         video.SignalStrip(["x"], 100, 40, ranges={"x": (1.0, 1.0)})
 
@@ -119,6 +129,23 @@ def clip():
         return int(rng.integers(1, 4)), {"risk": rng.uniform(0, 1, 2), "rho": 0.3}
 
     return video.record_episode(env, policy, width=160, height=120, max_steps=10)
+
+
+def test_a_policy_s_late_or_odd_signals_do_not_stop_its_recording():
+    """A signal that begins at step 3 (no strip: warned of, not drawn), then an infinite value: the episode
+    records to the end, as it runs without a video."""
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    steps = []
+
+    def policy(timestep):
+        steps.append(timestep)
+        return 1, ({"ttc": np.inf} if len(steps) > 3 else {})
+
+    with pytest.warns(UserWarning, match=r"step 3: policy signals \['ttc'\] are not drawn"):
+        recorded = video.record_episode(env, policy, width=64, height=48, max_steps=6)
+    assert len(recorded.frames) == 7 == len(steps)
 
 
 def test_recorded_episode_frames_have_one_layout(clip):
