@@ -560,12 +560,15 @@ CODECS = {".mp4": "h264", ".mkv": "h264", ".mov": "h264", ".avi": "h264", ".webm
 #: Frame rates `write_video` takes, frames per second; a GIF's frame delays are whole hundredths of a second.
 FPS_RANGE = (0.1, 1000.0)
 GIF_MAX_FPS = 100.0
+#: px, the widest or tallest frame libx264 encodes (a 16512 px wide frame failed after its episode was recorded)
+H264_MAX_SIDE = 16384
 
 
-def check_video_target(path, fps: float) -> str:
+def check_video_target(path, fps: float, frame_size: tuple[int, int] | None = None) -> str:
     """The codec for writing ``path`` at ``fps`` (`write_video`), or a ValueError naming what is wrong:
-    a suffix not in `CODECS`, a frame rate outside `FPS_RANGE` (or above `GIF_MAX_FPS` for a GIF), or
-    something other than a file in the way. Writes nothing: callers check before recording."""
+    a suffix not in `CODECS`, a frame rate outside `FPS_RANGE` (or above `GIF_MAX_FPS` for a GIF),
+    something other than a file in the way, a link into a missing folder, or frames of ``frame_size``
+    (width, height px) too large for h264 (`H264_MAX_SIDE`). Writes nothing: callers check before recording."""
     path = Path(path)
     codec = CODECS.get(path.suffix.lower())
     if codec is None:
@@ -576,6 +579,12 @@ def check_video_target(path, fps: float) -> str:
         raise ValueError(f"fps must be a number of frames per second in [{low:g}, {high:g}]{why}, got {fps!r}")
     if path.exists() and not path.is_file():
         raise ValueError(f"{path}: exists and is not a file; a video cannot be written there")
+    if path.is_symlink() and not path.exists() and not path.resolve().parent.is_dir():
+        raise ValueError(f"{path}: a symbolic link to {path.resolve()}, whose folder does not exist; a video "
+                         f"cannot be written there")
+    if frame_size is not None and codec == "h264" and max(frame_size) > H264_MAX_SIDE:
+        raise ValueError(f"{path}: frames {frame_size[0]} x {frame_size[1]} px; h264 takes at most {H264_MAX_SIDE} "
+                         f"px a side: record smaller panels, or write .webm")
     return codec
 
 
@@ -597,7 +606,7 @@ def write_video(frames, path, fps: float = 8.0) -> Path:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} {frames.shape}")
     path = Path(path)
-    codec = check_video_target(path, fps)
+    codec = check_video_target(path, fps, (frames.shape[2], frames.shape[1]))
     if codec != "gif" and (frames.shape[1] % 2 or frames.shape[2] % 2):
         frames = np.pad(frames, ((0, 0), (0, frames.shape[1] % 2), (0, frames.shape[2] % 2), (0, 0)))
     path.parent.mkdir(parents=True, exist_ok=True)

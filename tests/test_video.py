@@ -324,10 +324,20 @@ def test_cli_refuses_what_is_in_the_way_before_recording(tmp_path, capsys):
     context = gl.create_context(1, 1)
     too_wide = gl.max_image_size() + 1   # 16385 on llvmpipe
     context.free()
-    wide = base[:-4] + ["--width", str(too_wide), "--height", "24", "--out", str(tmp_path / "v")]
+    wide = base[:-4] + ["--width", str(too_wide), "--height", "24", "--format", "webm", "--out", str(tmp_path / "v")]
     assert mjsocial_cli.main(wide) == 2
     assert f"cannot render {too_wide}×24 pixels: MuJoCo could not make an offscreen buffer" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "small_val-000-small_0001.gif"]
+    # An RGB panel GL renders, whose frame (with the depth and map panels) is too wide for h264: refused
+    # before recording (libx264 failed after it, with a traceback); and a video's name a dangling link
+    # into a missing folder takes (ffmpeg failed after the recording)
+    wide = base[:-4] + ["--width", "16300", "--height", "64", "--out", str(tmp_path / "w")]
+    assert mjsocial_cli.main(wide) == 2
+    assert "h264 takes at most 16384 px a side" in capsys.readouterr().err
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "small_val-000-small_0001.mp4").symlink_to(tmp_path / "gone" / "v.mp4")
+    assert mjsocial_cli.main(base + ["--out", str(tmp_path / "d"), "--overwrite"]) == 2
+    assert f"a symbolic link to {tmp_path / 'gone' / 'v.mp4'}, whose folder does not exist" in capsys.readouterr().err
 
 
 def test_a_clip_keeps_its_own_metrics_when_the_env_goes_on():
@@ -481,3 +491,17 @@ def test_the_follow_camera_sees_the_robot_under_a_ceiling():
     assert video.FollowCamera(elevation=-20.0).near_plane() is None
     with pytest.raises(ValueError, match="near must be a clipping distance > 0 m or None, got -1"):
         RgbCamera(model, free_camera(model), 8, 8, near=-1)
+
+
+def test_the_gymnasium_render_is_the_video_s_rgb_panel():
+    """Both follow the robot with the same camera; the Gymnasium render lacked the near plane that cuts
+    the view above the robot (28 % of the pixels differed)."""
+    from mjsocial.suite.gym import SocialNavEnv
+
+    env = SocialNavEnv("medium_state", task_kwargs={"seed": 0}, render_mode="rgb_array", render_size=(160, 120))
+    timestep = env.dm_env.reset()
+    clip = video.EpisodeVideo(env.dm_env, 160, 120)
+    frame = clip.add(timestep)
+    np.testing.assert_array_equal(env.render()[16:], frame[16:120, :160])   # below the panel's label
+    clip.close()
+    env.close()

@@ -175,8 +175,10 @@ class SocialNavEnv(gymnasium.Env):
         if self._renderer is None or self._renderer.model is not model:  # first frame, or a new scene
             self._close_renderer()
             width, height = self.render_size
+            # The follow camera's near plane too, as the video's RGB panel has it: it cuts the view above
+            # the robot (a ceiling, a lamp) instead of drawing it.
             self._renderer = RgbCamera(model, free_camera(model), width, height,
-                                       scene_option=self.physics.scene.view_option())
+                                       scene_option=self.physics.scene.view_option(), near=FollowCamera().near_plane())
         FollowCamera().place(self._renderer.camera, self.physics.robot_pose(), self.physics.scene.asset.floor_height)
         return self._renderer.render(self.physics.data.ptr)
 
