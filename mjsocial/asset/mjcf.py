@@ -64,9 +64,10 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
                        group=constants.GROUP_COLLISION, rgba=[0.3, 0.6, 0.9, 0.5],
                        contype=SCENE_BITS, conaffinity=SCENE_BITS)
 
-    if visual and len(asset.visual_faces):
+    faces = _off_the_floor(asset) if visual else []
+    if len(faces):
         mesh = spec.add_mesh(name="scene_visual", uservert=np.asarray(asset.visual_vertices, np.float32).ravel().tolist(),
-                             userface=np.asarray(asset.visual_faces, np.int32).ravel().tolist())
+                             userface=np.asarray(faces, np.int32).ravel().tolist())
         mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # open scan surfaces have no volume
         world.add_geom(name="scene_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="scene_visual",
                        group=constants.GROUP_SCENE_VISUAL, rgba=[0.8, 0.78, 0.74, 1],
@@ -76,3 +77,12 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     world.add_light(name="sun", pos=[*map(float, centre), asset.floor_height + 6.0], dir=[0, 0, -1],
                     type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.6, 0.6, 0.6])
     return spec
+
+
+def _off_the_floor(asset) -> np.ndarray:
+    """The visual mesh's faces but those lying in the floor box's top face (all three vertices within 0.1 mm
+    of ``floor_height``): drawn in one plane with it, they z-fought with it, striping every RGB frame's
+    floor. The box draws the floor there, at the same depth."""
+    faces = np.asarray(asset.visual_faces, np.int64).reshape(-1, 3)
+    heights = np.asarray(asset.visual_vertices, float).reshape(-1, 3)[:, 2][faces]
+    return faces[~np.all(np.abs(heights - asset.floor_height) < 1e-4, axis=1)]

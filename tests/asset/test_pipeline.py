@@ -462,3 +462,18 @@ def test_the_shipped_scene_xml_files_are_what_their_assets_write():
     assert scenes
     for directory in scenes:
         assert (directory / "scene.xml").read_text() == SceneAsset.load(directory).spec().to_xml(), directory.name
+
+
+def test_no_visual_face_lies_in_the_floor_box_s_top():
+    """Drawn in one plane, the visual mesh's floor faces z-fought with the floor box: every RGB frame's floor
+    was striped (159 such faces in val-001-medium). The box draws the floor there, at the same depth."""
+    from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+    asset = SceneAsset.load(DEFAULT_DATA_DIR / "scenes" / "val-001-medium")
+    model = asset.spec().compile()
+    mesh = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MESH, "scene_visual")
+    start, count = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+    faces = model.mesh_face[start:start + count] + model.mesh_vertadr[mesh]
+    heights = model.mesh_vert[faces][..., 2]   # the mesh is in the world frame (a world-body geom at the origin)
+    assert count > 0 and not np.all(np.abs(heights - asset.floor_height) < 1e-4, axis=1).any()
+    assert count < len(asset.visual_faces)   # the floor's faces were the ones left out
