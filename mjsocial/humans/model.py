@@ -93,6 +93,16 @@ class Humans:
         self.mocap_ids = model.body_mocapid[self.body_ids].astype(int)
         if np.any(self.mocap_ids < 0) or np.any(self.geom_ids < 0):
             raise ValueError(f"bodies {prefix}_* of the model are not the mocap people add_humans() makes")
+        self._alpha = model.geom_rgba[self.geom_ids, 3].copy()
+
+    def show(self, model: mujoco.MjModel, n: int) -> None:
+        """Draw the first ``n`` people and hide the others (``geom_rgba`` alpha 0, which MuJoCo's renderer
+        and ray casts skip). Parked far under the floor, a person still cost a 128² depth frame about 0.15 ms
+        on llvmpipe (its capsule's triangles drawn, then hidden by the floor)."""
+        if not is_integer(n) or not 0 <= n <= self.count:
+            raise ValueError(f"n must be a whole number of people in [0, {self.count}], got {n!r}")
+        model.geom_rgba[self.geom_ids[:n], 3] = self._alpha[:n]
+        model.geom_rgba[self.geom_ids[n:], 3] = 0.0
 
     def set_poses(self, data: mujoco.MjData, positions, yaws, floor_height: float = 0.0) -> None:
         """Place the first ``n`` people and park the others.

@@ -209,8 +209,9 @@ def _make_factory(task_name: str):
                              f"task_kwargs={{'max_steps': N}} instead")
         if "n_sub_steps" in environment_kwargs and not (checks.is_integer(environment_kwargs["n_sub_steps"])
                                                         and environment_kwargs["n_sub_steps"] >= 1):
+            substeps = round(constants.CONTROL_DT / constants.PHYSICS_DT)
             raise ValueError(f"environment_kwargs n_sub_steps={environment_kwargs['n_sub_steps']!r}: a whole number "
-                             f"of physics steps per control step ({round(constants.CONTROL_DT / constants.PHYSICS_DT)})")
+                             f"of physics steps per control step ({substeps})")
         if environment_kwargs.get("legacy_step", True) is not True:
             raise ValueError(f"environment_kwargs legacy_step={environment_kwargs['legacy_step']!r}: socialnav's "
                              f"Physics.step always leaves the positions of the final state computed, as dm_control's "
@@ -628,6 +629,7 @@ class SocialNav(base.Task):
                            params=CrowdParams(robot_visible=self.config.robot_visible),
                            obstacles=scene.obstacles)
         scene.humans.set_poses(physics.data.ptr, self.crowd.positions, self.crowd.yaws, scene.asset.floor_height)
+        scene.humans.show(physics.model.ptr, len(self.crowd.positions))
         physics.settle(SETTLE_STEPS)
         noise = OdometryNoise(*self.config.odometry_noise)
         # The odometry noise draws from a stream of its own: turning it on must not move the people.

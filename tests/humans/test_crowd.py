@@ -334,6 +334,27 @@ def test_mocap_people_collide_with_the_robot_only():
         humans.set_poses(data, np.zeros((7, 2)), np.zeros(7))
 
 
+def test_the_parked_people_are_hidden_from_the_renderer():
+    """Parked under the floor, each still cost a 128² depth frame about 0.15 ms (drawn, then hidden by the
+    floor): `show` gives them alpha 0, which MuJoCo's renderer skips, and gives the others theirs back."""
+    model, data = _model()
+    humans = Humans(model)
+    colours = model.geom_rgba[humans.geom_ids].copy()
+    humans.show(model, 2)
+    np.testing.assert_array_equal(model.geom_rgba[humans.geom_ids[:2]], colours[:2])
+    assert (model.geom_rgba[humans.geom_ids[2:], 3] == 0).all()
+    humans.show(model, 5)   # the next episode has more people: they are drawn again
+    np.testing.assert_array_equal(model.geom_rgba[humans.geom_ids[:5]], colours[:5])
+    scene = mujoco.MjvScene(model, maxgeom=100)
+    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL,
+                           scene)
+    drawn = {int(scene.geoms[k].objid) for k in range(scene.ngeom)
+             if scene.geoms[k].objtype == mujoco.mjtObj.mjOBJ_GEOM}
+    assert set(humans.geom_ids[:5].tolist()) <= drawn and int(humans.geom_ids[5]) not in drawn
+    with pytest.raises(ValueError, match=r"n must be a whole number of people in \[0, 6\]"):
+        humans.show(model, 7)
+
+
 def test_people_stand_on_the_given_floor_overlap_without_contact_and_render_in_their_group():
     """On a floor 0.4 m up the capsule spans z in [0.4, 0.4 + HUMAN_HEIGHT]; two people overlapping each
     other (ORCA's job to prevent) make no MuJoCo contact; every capsule is in geom group GROUP_HUMANS."""
