@@ -36,11 +36,15 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.quality.shadowsize = 0
-    # A person's capsule is drawn as a polygon of numslices sides inscribed in its circle. At MuJoCo's 28 a
-    # person 0.6-0.9 m from the robot misses the depth sensor's bound (within 1 % of the ray-cast depth on
-    # 99 % of pixels: 10 of 30 such views had 92-99 %); at 64 one view in 30 falls short (98.4 %, a
-    # person 0.61 m away, at 0.55 m the robot touches them). It costs about 0.2 ms per 128² frame.
+    # A person's capsule is drawn as a polygon of numslices sides inscribed in its circle, its caps in
+    # numstacks rings. At MuJoCo's 28 slices a person 0.6-0.9 m from the robot misses the depth sensor's
+    # bound (within 1 % of the ray-cast depth on 99 % of pixels: 10 of 30 such views had 92-99 %). With 64
+    # slices and MuJoCo's 16 stacks, the caps' grazing pixels still missed it with a person 0.55-0.7 m away
+    # (10 of 30 views, 96.6-98.9 %; people stand 0.65 m from a robot at rest); with 32 stacks one view in
+    # 30 falls short (98.6 %, at the contact distance 0.55 m). 32 stacks cost about 0.07 ms per person in
+    # view per 128² frame; `Humans.show` hides the parked ones, which cost as much.
     spec.visual.quality.numslices = 64
+    spec.visual.quality.numstacks = 32
     world = spec.worldbody
 
     nm = asset.navmap
@@ -66,7 +70,8 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
 
     faces = _off_the_floor(asset) if visual else []
     if len(faces):
-        mesh = spec.add_mesh(name="scene_visual", uservert=np.asarray(asset.visual_vertices, np.float32).ravel().tolist(),
+        mesh = spec.add_mesh(name="scene_visual",
+                             uservert=np.asarray(asset.visual_vertices, np.float32).ravel().tolist(),
                              userface=np.asarray(faces, np.int32).ravel().tolist())
         mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # open scan surfaces have no volume
         world.add_geom(name="scene_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="scene_visual",

@@ -168,11 +168,14 @@ def test_task_depth_matches_multiray_in_a_shipped_scene(task, actions):
     assert (geomid >= 0).mean() > 0.5 and np.ptp(ref) > 0.05   # the scene is in view, over 0.5 m of depth
 
 
-@pytest.mark.parametrize("task", ["medium", "falcon"])
-def test_a_person_close_to_the_robot_is_seen_at_the_ray_cast_depth(task):
+@pytest.mark.parametrize("task, distance, turn", [("medium", 0.8, 0.3), ("falcon", 0.8, 0.3), ("medium", 0.6, 0.0),
+                                                 ("medium", 0.65, 0.15)])
+def test_a_person_close_to_the_robot_is_seen_at_the_ray_cast_depth(task, distance, turn):
     """A capsule is drawn as a polygon inside its circle: with MuJoCo's default 28 sides a person 0.6-0.9 m
     away put a band of pixels along their outline off by far more than 1 % (the wall behind shows
-    through), and views fell to 92 % of pixels within 1 %."""
+    through), and views fell to 92 % of pixels within 1 %. Its caps are drawn in rings: with MuJoCo's 16,
+    grazing pixels on them missed the bound with a person 0.55-0.7 m away (people stand 0.65 m from a
+    robot at rest)."""
     from mjsocial import suite
 
     env = suite.load("socialnav", task, task_kwargs={"seed": 0})
@@ -184,13 +187,13 @@ def test_a_person_close_to_the_robot_is_seen_at_the_ray_cast_depth(task):
     navmap, people = physics.scene.asset.navmap, task_.crowd.positions
     person = people[0]
     for angle in np.linspace(0.0, 2 * math.pi, 72, endpoint=False):
-        xy = person + 0.8 * np.array([math.cos(angle), math.sin(angle)])
-        if navmap.is_navigable(xy) and np.linalg.norm(people - xy, axis=1).min() > 0.75:
+        xy = person + distance * np.array([math.cos(angle), math.sin(angle)])
+        if navmap.is_navigable(xy) and np.linalg.norm(people - xy, axis=1).min() > distance - 0.05:
             break
     else:
-        pytest.fail("no free spot 0.8 m from the person")
+        pytest.fail(f"no free spot {distance} m from the person")
     to_person = person - xy
-    physics.scene.robot.set_pose(data, xy[0], xy[1], math.atan2(to_person[1], to_person[0]) + 0.3,
+    physics.scene.robot.set_pose(data, xy[0], xy[1], math.atan2(to_person[1], to_person[0]) + turn,
                                  physics.scene.asset.floor_height)
     mujoco.mj_forward(model, data)
     depth = task_.get_observation(physics)["depth"][..., 0]

@@ -6,7 +6,7 @@
   </option>
 
   <visual>
-    <quality shadowsize="0" numslices="64"/>
+    <quality shadowsize="0" numslices="64" numstacks="32"/>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
   </visual>
 
