@@ -100,12 +100,18 @@ def _scenes_build(args) -> int:
     from mjsocial import dataset
     from mjsocial.asset.scene_asset import AssetParams
 
+    procedural = [flag for flag, given in (("--num-scenes", args.num_scenes is not None),
+                                           ("--area-classes", args.area_classes is not None),
+                                           ("--scan-like", args.scan_like)) if given]
+    if args.mesh and procedural:   # they were ignored
+        raise ValueError(f"{', '.join(procedural)}: for procedural scenes, not with --mesh (a mesh file is one scene, "
+                         f"its area class measured)")
     check_output_dir(args.out)  # before the first scene is built, not when it is saved
 
-    spec = dataset.SplitSpec(split=args.split, num_scenes=args.num_scenes,
+    spec = dataset.SplitSpec(split=args.split, num_scenes=3 if args.num_scenes is None else args.num_scenes,
                              episodes_per_scene=args.episodes_per_scene,
-                             area_classes=tuple(args.area_classes), scan_like=args.scan_like,
-                             episode_seed=args.seed)
+                             area_classes=tuple(args.area_classes or ("small", "medium", "large")),
+                             scan_like=args.scan_like, episode_seed=args.seed)
     rows = dataset.build_split(args.out, spec, AssetParams(), cache_dir=args.cache_dir, workers=args.workers,
                                mesh_files=args.mesh or (), up_axis=args.up_axis)
     print(dataset.format_table(rows))
@@ -126,11 +132,11 @@ def _add_scenes(sub) -> None:
     s = p.add_subparsers(dest="scenes_command", required=True)
     b = s.add_parser("build", help="generate scenes, decompose them with CoACD, sample episodes")
     b.add_argument("--split", required=True, choices=("train", "val", "test"))
-    b.add_argument("--num-scenes", type=integer(1), default=3, help="procedural scenes to build (default 3)")
+    b.add_argument("--num-scenes", type=integer(1), default=None, help="procedural scenes to build (default 3)")
     b.add_argument("--episodes-per-scene", type=integer(1), default=10)
     b.add_argument("--out", required=True, help="output directory (DIR/scenes, DIR/<split>)")
-    b.add_argument("--area-classes", nargs="+", default=["small", "medium", "large"],
-                   choices=("small", "medium", "large"), help="cycled through scene by scene")
+    b.add_argument("--area-classes", nargs="+", default=None, choices=("small", "medium", "large"),
+                   help="cycled through scene by scene (default: small medium large)")
     b.add_argument("--scan-like", action="store_true", help="subdivide, add noise and holes, like a scan")
     b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
     b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),

@@ -95,6 +95,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             sources.append(lambda i=i, area=area: generate_apartment(
                 scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
     check_split_target(out, spec.split, names)   # a clash with an existing split, before any work
+    _check_scenes_of_other_splits(out, spec.split, names)
     if mesh_files:
         # Every file is read and checked before the first is decomposed (minutes each): a bad second file
         # used to fail only after the first's decomposition.
@@ -120,6 +121,21 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
                         cut_off, asset.navmap.navigable_area - cut_off)
     write_split(out, spec.split, episodes_by_scene)
     return rows
+
+
+def _check_scenes_of_other_splits(out: Path, split: str, names) -> None:
+    """Refuse a scene that ``out/scenes`` holds and another split's episodes use: `scenes/` is shared by all
+    the splits, and building it again (another mesh of the same name) replaced it under their episodes."""
+    from mjsocial.episodes import split_names
+
+    for other in split_names(out):
+        if other == split:
+            continue
+        used = sorted(name for name in names if (out / other / "content" / f"{name}.json.gz").is_file())
+        if used:
+            raise FileExistsError(f"{out / 'scenes'}: split {other!r} has episodes in scene(s) {', '.join(used)}; "
+                                  f"building split {split!r} would replace them under those episodes: rename the "
+                                  f"mesh file(s) or write to another directory")
 
 
 def save_asset(asset: SceneAsset, directory: Path) -> None:

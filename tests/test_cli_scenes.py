@@ -119,6 +119,34 @@ def test_two_mesh_files_of_one_name_are_refused_before_building(tmp_path, capsys
     assert not (tmp_path / "o").exists()
 
 
+def test_a_mesh_scene_another_split_uses_is_refused_before_building(tmp_path, capsys):
+    """scenes/ is shared by the splits: a mesh of the same name built for test replaced val's scene under
+    val's episodes (found by an audit: val then loaded against the other mesh)."""
+    import shutil
+
+    from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+    out = tmp_path / "o"
+    shutil.copytree(DEFAULT_DATA_DIR, out)
+    shutil.rmtree(out / "test")   # a new split, beside val and train
+    scenes = sorted(p.name for p in (out / "scenes").iterdir())
+    mesh = tmp_path / "val-000-small.obj"   # nothing is read: refused before any work
+    assert cli.main(["scenes", "build", "--split", "test", "--mesh", str(mesh), "--out", str(out)]) == 2
+    assert ("split 'val' has episodes in scene(s) val-000-small; building split 'test' would replace them"
+            in capsys.readouterr().err)
+    assert sorted(p.name for p in (out / "scenes").iterdir()) == scenes
+
+
+def test_procedural_options_with_mesh_files_are_refused(tmp_path, capsys):
+    """--num-scenes, --area-classes and --scan-like were silently ignored with --mesh."""
+    mesh = tmp_path / "flat.obj"
+    for extra in (["--num-scenes", "5"], ["--area-classes", "large"], ["--scan-like"]):
+        assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), *extra,
+                         "--out", str(tmp_path / "o")]) == 2
+        assert f"{extra[0]}: for procedural scenes, not with --mesh" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_mesh_file_is_named_as_its_episodes_look_its_scene_up():
     """rooms.v2.obj was built as scene 'rooms.v2' and looked up as 'rooms' (HM3D names its files so)."""
     from mjsocial.episodes import scene_name
@@ -201,7 +229,7 @@ def test_a_scene_mujoco_refuses_leaves_no_scene_json(tmp_path):
     directory = tmp_path / "scenes" / "tri"
     with pytest.raises(ValueError, match=r"scene 'tri' \(source \{'generator': 'test'\}\): MuJoCo cannot "
                                          r"compile its MJCF: .*at least 4 vertices"):
-        dataset.save_asset(_asset([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]), directory)
+        dataset.save_asset(_asset([[0, 0, 1], [1, 0, 1], [0, 1, 1]], [[0, 1, 2]]), directory)   # off the floor
     assert not (directory / "scene.json").exists()
     with pytest.raises(FileNotFoundError):      # nothing at all was written
         dataset.read_summaries(tmp_path)

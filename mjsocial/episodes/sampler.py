@@ -133,7 +133,7 @@ class _Sampler:
                     rejected["geodesic/euclid ratio"] += 1
                 else:
                     return self.on_floor(start), self.on_floor(goal), geodesic
-        raise self.failure("a start and goal", rejected)
+        raise self.failure("start and goal", rejected)
 
     def human(self, robot_start: np.ndarray, others: list[HumanSpec], rejected: collections.Counter) -> HumanSpec:
         p = self.params
@@ -146,7 +146,7 @@ class _Sampler:
             else:
                 break
         else:
-            raise self.failure(f"a start for human {len(others)}", rejected)
+            raise self.failure(f"start for human {len(others)}", rejected)
         points = [start]
         for _ in range(p.waypoints_per_human):
             for _ in range(p.max_tries):
@@ -165,7 +165,7 @@ class _Sampler:
         area = self.navmap.component_areas()[self.component]
         reasons = ", ".join(f"{reason}: {n}" for reason, n in rejected.most_common()) or "none"
         return EpisodeSamplingError(
-            f"scene {self.scene_id!r}: found no {what} in {self.params.max_tries} tries on the largest navigable "
+            f"scene {self.scene_id!r}: no {what} found in {self.params.max_tries} tries on the largest navigable "
             f"component ({area:.1f} m²); rejections: {reasons}. Relax EpisodeParams (e.g. the geodesic range "
             f"[{self.params.min_geodesic}, {self.params.max_geodesic}] m) or use a larger scene.")
 

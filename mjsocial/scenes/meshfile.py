@@ -34,6 +34,10 @@ MIN_AREA = 1e-6               # m², total surface area: below a square millimet
 # grid: at the navigability map's 5 cm cells (AssetParams.navmap_resolution) 200 m per side is already
 # 4000 x 4000 = 16 M cells, each with up to 16 path-graph edges.
 MAX_EXTENT = 200.0
+#: m, the farthest a vertex may lie from the origin: MuJoCo stores meshes as 32-bit floats, 1 mm apart at
+#: 10 km (at 1e6 m, georeferenced coordinates, 6 cm: the hulls collapsed and MuJoCo refused them only after
+#: the decomposition, naming no offset). Nothing is recentred here: the episodes' coordinates are the mesh's.
+MAX_OFFSET = 1e4
 
 
 def mesh_scene_name(path) -> str:
@@ -121,6 +125,11 @@ def _check_geometry(mesh: trimesh.Trimesh, path: pathlib.Path, up_axis: str) -> 
         raise ValueError(f"mesh file {path} spans {sides} m (x, y, z), more than the {MAX_EXTENT:g} m a "
                          f"scene may span per side: is it in millimetres or centimetres? Convert it to "
                          f"metres (scale by 0.001 or 0.01); it is not rescaled here")
+    offset = float(np.abs(mesh.bounds).max())
+    if offset > MAX_OFFSET:
+        raise ValueError(f"mesh file {path} lies up to {offset:.6g} m from the origin, more than {MAX_OFFSET:g} m: "
+                         f"32-bit mesh vertices lose millimetres out there; move it near the origin (subtract its "
+                         f"centre, {', '.join(f'{c:.6g}' for c in mesh.bounds.mean(axis=0))})")
     if not mesh.area >= MIN_AREA:
         raise ValueError(f"mesh file {path}: its triangles have {mesh.area:.3g} m² of area in all "
                          f"(less than {MIN_AREA:g} m²): degenerate")

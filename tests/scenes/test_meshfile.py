@@ -157,6 +157,18 @@ def test_a_mesh_too_large_to_be_in_metres_is_refused_not_rescaled(tmp_path, boun
         load_mesh_file(path)
 
 
+def test_a_mesh_far_from_the_origin_is_refused_before_its_vertices_lose_millimetres(tmp_path):
+    """Georeferenced coordinates (1e6 m) collapsed the 32-bit hulls; MuJoCo refused them after the
+    decomposition ("coplanar vertices"), naming no offset."""
+    path = tmp_path / "site.obj"
+    trimesh.creation.box(bounds=[[1e6, 2e6, -0.1], [1e6 + 8, 2e6 + 6, 3]]).export(path)
+    with pytest.raises(ValueError, match=r"site\.obj lies up to 2\.00001e\+06 m from the origin.*centre, 1e\+06, 2e\+06"):
+        load_mesh_file(path)
+    near = tmp_path / "near.obj"
+    trimesh.creation.box(bounds=[[5e3, -5e3, -0.1], [5e3 + 8, -5e3 + 6, 3]]).export(near)
+    assert load_mesh_file(near).floor_height == pytest.approx(0.0, abs=0.11)
+
+
 def test_a_building_sized_mesh_loads(tmp_path):
     path = tmp_path / "hall.obj"
     trimesh.creation.box(bounds=[[0, 0, -0.1], [MAX_EXTENT, 50, 3]]).export(path)
