@@ -102,13 +102,16 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
         loaded = [load_mesh_file(path, up_axis=up_axis) for path in taken.values()]
         sources = [lambda scene=scene: scene for scene in loaded]
 
-    episodes_by_scene, rows = {}, []
+    # Nothing is written until every scene is built and has its episodes: a scene that failed (its episodes
+    # not sampled, say) left the others' assets saved and no split, the good scenes' episodes lost. Each
+    # decomposition is cached, so building again after a fix repeats none of them.
+    episodes_by_scene, rows, built = {}, [], []
     for make in sources:
         scene = make()
         t0 = time.perf_counter()
         asset = build_scene_asset(scene, asset_params, cache_dir=cache_dir, workers=workers)
         seconds = time.perf_counter() - t0
-        save_asset(asset, out / "scenes" / asset.name)
+        built.append((asset, compiled_spec(asset)))   # MuJoCo's refusal names the scene now, not at the end
         episodes_by_scene[asset.name] = sample_episodes(
             asset.navmap, scene_id=asset.name, area_class=asset.area_class,
             num_episodes=spec.episodes_per_scene, seed=spec.episode_seed, floor_height=asset.floor_height)
@@ -119,6 +122,8 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             log.warning("scene %s: %.1f m² of its navigable floor is cut off from the %.1f m² its episodes are "
                         "drawn in (a doorway narrower than the robot?): no episode goes there", asset.name,
                         cut_off, asset.navmap.navigable_area - cut_off)
+    for asset, scene_spec in built:
+        _write_asset(asset, scene_spec, out / "scenes" / asset.name)
     write_split(out, spec.split, episodes_by_scene)
     return rows
 
@@ -145,12 +150,22 @@ def save_asset(asset: SceneAsset, directory: Path) -> None:
     arrays: a scene MuJoCo cannot load leaves no scene.json, so `read_summaries` never lists it.
     Raises ValueError naming the scene and its source when MuJoCo refuses it.
     """
+    _write_asset(asset, compiled_spec(asset), directory)
+
+
+def compiled_spec(asset: SceneAsset):
+    """The scene's MJCF spec (`mujoco.MjSpec`), once MuJoCo compiles it; ValueError naming the scene and its
+    source if it does not."""
     spec = asset.spec()
     try:
         spec.compile()
     except ValueError as err:   # mujoco's compiler errors name the element, not the scene
         raise ValueError(f"scene {asset.name!r} (source {asset.info.get('source')}): MuJoCo cannot compile "
                          f"its MJCF: {err}") from err
+    return spec
+
+
+def _write_asset(asset: SceneAsset, spec, directory: Path) -> None:
     cache.atomic_write_bytes(directory / "scene.xml", spec.to_xml().encode())
     asset.save(directory)
 

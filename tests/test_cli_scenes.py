@@ -217,6 +217,36 @@ def test_the_build_warns_of_floor_cut_off_from_the_episodes(tmp_path, monkeypatc
     assert f"scene room: {cut_off:.1f} m² of its navigable floor is cut off" in caplog.text
 
 
+def test_a_scene_that_fails_leaves_nothing_written(tmp_path, monkeypatch):
+    """The second of two scenes fails its episode sampling: the first's asset was saved already, and no
+    split was written, so its episodes were lost and `scenes info` listed a scene no split uses."""
+    import dataclasses
+
+    import trimesh
+    from mjsocial.episodes import EpisodeSamplingError
+
+    shipped = SceneAsset.load(SHIPPED / "scenes" / "val-000-small")
+    monkeypatch.setattr(dataset, "build_scene_asset",
+                        lambda scene, *args, **kwargs: dataclasses.replace(shipped, name=scene.name))
+    from mjsocial import episodes
+
+    real = episodes.sample_episodes
+
+    def sample(navmap, *, scene_id, **kwargs):
+        if scene_id == "closet":
+            raise EpisodeSamplingError(f"scene {scene_id!r}: no start and goal found")
+        return real(navmap, scene_id=scene_id, **kwargs)
+
+    monkeypatch.setattr(episodes, "sample_episodes", sample)
+    meshes = [tmp_path / "room.obj", tmp_path / "closet.obj"]
+    for mesh in meshes:
+        trimesh.creation.box([4.0, 3.0, 0.1]).export(mesh)
+    with pytest.raises(EpisodeSamplingError, match="closet"):
+        dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=1),
+                            mesh_files=meshes)
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").rglob("*.json*"))
+
+
 def _asset(vertices, faces) -> SceneAsset:
     free = np.ones((20, 20), bool)
     return SceneAsset(name="tri", visual_vertices=np.array(vertices, float), visual_faces=np.array(faces),
