@@ -143,7 +143,7 @@ def run(args) -> int:
     targets = [out / results.video_name(e.scene_id, e.episode_id, prefix=args.task, with_scene=e.episode_id in shared,
                                         suffix=args.format) for e in chosen]
     # The frame at most: the RGB panel, the depth and map panels (height x height each), the signals strip.
-    frame = (args.width + 2 * args.height + 1, args.height + max(40, args.height // 4) + 1)
+    frame = (args.width + 2 * args.height + 1, args.height + video.strip_height(args.height) + 1)
     for target in targets:
         video.check_video_target(target, args.fps, frame)
     present = [str(target) for target in targets if target.exists()]

@@ -334,6 +334,11 @@ def depth_panel(depth: np.ndarray, size: int) -> np.ndarray:
     return np.repeat(grey[..., None], 3, axis=-1)
 
 
+def strip_height(panel_height: int) -> int:
+    """Pixels of the signals strip below panels ``panel_height`` tall."""
+    return max(40, panel_height // 4)
+
+
 class SignalStrip:
     """Draws a policy's named per-step signals as groups of bars in a ``width x height`` strip.
 
@@ -496,7 +501,7 @@ class EpisodeVideo:
 
         if self._strip is None:
             names = list(self._signal_ranges) if self._signal_ranges is not None else list(signals)
-            self._strip = SignalStrip(names, row.shape[1], max(40, self.height // 4), self._signal_ranges)
+            self._strip = SignalStrip(names, row.shape[1], strip_height(self.height), self._signal_ranges)
         strip = self._strip.draw(signals, step)   # warns of signals it cannot draw
         if self._strip.names:
             row = np.concatenate([row, strip], axis=0)

@@ -112,15 +112,18 @@ def _astar(indptr, indices, weights, width, resolution, landmarks, source, targe
         done[u] = True
         if u == target:
             break
+        u_inside = 0.0   # u's squared distance from the disc's centre
+        if avoid[2] > 0:
+            ux = avoid[3] + (u % width + 0.5) * resolution - avoid[0]
+            uy = avoid[4] + (u // width + 0.5) * resolution - avoid[1]
+            u_inside = ux * ux + uy * uy
         for e in range(indptr[u], indptr[u + 1]):
             v = indices[e]
             if avoid[2] > 0:
                 vx = avoid[3] + (v % width + 0.5) * resolution - avoid[0]
                 vy = avoid[4] + (v // width + 0.5) * resolution - avoid[1]
-                ux = avoid[3] + (u % width + 0.5) * resolution - avoid[0]
-                uy = avoid[4] + (u // width + 0.5) * resolution - avoid[1]
                 inside = vx * vx + vy * vy
-                if inside < avoid[2] * avoid[2] and inside <= ux * ux + uy * uy:
+                if inside < avoid[2] * avoid[2] and inside <= u_inside:
                     continue
             c = cost[u] + weights[e]
             if c < cost[v]:

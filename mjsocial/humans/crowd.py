@@ -205,14 +205,23 @@ class Crowd:
         An endpoint off the walk map moves to its nearest cell only if the straight way there stays on the
         scene navmap: a person starting in a gap only the robot fits through was moved beyond a wall it could
         not pass, walked into it for the whole episode, and every re-plan moved it there again."""
+        path = self._plan_on_walk_map(a, b)
+        if path is not None:
+            return path
+        scene = self._scene
+        return scene.shortest_path(scene.nearest_navigable(a), scene.nearest_navigable(b), search="astar")
+
+    def _plan_on_walk_map(self, a, b, avoid=None) -> np.ndarray | None:
+        """`_plan`'s walk-map path from ``a`` to ``b`` (keeping clear of ``avoid``, `NavMap.shortest_path`'s
+        disc), or None where the endpoint rule bars it or none connects."""
         walk, scene = self._walk, self._scene
         a_walk, b_walk = walk.nearest_navigable(a), walk.nearest_navigable(b)
-        if scene.line_of_sight(a, a_walk) and scene.line_of_sight(b_walk, b):
-            try:
-                return walk.shortest_path(a_walk, b_walk, search="astar")
-            except ValueError:
-                pass
-        return scene.shortest_path(scene.nearest_navigable(a), scene.nearest_navigable(b), search="astar")
+        if not (scene.line_of_sight(a, a_walk) and scene.line_of_sight(b_walk, b)):
+            return None
+        try:
+            return walk.shortest_path(a_walk, b_walk, search="astar", avoid=avoid)
+        except ValueError:
+            return None
 
     # --- State ------------------------------------------------------------------------------------------
 
@@ -326,15 +335,8 @@ class Crowd:
         longest 43 -> 75 s)."""
         p = self.params
         keep = p.robot_radius + p.radius - self._walk.resolution
-        end = self._leg_path(i, leg)[-1]
-        walk = self._walk
-        a, b = walk.nearest_navigable(self._position[i]), walk.nearest_navigable(end)
-        if not (self._scene.line_of_sight(self._position[i], a) and self._scene.line_of_sight(b, end)):
-            return None
-        try:
-            return walk.shortest_path(a, b, search="astar", avoid=(*self._robot_position, keep))
-        except ValueError:
-            return None
+        return self._plan_on_walk_map(self._position[i], self._leg_path(i, leg)[-1],
+                                      avoid=(*self._robot_position, keep))
 
     def _plan_from_here(self, i: int, leg: int) -> np.ndarray:
         """Corners from person ``i``'s position to the end of leg ``leg``; the leg's own path where none
