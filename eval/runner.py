@@ -342,8 +342,7 @@ def _run_episode(env, driver: _EpisodeDriver) -> None:
 def _record_episode(env, driver: _EpisodeDriver, path: Path) -> None:
     from mjsocial import video
 
-    clip = video.record_episode(env, driver)
-    video.write_video(clip.frames, path)
+    video.record_episode(env, driver, path=path)
 
 
 def video_module_missing() -> str | None:

@@ -157,9 +157,8 @@ def run(args) -> int:
     signals = getattr(policy, "SIGNALS", None)
     for target in targets:
         clip = video.record_episode(env, policy, width=args.width, height=args.height, signals=signals,
-                                    camera=args.camera)
+                                    camera=args.camera, path=target, fps=args.fps)
         assert clip.episode_id in target.name, (target, clip.episode_id)
-        path = video.write_video(clip.frames, target, fps=args.fps)
-        print(path, json.dumps(clip.metrics), flush=True)
+        print(target, json.dumps(clip.metrics), flush=True)
     return 0
 

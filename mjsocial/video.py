@@ -2,8 +2,8 @@
 
     from mjsocial import suite, video
     env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
-    clip = video.record_episode(env, policy, width=320, height=240)
-    video.write_video(clip.frames, "episode.mp4", fps=8)
+    clip = video.record_episode(env, policy, width=320, height=240, path="episode.mp4", fps=8)
+    clip.metrics   # the episode's metrics; without a path, clip.frames holds the frames (`write_video`)
 
 One frame per control step (the state after reset, then after every step), ``height`` pixels tall::
 
@@ -45,8 +45,8 @@ import numpy as np
 
 from mjsocial import checks, constants
 
-__all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "check_video_target", "depth_panel", "draw_text",
-           "read_video", "record_episode", "text_size", "topdown_map", "write_video"]
+__all__ = ["EpisodeVideo", "FollowCamera", "MapView", "SignalStrip", "VideoWriter", "check_video_target", "depth_panel",
+           "draw_text", "read_video", "record_episode", "text_size", "topdown_map", "write_video"]
 
 # Colours (RGB uint8).
 BACKGROUND = (24, 24, 28)
@@ -427,7 +427,8 @@ class EpisodeVideo:
     """Composited frames of one episode of a socialnav environment; see the module docstring for the layout.
 
     Create it after ``env.reset()`` (it reads that episode's scene), call `add` once per timestep, then
-    use ``frames``; `close` frees the RGB renderer's GL context.
+    use ``frames``; `close` frees the RGB renderer's GL context. With a ``writer``, each frame goes to it
+    instead, and ``frames`` stays empty: memory does not grow with the episode.
 
     Args:
       env: a socialnav `dm_control.rl.control.Environment`.
@@ -440,10 +441,12 @@ class EpisodeVideo:
         None, the names the policy reports at the first step, each on a (0, 1) scale. The strip is
         omitted when there are no names; signals reported later under other names are not drawn (a
         warning says so, once: `SignalStrip`).
+      writer: a `VideoWriter` that takes each frame as it is made (the caller closes it), or None to keep
+        them in ``frames``.
     """
 
     def __init__(self, env, width: int = 320, height: int = 240, camera="follow",
-                 signals: Mapping[str, tuple[float, float]] | None = None):
+                 signals: Mapping[str, tuple[float, float]] | None = None, writer: VideoWriter | None = None):
         from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
 
         if width < 1 or height < 1:
@@ -469,6 +472,8 @@ class EpisodeVideo:
         self._robot: list[np.ndarray] = []
         self._humans: list[np.ndarray] = []
         self.frames: list[np.ndarray] = []
+        self.num_frames = 0
+        self._writer = writer
         self.rewards: list[float] = []
         self._recorder = task.recorder   # this episode's record: the env's next episode gets a new one
         self._final_metrics: dict | None = None
@@ -482,7 +487,7 @@ class EpisodeVideo:
         self._humans.append(np.array(task.crowd.positions, float).reshape(-1, 2))
         if timestep.reward is not None:
             self.rewards.append(float(timestep.reward))
-        step = len(self.frames)
+        step = self.num_frames
         scale = max(2, self.height // 120)   # font cell, px: titles grow with the panels
 
         if self._follow is not None:
@@ -507,7 +512,11 @@ class EpisodeVideo:
             row = np.concatenate([row, strip], axis=0)
         frame = np.zeros((row.shape[0] + row.shape[0] % 2, row.shape[1] + row.shape[1] % 2, 3), np.uint8)
         frame[:row.shape[0], :row.shape[1]] = row   # even sizes, as h264's yuv420p needs
-        self.frames.append(frame)
+        if self._writer is not None:
+            self._writer.add(frame)
+        else:
+            self.frames.append(frame)
+        self.num_frames += 1
         return frame
 
     @property
@@ -532,18 +541,24 @@ class EpisodeVideo:
 
 
 def record_episode(env, policy, *, width: int = 320, height: int = 240, max_steps: int | None = None,
-                   signals: Mapping[str, tuple[float, float]] | None = None, camera="follow") -> EpisodeVideo:
+                   signals: Mapping[str, tuple[float, float]] | None = None, camera="follow",
+                   path=None, fps: float = 8.0) -> EpisodeVideo:
     """Reset ``env``, run ``policy`` until the episode ends (or ``max_steps`` steps), record every state.
 
     ``policy(timestep)`` returns an action, or ``(action, {name: scalar or vector})`` to fill the signals
     strip. It is also called on the last timestep, for that frame's signals; that action is not taken.
     The video has one frame per timestep (steps + 1). ``width``, ``height``, ``signals`` and ``camera``:
     see `EpisodeVideo`.
+
+    With a ``path``, the frames are written there as they are made, at ``fps`` (a `VideoWriter`: the file
+    appears once the episode is recorded, and nothing is left there if it fails), and the clip's ``frames``
+    stays empty. The target is checked before the episode starts.
     """
     if max_steps is not None and max_steps < 0:
         raise ValueError(f"max_steps must be >= 0 control steps, got {max_steps}")
+    writer = VideoWriter(path, fps) if path is not None else None
     timestep = env.reset()
-    clip = EpisodeVideo(env, width, height, camera=camera, signals=signals)
+    clip = EpisodeVideo(env, width, height, camera=camera, signals=signals, writer=writer)
     try:
         steps = 0
         while True:
@@ -553,6 +568,13 @@ def record_episode(env, policy, *, width: int = 320, height: int = 240, max_step
                 break
             timestep = env.step(action)
             steps += 1
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    else:
+        if writer is not None:
+            writer.close()
     finally:
         clip.close()
     return clip
@@ -593,39 +615,129 @@ def check_video_target(path, fps: float, frame_size: tuple[int, int] | None = No
     return codec
 
 
+class VideoWriter:
+    """Frames written to a video file as they come, encoded as `write_video` encodes them, so that a long
+    episode is not held in memory (`mjsocial video` of a 500-step episode at the default 320 x 240 peaked at
+    1.1 GB with its frames kept in a list and stacked for the encoder, 440 MB written as they came)::
+
+        with video.VideoWriter("episode.mp4", fps=8) as writer:
+            for frame in frames:
+                writer.add(frame)
+
+    ``path``'s suffix picks the codec (`CODECS`; `check_video_target` says what is refused, at once). The first
+    frame fixes the size: every frame is uint8 RGB (H, W, 3) of that size. h264 and VP9 frames of odd width
+    or height get one black column or row on the right or at the bottom (yuv420p). The same frames give the
+    same file, byte for byte, and the file appears at ``path`` only on `close` after at least one frame
+    (replacing a file there): an exception inside the ``with`` block, `abort`, or an encoder failure leaves
+    nothing at ``path``.
+    """
+
+    def __init__(self, path, fps: float = 8.0):
+        self.path = Path(path)
+        self.fps = fps
+        self.codec = check_video_target(self.path, fps)
+        self.num_frames = 0
+        self._encoder = None
+        self._partial: Path | None = None
+        self._shape: tuple[int, ...] | None = None
+
+    def add(self, frame) -> None:
+        """Append one uint8 RGB frame (H, W, 3), the size of the first."""
+        frame = np.asarray(frame)
+        if frame.ndim != 3 or frame.shape[-1] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"{self.path}: frame {self.num_frames} must be a uint8 (H, W, 3) array, got "
+                             f"{frame.dtype} {frame.shape}")
+        if self._encoder is None:
+            self._open(frame.shape)
+        elif frame.shape != self._shape:
+            raise ValueError(f"{self.path}: frame {self.num_frames} is {frame.shape[0]} x {frame.shape[1]} px (H x W); "
+                             f"the video's frames are {self._shape[0]} x {self._shape[1]}")
+        if self.codec != "gif" and (frame.shape[0] % 2 or frame.shape[1] % 2):
+            frame = np.pad(frame, ((0, frame.shape[0] % 2), (0, frame.shape[1] % 2), (0, 0)))
+        self._encoder.add_image(frame)
+        self.num_frames += 1
+
+    def _open(self, shape: tuple[int, ...]) -> None:
+        import imageio_ffmpeg
+        import mediapy
+
+        check_video_target(self.path, self.fps, (shape[1], shape[0]))
+        height, width = shape[:2]
+        if self.codec != "gif":
+            height, width = height + height % 2, width + width % 2
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+        final = self.path.resolve()   # through a symbolic link to its target, as a direct write would go
+        # A fresh short hidden name beside it (not someone's file, and short whatever the target's length;
+        # ffmpeg creates it with the usual permissions), with the lower-case suffix ffmpeg and mediapy pick
+        # the container by.
+        self._partial = final.with_name(f".mjsocial-{secrets.token_hex(4)}.partial{final.suffix.lower()}")
+        encoder = mediapy.VideoWriter(self._partial, (height, width), codec=self.codec, fps=float(self.fps),
+                                      ffmpeg_args=["-fflags", "+bitexact"])
+        try:
+            self._encoder = encoder.__enter__()
+        except BaseException:
+            self._partial.unlink(missing_ok=True)
+            raise
+        self._shape = tuple(shape)
+
+    def close(self) -> Path:
+        """Finish the file and put it at ``path``; returns ``path``. ValueError if no frame was added (nothing
+        is written)."""
+        if self._encoder is None:
+            raise ValueError(f"{self.path}: no frames were added; a video needs at least one")
+        encoder, self._encoder = self._encoder, None
+        try:
+            encoder.close()
+            self._partial.replace(self.path.resolve())
+        finally:
+            self._partial.unlink(missing_ok=True)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop encoding and leave nothing at ``path`` (a file already there stays as it was)."""
+        encoder, self._encoder = self._encoder, None
+        try:
+            if encoder is not None:
+                encoder.close()
+        finally:
+            if self._partial is not None:
+                self._partial.unlink(missing_ok=True)
+
+    def __enter__(self) -> "VideoWriter":
+        return self
+
+    def __exit__(self, error_type, error, traceback) -> None:
+        if error_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
 def write_video(frames, path, fps: float = 8.0) -> Path:
-    """Write uint8 RGB frames (T, H, W, 3) to ``path``, encoded by its suffix (`CODECS`): h264 in .mp4, .mkv,
-    .mov or .avi, VP9 in .webm, a palette GIF in .gif (`check_video_target` says what is refused). Uses the
-    ffmpeg binary of the ``imageio-ffmpeg`` wheel. Returns the path; a file already there is replaced.
+    """Write uint8 RGB frames (T, H, W, 3), an array or a sequence of (H, W, 3) frames, to ``path``, encoded
+    by its suffix (`CODECS`): h264 in .mp4, .mkv, .mov or .avi, VP9 in .webm, a palette GIF in .gif
+    (`check_video_target` says what is refused). Uses the ffmpeg binary of the ``imageio-ffmpeg`` wheel.
+    Returns the path; a file already there is replaced.
 
     h264 and VP9 are written as yuv420p, the pixel format players and browsers take, which needs even
     sizes: frames of odd width or height get one black column or row on the right or at the bottom. The
     same frames give the same file, byte for byte (the muxers' bit-exact mode: Matroska and WebM would
     otherwise draw random ids). The file appears only once complete: an encoder failure leaves nothing
-    at ``path``.
+    at ``path``. `VideoWriter` writes frames as they come, without holding them all.
     """
-    import imageio_ffmpeg
-    import mediapy
-
-    frames = np.asarray(frames)
-    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
-        raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} {frames.shape}")
-    path = Path(path)
-    codec = check_video_target(path, fps, (frames.shape[2], frames.shape[1]))
-    if codec != "gif" and (frames.shape[1] % 2 or frames.shape[2] % 2):
-        frames = np.pad(frames, ((0, 0), (0, frames.shape[1] % 2), (0, frames.shape[2] % 2), (0, 0)))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    final = path.resolve()   # through a symbolic link to its target, as a direct write would go
-    # A fresh short hidden name beside it (not someone's file, and short whatever the target's length; ffmpeg
-    # creates it with the usual permissions), with the lower-case suffix ffmpeg and mediapy pick the container by.
-    partial = final.with_name(f".mjsocial-{secrets.token_hex(4)}.partial{final.suffix.lower()}")
-    try:
-        mediapy.write_video(partial, frames, fps=float(fps), codec=codec, ffmpeg_args=["-fflags", "+bitexact"])
-        partial.replace(final)
-    finally:
-        partial.unlink(missing_ok=True)
-    return path
+    if isinstance(frames, np.ndarray):
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
+            raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} "
+                             f"{frames.shape}")
+        check_video_target(path, fps, (frames.shape[2], frames.shape[1]))
+    elif len(frames := list(frames)) == 0:
+        raise ValueError("frames must be a non-empty uint8 (T, H, W, 3) array or sequence of (H, W, 3) frames, "
+                         "got none")
+    with VideoWriter(path, fps) as writer:
+        for frame in frames:   # not stacked: a list of frames is not copied into one array
+            writer.add(frame)
+    return writer.path
 
 
 def read_video(path) -> np.ndarray:

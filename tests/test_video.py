@@ -241,14 +241,98 @@ def test_a_long_file_name_is_written(tmp_path):
 def test_a_failed_encoding_leaves_no_file(tmp_path, monkeypatch):
     import mediapy
 
-    def fail(path, frames, **kwargs):
-        pathlib.Path(path).write_bytes(b"half a file")
+    def fail(self, image):
         raise RuntimeError("encoder died")
 
-    monkeypatch.setattr(mediapy, "write_video", fail)
+    monkeypatch.setattr(mediapy.VideoWriter, "add_image", fail)
     with pytest.raises(RuntimeError, match="encoder died"):
         video.write_video(np.zeros((2, 8, 8, 3), np.uint8), tmp_path / "x.mp4", fps=4)
     assert list(tmp_path.iterdir()) == []
+
+
+def _frames(n, height=16, width=16):
+    frames = np.zeros((n, height, width, 3), np.uint8)
+    frames[:, 4:12, 4:12, 0] = (np.arange(n) * 40 + 20)[:, None, None]
+    return frames
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".webm", ".gif"])
+def test_a_video_writer_writes_the_file_write_video_writes(tmp_path, suffix):
+    frames = _frames(4, 9, 11)   # odd sizes: padded as write_video pads them
+    with video.VideoWriter(tmp_path / f"streamed{suffix}", fps=8) as writer:
+        for frame in frames:
+            writer.add(frame)
+    assert writer.num_frames == 4
+    whole = video.write_video(frames, tmp_path / f"whole{suffix}", fps=8)
+    assert (tmp_path / f"streamed{suffix}").read_bytes() == whole.read_bytes()
+    assert video.write_video(list(frames), tmp_path / f"list{suffix}", fps=8).read_bytes() == whole.read_bytes()
+
+
+def test_a_video_writer_leaves_nothing_when_interrupted_and_keeps_what_was_there(tmp_path):
+    path = tmp_path / "clip.mp4"
+    path.write_bytes(b"an earlier video")
+    with pytest.raises(KeyboardInterrupt):
+        with video.VideoWriter(path, fps=8) as writer:
+            writer.add(_frames(1)[0])
+            raise KeyboardInterrupt
+    assert path.read_bytes() == b"an earlier video" and [p.name for p in tmp_path.iterdir()] == ["clip.mp4"]
+
+
+def test_a_video_writer_refuses_frames_unlike_the_first_by_name(tmp_path):
+    writer = video.VideoWriter(tmp_path / "clip.mp4", fps=8)
+    writer.add(_frames(1)[0])
+    with pytest.raises(ValueError, match=r"clip.mp4: frame 1 is 16 x 18 px \(H x W\); the video's frames are 16 x 16"):
+        writer.add(np.zeros((16, 18, 3), np.uint8))
+    with pytest.raises(ValueError, match=r"clip.mp4: frame 1 must be a uint8 \(H, W, 3\) array, got float32"):
+        writer.add(np.zeros((16, 16, 3), np.float32))
+    writer.add(_frames(2)[1])
+    writer.close()
+    assert len(video.read_video(tmp_path / "clip.mp4")) == 2
+    empty = video.VideoWriter(tmp_path / "empty.mp4", fps=8)
+    with pytest.raises(ValueError, match="empty.mp4: no frames were added"):
+        empty.close()
+    assert not (tmp_path / "empty.mp4").exists()
+    with pytest.raises(ValueError, match="unknown video suffix '.png'"):
+        video.VideoWriter(tmp_path / "x.png")   # at once, not at the first frame
+
+
+def test_a_recorded_episode_streams_to_its_file_and_keeps_no_frames(tmp_path):
+    """500 frames of 320 x 240 took 983 MB as a list and its stacked copy; with a path, none are kept, and
+    the file is the one the kept frames make."""
+    from mjsocial import suite
+
+    def run(**kwargs):
+        env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
+        rng = np.random.default_rng(0)
+        return video.record_episode(env, lambda timestep: int(rng.integers(1, 4)), width=64, height=48,
+                                    max_steps=5, **kwargs)
+
+    streamed = run(path=tmp_path / "streamed.mp4", fps=4)
+    kept = run()
+    assert streamed.frames == [] and streamed.num_frames == 6 == len(kept.frames)
+    assert streamed.metrics == kept.metrics
+    assert (tmp_path / "streamed.mp4").read_bytes() == video.write_video(kept.frames, tmp_path / "kept.mp4",
+                                                                         fps=4).read_bytes()
+
+
+def test_a_recording_that_fails_leaves_no_file(tmp_path):
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    steps = []
+
+    def policy(timestep):
+        steps.append(timestep)
+        if len(steps) == 3:
+            raise RuntimeError("policy failed")
+        return 1
+
+    with pytest.raises(RuntimeError, match="policy failed"):
+        video.record_episode(env, policy, width=64, height=48, path=tmp_path / "clip.mp4")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ValueError, match="fps must be a number"):   # before the episode starts
+        video.record_episode(env, policy, path=tmp_path / "clip.mp4", fps=0)
+    assert len(steps) == 3
 
 
 def _timestep(rho, phi):

@@ -434,7 +434,7 @@ def test_a_video_that_cannot_be_written_is_not_blamed_on_the_policy(tmp_path, ca
     def disk_full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(video, "write_video", disk_full)
+    monkeypatch.setattr(video.VideoWriter, "add", disk_full)
     argv = BASE[:-2] + ["--max-steps", "2", "--video", "1", "--out", str(tmp_path / "run")]
     assert cli.main(argv) == 2
     assert capsys.readouterr().err.strip().endswith("mjsocial: error: [Errno 28] No space left on device")
