@@ -589,3 +589,29 @@ def test_the_gymnasium_render_is_the_video_s_rgb_panel():
     np.testing.assert_array_equal(env.render()[16:], frame[16:120, :160])   # below the panel's label
     clip.close()
     env.close()
+
+
+def test_the_follow_camera_shows_the_robot_orange_not_washed_out():
+    """The headlight, the sun and MuJoCo's default specular lit the robot's top to yellow-white: 89 % of its
+    pixels had a saturated channel, mean RGB (246, 217, 92) for its (217, 115, 26)."""
+    import mujoco
+
+    from mjsocial import suite
+
+    env = suite.load("socialnav", "medium", task_kwargs={"seed": 0})
+    env.reset()
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    camera = mujoco.MjvCamera()
+    video.FollowCamera().place(camera, env.physics.robot_pose(), env.physics.scene.asset.floor_height)
+    option = env.physics.scene.view_option()
+    with mujoco.Renderer(model, 240, 320) as renderer:
+        renderer.update_scene(data, camera=camera, scene_option=option)
+        rgb = renderer.render().astype(float)
+        renderer.enable_segmentation_rendering()
+        renderer.update_scene(data, camera=camera, scene_option=option)
+        chassis = renderer.render()[..., 0] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "robot/chassis")
+    pixels = rgb[chassis]
+    assert len(pixels) > 500
+    assert (pixels >= 254).any(axis=1).mean() < 0.05
+    red, green, blue = pixels.mean(axis=0)
+    assert 0.45 < green / red < 0.7 and blue / red < 0.35   # the material's 0.53 and 0.12

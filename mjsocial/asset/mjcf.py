@@ -33,8 +33,13 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
     # once instead of at every step. Nothing here can fall asleep: the robot is actuated (MuJoCo's default
     # policy keeps actuated trees awake) and the people are mocap bodies, which count as awake.
     spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
-    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
-    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    # The headlight and the sun together light a face turned up to both with at most 1.05 (ambient 0.35,
+    # diffuse 0.4 + 0.3), and their specular is weak: with 0.4 + 0.5 + 0.6 and MuJoCo's default specular,
+    # 89 % of the robot's orange top had a saturated channel in the follow camera (mean RGB 246, 217, 92 for
+    # its 217, 115, 26: yellow-white) and the floor looked white; now none, mean 238, 138, 50.
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+    spec.visual.headlight.specular = [0.15, 0.15, 0.15]
     spec.visual.quality.shadowsize = 0
     # A person's capsule is drawn as a polygon of numslices sides inscribed in its circle, its caps in
     # numstacks rings. At MuJoCo's 28 slices a person 0.6-0.9 m from the robot misses the depth sensor's
@@ -80,7 +85,7 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
 
     centre = 0.5 * (lo + hi)
     world.add_light(name="sun", pos=[*map(float, centre), asset.floor_height + 6.0], dir=[0, 0, -1],
-                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.6, 0.6, 0.6])
+                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.3, 0.3, 0.3], specular=[0.15, 0.15, 0.15])
     return spec
 
 

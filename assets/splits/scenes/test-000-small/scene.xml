@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -176,7 +176,7 @@
     <geom name="hull_78" pos="-3.19744e-14 -2.66454e-14 -2.498e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_78"/>
     <geom name="hull_79" pos="-2.93099e-14 -2.30926e-14 -2.55351e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_79"/>
     <geom name="scene_visual" pos="-2.53131e-14 -1.86517e-14 -7.77156e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="3.075 2.45 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="3.075 2.45 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="3.475 2.85 0.05" pos="3.075 2.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

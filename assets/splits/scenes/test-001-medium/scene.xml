@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -266,7 +266,7 @@
     <geom name="hull_123" pos="-2.4869e-14 -1.33227e-14 -1.9984e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_123"/>
     <geom name="hull_124" pos="-4.9738e-14 -2.66454e-14 -2.27596e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_124"/>
     <geom name="scene_visual" pos="-4.61853e-14 -2.9754e-14 -9.21485e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="4.675 3.075 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="4.675 3.075 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="5.075 3.475 0.05" pos="4.675 3.075 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

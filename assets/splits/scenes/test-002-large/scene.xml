@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -414,7 +414,7 @@
     <geom name="hull_197" pos="-2.66454e-14 -2.30926e-14 -1.22125e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_197"/>
     <geom name="hull_198" pos="-3.01981e-14 -2.66454e-14 -1.38778e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_198"/>
     <geom name="scene_visual" pos="-5.50671e-14 -4.17444e-14 -8.77076e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="6.025 4.625 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="6.025 4.625 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="6.425 5.025 0.05" pos="6.025 4.625 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

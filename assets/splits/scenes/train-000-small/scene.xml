@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -148,7 +148,7 @@
     <geom name="hull_64" pos="-3.37508e-14 -2.4869e-14 -4.55191e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_64"/>
     <geom name="hull_65" pos="-1.68754e-14 -1.24345e-14 -4.996e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_65"/>
     <geom name="scene_visual" pos="-2.79776e-14 -2.30926e-14 -7.99361e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="3.25 2.75 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="3.25 2.75 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="3.65 3.15 0.05" pos="3.25 2.75 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

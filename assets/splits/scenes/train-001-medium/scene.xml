@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -230,7 +230,7 @@
     <geom name="hull_105" pos="-7.10543e-15 -4.44089e-15 -3.88578e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_105"/>
     <geom name="hull_106" pos="-4.79616e-14 -3.01981e-14 -4.55191e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_106"/>
     <geom name="scene_visual" pos="-3.81917e-14 -3.28626e-14 -8.65974e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="4.2 3.8 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="4.2 3.8 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="4.6 4.2 0.05" pos="4.2 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

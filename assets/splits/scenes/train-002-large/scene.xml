@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -498,7 +498,7 @@
     <geom name="hull_239" pos="-7.10543e-14 -3.90799e-14 -4.66294e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_239"/>
     <geom name="hull_240" pos="-6.57252e-14 -3.64153e-14 -9.54792e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_240"/>
     <geom name="scene_visual" pos="-4.9738e-14 -4.61853e-14 -8.32667e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="5.775 5.325 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="5.775 5.325 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="6.175 5.725 0.05" pos="5.775 5.325 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

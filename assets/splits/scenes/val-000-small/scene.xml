@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -144,7 +144,7 @@
     <geom name="hull_62" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_62"/>
     <geom name="hull_63" pos="-4.44089e-15 -4.44089e-15 -2.22045e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_63"/>
     <geom name="scene_visual" pos="-2.70894e-14 -1.9984e-14 -7.54952e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="3.325 2.4 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="3.325 2.4 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="3.725 2.8 0.05" pos="3.325 2.4 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -286,7 +286,7 @@
     <geom name="hull_133" pos="-2.13163e-14 -1.24345e-14 -9.4369e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_133"/>
     <geom name="hull_134" pos="-2.84217e-14 -1.59872e-14 -4.44089e-16" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_134"/>
     <geom name="scene_visual" pos="-3.64153e-14 -3.5083e-14 -8.65974e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="4.1 3.8 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="4.1 3.8 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="4.5 4.2 0.05" pos="4.1 3.8 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>

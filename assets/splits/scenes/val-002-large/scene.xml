@@ -7,7 +7,7 @@
 
   <visual>
     <quality shadowsize="0" numslices="64" numstacks="32"/>
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.5 0.5 0.5"/>
+    <headlight ambient="0.35 0.35 0.35" specular="0.15 0.15 0.15"/>
   </visual>
 
   <asset>
@@ -350,7 +350,7 @@
     <geom name="hull_165" pos="-6.21725e-14 -4.79616e-14 -3.9968e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_165"/>
     <geom name="hull_166" pos="-9.23706e-14 -7.10543e-14 -3.44169e-15" quat="1 0 0 0" type="mesh" group="3" rgba="0.3 0.6 0.9 0.5" mesh="hull_166"/>
     <geom name="scene_visual" pos="-5.86198e-14 -4.17444e-14 -8.99281e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" rgba="0.8 0.78 0.74 1" mesh="scene_visual"/>
-    <light name="sun" castshadow="false" pos="6.125 4.45 6" diffuse="0.6 0.6 0.6" type="directional"/>
+    <light name="sun" castshadow="false" pos="6.125 4.45 6" diffuse="0.3 0.3 0.3" specular="0.15 0.15 0.15" type="directional"/>
     <body name="floor">
       <geom name="floor" size="6.525 4.85 0.05" pos="6.125 4.45 -0.05" type="box" rgba="0.55 0.5 0.45 1"/>
     </body>
