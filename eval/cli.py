@@ -14,7 +14,9 @@ same numbers with any ``--workers``. ``compare`` writes ``leaderboard.md`` and `
 from __future__ import annotations
 
 import argparse
+import secrets
 import shlex
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -37,7 +39,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--episodes", type=integer(1), help="evaluate the first N episodes of the split (default all)")
     p.add_argument("--seed", type=seed, default=0, help="episode and policy seed (default 0)")
     p.add_argument("--out", help="output directory (required to evaluate); an evaluation already there is "
-                                 "replaced, its videos included; other files stay, and a table.txt or "
+                                 "replaced, its videos included, once this one is complete (a run that fails "
+                                 "or is interrupted leaves it as it was); other files stay, and a table.txt or "
                                  "episodes.* without a results.json is refused, as are videos of this run's "
                                  "episodes that are not a previous evaluation's (see --overwrite)")
     p.add_argument("--overwrite", action="store_true",
@@ -114,14 +117,27 @@ def run(args) -> int:
         if missing:
             print(f"mjsocial eval: skipping --video {video}: {missing}", file=sys.stderr)
             video = 0
-    # An earlier evaluation's files would pass for this one's; anyone else's videos are not replaced.
-    results.clear_previous(out, [results.video_path(out, *key) for key in episodes[:video]], overwrite=args.overwrite)
-    start = time.perf_counter()
-    rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=out / "videos")
-    wall_s = time.perf_counter() - start
-    summary = results.make_results(spec, config, policy, rows, command=command_line(args, spec.protocol_name),
-                                   workers=min(args.workers, len(episodes)), wall_s=wall_s)
-    results.write_results(out, summary, rows)
+    # An earlier evaluation's files would pass for this one's, and anyone else's videos are not replaced:
+    # checked now, but the earlier evaluation is replaced only once this one is complete. Until then this
+    # run's videos are recorded in a hidden folder beside it, so that a run that fails or is interrupted
+    # leaves the earlier one whole.
+    videos = [results.video_path(out, *key) for key in episodes[:video]]
+    results.previous_evaluation(out, videos, overwrite=args.overwrite)
+    staging = out / f".mjsocial-videos-{secrets.token_hex(4)}" if video else None
+    made_out = not out.exists()
+    try:
+        start = time.perf_counter()
+        rows = runner.evaluate(spec, episodes, workers=args.workers, video=video, video_dir=staging)
+        wall_s = time.perf_counter() - start
+        summary = results.make_results(spec, config, policy, rows, command=command_line(args, spec.protocol_name),
+                                       workers=min(args.workers, len(episodes)), wall_s=wall_s)
+        results.replace_evaluation(out, summary, rows, [staging / path.name for path in videos],
+                                   overwrite=args.overwrite)
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+            if made_out and out.is_dir() and not any(out.iterdir()):
+                out.rmdir()   # a failed first run into a new --out leaves no empty folder
     print(results.format_table(summary))
     print(f"\nwrote {out / results.RESULTS_FILE}, {results.EPISODES_CSV}, {results.EPISODES_JSON}, "
           f"{results.TABLE_FILE}" + (f" and {min(video, len(rows))} video(s) in {out / 'videos'}" if video else ""))

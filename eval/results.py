@@ -154,7 +154,7 @@ def write_episodes(out_dir: Path, rows: Sequence[dict]) -> None:
 
 def write_results(out_dir: str | Path, results: dict, rows: Sequence[dict]) -> Path:
     """Write the evaluation directory (see the module docstring), each file atomically and results.json
-    last (`clear_previous` has removed an earlier run's first), so an interrupted write never leaves a
+    last (`replace_evaluation` has removed an earlier run's first), so an interrupted write never leaves a
     results.json beside other runs' episodes; returns ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -180,21 +180,21 @@ def video_path(out_dir: str | Path, scene_id: str, episode_id: str) -> Path:
     return Path(out_dir) / "videos" / video_name(scene_id, episode_id)
 
 
-def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = (), overwrite: bool = False) -> list[Path]:
-    """Remove what a previous evaluation wrote into ``out_dir``, its results.json first: then a run that
-    fails or is interrupted after this leaves no results.json describing files that are partly another
-    run's. Removes only that evaluation's own files: results.json, table.txt, episodes.json/.csv and the
-    videos of the episodes it lists (`video_path`); returns them.
+def previous_evaluation(out_dir: str | Path, videos_to_write: Sequence[Path] = (),
+                        overwrite: bool = False) -> list[Path]:
+    """What a previous evaluation wrote into ``out_dir``, results.json first: its results.json, table.txt,
+    episodes.json/.csv and the videos of the episodes it lists (`video_path`); with ``overwrite``, also those
+    of ``videos_to_write`` (this run's) that are in the way. Removes nothing (`clear_previous` does).
 
-    Raises ValueError, removing nothing, where ``out_dir`` holds files with those names but no results.json
-    (a directory that is not an evaluation's, or one whose last write was cut short, is not cleared blind),
-    or where one of ``videos_to_write`` (this run's) is there and is not the previous evaluation's (someone
-    else's, or that of a run cut short before its results): with ``overwrite`` those are removed too.
+    Raises ValueError where ``out_dir`` holds files with those names but no results.json (a directory that
+    is not an evaluation's, or one whose last write was cut short, is not cleared blind), or where one of
+    ``videos_to_write`` is there and is not the previous evaluation's (someone else's, or that of a run cut
+    short before its results) and not ``overwrite``.
     """
     out_dir = Path(out_dir)
     results_file = out_dir / RESULTS_FILE
     own = [out_dir / name for name in (TABLE_FILE, EPISODES_JSON, EPISODES_CSV)]
-    removed = []
+    previous = []
     if results_file.is_file():
         videos = []
         try:
@@ -202,7 +202,7 @@ def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = (), ov
             videos = [video_path(out_dir, row["scene_id"], row["episode_id"]) for row in rows]
         except (OSError, ValueError, TypeError, KeyError):
             pass   # no readable episode list: its videos cannot be told from anyone else's and stay
-        removed = [results_file] + [path for path in own + videos if path.is_file()]
+        previous = [results_file] + [path for path in own + videos if path.is_file()]
     else:
         found = [path.name for path in own if path.exists()]
         if found:
@@ -212,16 +212,38 @@ def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = (), ov
     for path in videos_to_write:
         if Path(path).is_dir():
             raise ValueError(f"--out {out_dir}: {path} is a directory, where the evaluation writes a video")
-    in_the_way = [Path(path) for path in videos_to_write if os.path.lexists(path) and Path(path) not in removed]
+    in_the_way = [Path(path) for path in videos_to_write if os.path.lexists(path) and Path(path) not in previous]
     if in_the_way and not overwrite:
         shown = ", ".join(map(str, in_the_way[:3])) + (", ..." if len(in_the_way) > 3 else "")
         raise ValueError(f"--out {out_dir}: {len(in_the_way)} of the videos to write are there already and are "
                          f"not a previous evaluation's ({shown}: someone else's, or those of a run cut short); "
                          f"pass --overwrite to replace them, or choose another --out")
-    removed += in_the_way
+    return previous + in_the_way
+
+
+def clear_previous(out_dir: str | Path, videos_to_write: Sequence[Path] = (), overwrite: bool = False) -> list[Path]:
+    """Remove the files `previous_evaluation` names (its results.json first, so that an interruption leaves
+    no results.json describing files partly gone), after its checks; returns them."""
+    removed = previous_evaluation(out_dir, videos_to_write, overwrite)
     for path in removed:
         path.unlink()
     return removed
+
+
+def replace_evaluation(out_dir: str | Path, results: dict, rows: Sequence[dict], staged_videos: Sequence[Path] = (),
+                       overwrite: bool = False) -> Path:
+    """Put a finished evaluation in ``out_dir`` in place of a previous one: `clear_previous` (its checks
+    again, and this run's videos as ``videos_to_write``), move ``staged_videos`` (recorded elsewhere on the
+    same file system) into ``out_dir/videos``, then `write_results`. Until this is called, a previous
+    evaluation there stays whole, however this run ends."""
+    out_dir = Path(out_dir)
+    videos = [out_dir / "videos" / Path(path).name for path in staged_videos]
+    clear_previous(out_dir, videos, overwrite=overwrite)
+    if videos:
+        (out_dir / "videos").mkdir(parents=True, exist_ok=True)
+    for staged, video in zip(staged_videos, videos):
+        os.replace(staged, video)
+    return write_results(out_dir, results, rows)
 
 
 def _field(file: Path, document, *keys: str, kind: type | tuple, required: bool = True):

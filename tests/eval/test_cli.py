@@ -10,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 import time
 
 import pytest
@@ -373,16 +374,52 @@ def test_a_failing_policy_is_reported_with_its_episode_and_traceback(tmp_path, c
     assert not (out / results.RESULTS_FILE).exists()
 
 
-def test_a_failed_rerun_leaves_no_results_of_the_run_before(tmp_path):
-    """The old results.json used to stay beside the files (videos, episodes) of a run that failed."""
+def _files(directory: Path) -> dict:
+    return {str(path.relative_to(directory)): path.read_bytes() for path in sorted(directory.rglob("*"))
+            if path.is_file()}
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_failed_rerun_leaves_the_evaluation_before_it_whole(tmp_path, workers):
+    """The rerun cleared the earlier evaluation (results, episodes, table, videos) before its own episodes
+    ran: a policy failing at its third episode, or Ctrl-C, lost a good evaluation and left an empty folder."""
     out = tmp_path / "run"
-    base = ["--episodes", "1", "--max-steps", "2", "--out", str(out)]
+    base = ["--episodes", "3", "--max-steps", "2", "--video", "2", "--workers", workers, "--out", str(out)]
     with contextlib.redirect_stdout(io.StringIO()):
-        assert cli.main(["eval", "--policy", "eval_policies:GoalSeeker", "--video", "1"] + base) == 0
-    assert (out / results.RESULTS_FILE).is_file() and list((out / "videos").glob("*.mp4"))
+        assert cli.main(["eval", "--policy", "eval_policies:GoalSeeker"] + base) == 0
+    before = _files(out)
+    assert results.RESULTS_FILE in before and len([name for name in before if name.endswith(".mp4")]) == 2
     with pytest.raises(RuntimeError, match="failed at step 0"):
         cli.main(["eval", "--policy", "eval_policies:InvalidAction"] + base)
-    assert sorted(p.name for p in out.iterdir()) == ["videos"] and not list((out / "videos").iterdir())
+    assert _files(out) == before and sorted(p.name for p in out.iterdir()) == sorted(
+        [results.RESULTS_FILE, results.EPISODES_JSON, results.EPISODES_CSV, results.TABLE_FILE, "videos"])
+    fresh = tmp_path / "fresh"   # a first run that fails leaves no folder behind
+    with pytest.raises(RuntimeError, match="failed at step 0"):
+        cli.main(["eval", "--policy", "eval_policies:InvalidAction"] + base[:-1] + [str(fresh)])
+    assert not fresh.exists()
+
+
+def test_an_interrupted_rerun_leaves_the_evaluation_before_it_whole(tmp_path, monkeypatch):
+    from mjsocial import video
+
+    out = tmp_path / "run"
+    base = ["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "2", "--max-steps", "2", "--video", "2",
+            "--out", str(out)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(base) == 0
+    before = _files(out)
+    recorded = []
+    real_close = video.VideoWriter.close
+
+    def close_then_interrupt(self):   # Ctrl-C once the rerun's first video is written
+        recorded.append(real_close(self))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(video.VideoWriter, "close", close_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        cli.main(base + ["--seed", "5"])
+    assert len(recorded) == 1 and not recorded[0].exists()   # it was staged, and the staging removed
+    assert _files(out) == before and not [p for p in out.iterdir() if p.name.startswith(".")]
 
 
 def _running(pid: int) -> bool:
