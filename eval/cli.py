@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from mjsocial.cli import check_output_dir, integer, seed
+from mjsocial.constants import MAX_EPISODE_STEPS
 
 
 def add_parser(subparsers) -> None:
@@ -50,13 +51,17 @@ def add_parser(subparsers) -> None:
     p.add_argument("--workers", type=integer(1), default=1, help="worker processes (default 1)")
     p.add_argument("--task", default="all", help="socialnav task variant (default all: every area class)")
     p.add_argument("--no-humans", action="store_true", help="remove every person from the scenes")
-    p.add_argument("--max-steps", type=integer(1), help=argparse.SUPPRESS)  # short episodes for tests and smoke runs
-    p.set_defaults(func=run)
+    # Short episodes for tests and smoke runs; never longer than the benchmark's episodes.
+    p.add_argument("--max-steps", type=integer(1, MAX_EPISODE_STEPS), help=argparse.SUPPRESS)
+    # Given before `compare`, these were dropped without a word (its own --out even replaced the one given).
+    evaluation_only = {action.dest: (action.option_strings[0], action.default) for action in p._actions
+                       if action.option_strings and action.dest != "help"}
+    p.set_defaults(func=run, evaluation_only=evaluation_only)
     actions = p.add_subparsers(dest="eval_command", metavar="{compare}")
     c = actions.add_parser("compare", help="leaderboard of several evaluation directories",
                            description="Rank evaluation directories by Total; Markdown table and PNG chart.")
     c.add_argument("dirs", nargs="+", help="evaluation directories (each with a results.json)")
-    c.add_argument("--out", help="write leaderboard.md and leaderboard.png here")
+    c.add_argument("--out", dest="compare_out", help="write leaderboard.md and leaderboard.png here")
     c.add_argument("--reference", action="store_true",
                    help="add the seed paper's published rows (measured on Social-HM3D in Habitat, not here)")
     c.set_defaults(func=compare)
@@ -148,11 +153,17 @@ def compare(args) -> int:
     """``mjsocial eval compare``: print the leaderboard; write it (Markdown + PNG) with ``--out``."""
     from eval import leaderboard
 
-    if args.out is not None:
-        check_output_dir(args.out)   # "" too: pathlib would write into the current directory
-    board = leaderboard.compare(args.dirs, out=args.out, reference=args.reference)
+    given = [flag for dest, (flag, default) in args.evaluation_only.items() if getattr(args, dest) != default]
+    if given:
+        raise ValueError(f"{', '.join(given)}: option{'s' if len(given) > 1 else ''} of `mjsocial eval`, given "
+                         f"before `compare`; compare's own options go after it: mjsocial eval compare DIR ... "
+                         f"[--out DIR] [--reference]")
+    out = args.compare_out
+    if out is not None:
+        check_output_dir(out)   # "" too: pathlib would write into the current directory
+    board = leaderboard.compare(args.dirs, out=out, reference=args.reference)
     print(board)
-    if args.out is not None:
-        print(f"\nwrote {Path(args.out) / leaderboard.MARKDOWN_FILE} and {Path(args.out) / leaderboard.PNG_FILE}")
+    if out is not None:
+        print(f"\nwrote {Path(out) / leaderboard.MARKDOWN_FILE} and {Path(out) / leaderboard.PNG_FILE}")
     return 0
 

@@ -181,7 +181,15 @@ def load_policy(spec: str, seed: int = 0) -> Policy:
             known = ", ".join(sorted({*CHECKPOINT_LOADERS, *_checkpoint_entry_points()})) or "none registered yet"
             raise ValueError(f"--policy {spec}: a file, but {path.suffix or 'no suffix'!r} is not a known "
                              f"checkpoint format (known: {known})")
-        return loader(path, seed)
+        try:
+            policy = loader(path, seed)
+        except Exception as err:   # a corrupt or truncated file (UnpicklingError, EOFError, ...): bad input
+            raise ValueError(f"--policy {spec}: the {path.suffix} checkpoint loader could not read it "
+                             f"({type(err).__name__}: {err})") from err
+        if not isinstance(policy, Policy):
+            raise ValueError(f"--policy {spec}: the {path.suffix} checkpoint loader returned "
+                             f"{type(policy).__name__}, not a Policy")
+        return policy
     if kind == "python":
         module_name, _, attr = spec.partition(":")
         try:

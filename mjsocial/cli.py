@@ -21,6 +21,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 from pathlib import Path
 
 from mjsocial import __version__
@@ -74,14 +75,19 @@ def _output_dir_problem(path: str | Path) -> str | None:
             return f"{where} a symbolic link to {os.readlink(existing)}, which does not exist"
     if not existing.is_dir():
         return f"{'' if existing == path else f'{existing} '}exists and is not a directory"
+    where = "" if existing == path else f" {existing}"
     if not os.access(existing, os.W_OK | os.X_OK):
-        return f"directory{'' if existing == path else f' {existing}'} is not writable"
+        return f"directory{where} is not writable"
+    try:   # os.access says yes to root everywhere, also in /proc or on a read-only file system: try it
+        os.rmdir(tempfile.mkdtemp(prefix=".mjsocial-probe-", dir=existing))
+    except OSError as err:
+        return f"directory{where} is not writable ({err.strerror})"
     return None
 
 
 def check_output_dir(path, flag: str = "--out") -> None:
     """Refuse an output directory before the work whose results go there, not when they are written: a
-    ValueError naming ``flag``, ``path`` and what is in the way. Creates nothing."""
+    ValueError naming ``flag``, ``path`` and what is in the way. Leaves nothing behind (it tries a folder there)."""
     problem = _output_dir_problem(path)
     if problem:
         raise ValueError(f"{flag} {path if str(path) else repr(path)}: {problem}")

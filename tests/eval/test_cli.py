@@ -332,12 +332,13 @@ SEEDS = "in [0, 4294967295]"  # numpy's seeds
     (BASE, "--video", ">= 0", "-1"),
     (BASE, "--seed", SEEDS, "-1"),
     (BASE, "--seed", SEEDS, str(2**32)),
-    (BASE, "--max-steps", ">= 1", "0"),
+    (BASE, "--max-steps", "in [1, 500]", "0"),
     (["video"], "--episodes", ">= 1", "0"),
     (["video"], "--width", ">= 1", "0"),
     (["video"], "--height", ">= 1", "-5"),
     (["video"], "--seed", SEEDS, "-1"),
     (["video"], "--max-steps", ">= 1", "0"),
+    (BASE, "--max-steps", "in [1, 500]", "501"),   # was accepted: a 100000-step episode ran
 ])
 def test_a_count_out_of_range_is_refused_as_the_command_line_is_parsed(argv, flag, bound, value, tmp_path,
                                                                        monkeypatch, capsys):
@@ -377,6 +378,57 @@ def test_a_failing_policy_is_reported_with_its_episode_and_traceback(tmp_path, c
 def _files(directory: Path) -> dict:
     return {str(path.relative_to(directory)): path.read_bytes() for path in sorted(directory.rglob("*"))
             if path.is_file()}
+
+
+def test_a_run_without_people_or_with_short_episodes_says_so_in_its_header(tmp_path):
+    """Its PSC 1.0 and H-Coll 0 were printed under the same header as a standard run's."""
+    out = tmp_path / "run"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert cli.main(["eval", "--policy", "eval_policies:GoalSeeker", "--episodes", "1", "--max-steps", "3",
+                         "--no-humans", "--out", str(out)]) == 0
+    header = printed.getvalue().splitlines()[0]
+    assert " | 1 episodes | no humans | episodes cut at 3 steps (not 500) | mjsocial " in header
+    assert (out / results.TABLE_FILE).read_text().splitlines()[0] == header
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", r"the \.pkl checkpoint loader could not read it \(EOFError: Ran out of input\)"),
+    (b"garbage", r"the \.pkl checkpoint loader could not read it \(UnpicklingError: "),
+    (None, r"the \.pkl checkpoint loader returned dict, not a Policy"),
+])
+def test_a_checkpoint_its_loader_cannot_read_is_a_one_line_error_naming_it(content, message, tmp_path, monkeypatch,
+                                                                            capsys):
+    """A corrupt file gave an uncaught UnpicklingError or EOFError, and a loader returning something else an
+    AttributeError, neither naming the file."""
+    import pickle
+
+    path = tmp_path / "policy.pkl"
+    path.write_bytes(pickle.dumps({"weights": [1.0]}) if content is None else content)
+    monkeypatch.setitem(runner.CHECKPOINT_LOADERS, ".pkl", lambda file, seed: pickle.loads(file.read_bytes()))
+    assert cli.main(["eval", "--policy", str(path), "--episodes", "1", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(f"^mjsocial: error: --policy {re.escape(str(path))}: {message}", err)
+
+
+@pytest.mark.parametrize("before", [["--out", "{board}"], ["--policy", "random", "--episodes", "3"]])
+def test_evaluation_options_before_compare_are_refused_not_dropped(before, evaluated, tmp_path, capsys):
+    """`eval --out DIR compare RUN` exited 0 and wrote no leaderboard: compare's own --out default replaced it."""
+    argv = ["eval"] + [word.format(board=tmp_path / "board") for word in before] + ["compare", str(evaluated[0])]
+    assert cli.main(argv) == 2
+    flags = ", ".join(word for word in before if word.startswith("--"))
+    assert capsys.readouterr().err.startswith(f"mjsocial: error: {flags}: option")
+    assert not (tmp_path / "board").exists()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
+def test_an_output_directory_that_cannot_be_made_is_refused_before_the_work_even_as_root(tmp_path, capsys,
+                                                                                           monkeypatch):
+    """`--out /proc/x` ran every episode, then failed to write: for root, os.access says yes to any directory."""
+    _refuse_work(monkeypatch)
+    assert cli.main(BASE + ["--out", "/proc/mjsocial-out"]) == 2
+    assert capsys.readouterr().err.startswith("mjsocial: error: --out /proc/mjsocial-out: directory /proc is not "
+                                              "writable")
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])
