@@ -146,7 +146,8 @@ def _add_scenes(sub) -> None:
     b.add_argument("--scan-like", action="store_true", help="subdivide, add noise and holes, like a scan")
     b.add_argument("--mesh", nargs="+", help="build these mesh files (.glb/.gltf/.obj/.ply) instead")
     b.add_argument("--up-axis", default="auto", choices=("auto", "y", "z"),
-                   help="up axis of --mesh files (auto: y for glTF, z otherwise)")
+                   help="up axis of --mesh files (auto: y for glTF, z otherwise; refused where the "
+                        "geometry clearly says the other)")
     b.add_argument("--seed", type=seed, default=0, help="episode sampling seed")
     b.add_argument("--workers", type=integer(1), default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "

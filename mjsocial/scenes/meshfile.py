@@ -7,12 +7,15 @@ right-handed, and Habitat (x, y, z) maps to MuJoCo (x, -z, y): a +90 deg rotatio
 from __future__ import annotations
 
 import hashlib
+import logging
 import pathlib
 
 import numpy as np
 import trimesh
 
 from mjsocial.scenes.types import SceneMesh
+
+log = logging.getLogger(__name__)
 
 UP_AXES = ("auto", "y", "z")
 _Y_UP_SUFFIXES = (".glb", ".gltf")
@@ -26,6 +29,20 @@ FLOOR_MAX_TILT_COS = 0.985    # faces whose normal is within ~10 deg of +z count
 FLOOR_BIN = 0.02              # m, height bins of the upward-facing area histogram
 FLOOR_SEARCH_SHARE = 0.5      # the floor is looked for in this lower share of the mesh's height
 FLOOR_MIN_COVER = 0.10        # least floor area, as a share of the xy bounding box, to count as a floor
+# The up axis the geometry says. A floor is the largest level surface in the lower half of the mesh along its up axis
+# (`level_area`); read on its side, that surface is the largest wall. For a bare box room L x W x H (H up) the wrong
+# reading's level area is to the right one's as W : H, and the right reading's to the wrong one's as H : W (the wall
+# across the other axis against the floor): the ratio is the extent along the assumed up axis over the extent along the
+# other. Measured (tests/scenes/test_meshfile.py `UP_AXIS_CASES`), other reading's area / assumed reading's, wrong way
+# up: 5 x 4 x 2.5 m room 1.56-1.61 (with or without ceiling), 3 x 3 m open room with furniture 1.63, 8 x 6 m 2.45,
+# 10 x 8 m flat 3.1, a floor-only scan unbounded, habitat-sim's simple_room.glb (a Z-up glTF) 30, stage_floor1.glb
+# unbounded; right way up: rooms and flats 0.3-0.64, a 2 m wide corridor 1.23, a 1.5 m wide open-topped one 1.53, a
+# 1.4 m closet 1.63. A corridor reads as well on its side (0.65-0.81 wrong way up) and passes either way.
+UP_AXIS_MARGIN = 2.0          # this ratio or more: the other axis is up, whatever the extents
+UP_AXIS_STOREY_MARGIN = 1.5   # this or more, if read the other way the mesh is MIN_STOREY_HEIGHT tall or more
+# m, the least height of a storey (building codes ask 2.1-2.4 m of headroom): what tells a room read on its side
+# (its true height, 2.5 m, across the other axis) from a corridor or closet narrower than 2/3 of its height
+MIN_STOREY_HEIGHT = 2.0
 
 MIN_VERTICES = 4              # distinct triangle corners; MuJoCo compiles no mesh with fewer
 MIN_AREA = 1e-6               # m², total surface area: below a square millimetre there is no scene
@@ -58,9 +75,13 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     """Load ``path`` as one Z-up triangle mesh, with the height of its floor.
 
     path:    a file trimesh can read; a scene is flattened with its node transforms applied.
-    up_axis: "y" (rotate Y-up to Z-up), "z" (keep as is) or "auto": "y" for .glb/.gltf, else "z".
-             Some glTF files break the convention (habitat-sim's simple_room.glb is Z-up, as its
-             stage config says): pass "z" for those.
+    up_axis: "y" (rotate Y-up to Z-up), "z" (keep as is) or "auto": "y" for .glb/.gltf, else "z",
+             checked against the geometry (`check_up_axis`): where the other axis clearly has more
+             level area (a floor) than the assumed one, a ValueError names both areas and the up_axis
+             to pass (nothing is rotated unasked). Some glTF files break the convention (habitat-sim's
+             simple_room.glb is Z-up, as its stage config says), and Blender exports .obj Y-up by
+             default. An explicit "y" or "z" is obeyed; where the geometry disagrees it is logged as a
+             warning.
     name:    scene name; default the file name up to its first dot (`mesh_scene_name`).
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
@@ -85,10 +106,55 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
     if y_up:
         mesh.apply_transform(Y_UP_TO_Z_UP)
     _check_geometry(mesh, path, "y" if y_up else "z")
+    check_up_axis(mesh, path, "y" if y_up else "z", given=up_axis != "auto")
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
         source={"generator": "file", "path": str(path), "sha256": _sha256(path)})
+
+
+def level_area(mesh: trimesh.Trimesh, axis: int, sign: float = 1.0) -> float:
+    """m², the largest area of faces perpendicular to ``axis`` (0, 1, 2: x, y, z; normals within ~10 deg of
+    it, facing either way) at one level (`FLOOR_BIN` bins, a bin either side) in the lower
+    `FLOOR_SEARCH_SHARE` of the mesh along ``sign`` times ``axis``: the floor if that is up, else the largest
+    wall."""
+    along = np.abs(mesh.face_normals[:, axis]) > FLOOR_MAX_TILT_COS
+    centres = sign * mesh.triangles_center[:, axis]
+    lo, hi = np.sort(sign * mesh.bounds[:, axis])
+    level = along & (centres <= lo + FLOOR_SEARCH_SHARE * (hi - lo))
+    if not level.any():
+        return 0.0
+    bins = np.maximum(np.floor((centres[level] - lo) / FLOOR_BIN).astype(np.int64), 0)
+    areas = np.bincount(bins, weights=mesh.area_faces[level])
+    best = int(np.argmax(areas))
+    return float(areas[max(best - 1, 0):best + 2].sum())
+
+
+def check_up_axis(mesh: trimesh.Trimesh, path: pathlib.Path, up_axis: str, given: bool) -> None:
+    """Compare the up axis ``mesh`` was read with (``up_axis``, "y" or "z" of the file; ``mesh`` is Z-up now)
+    with its geometry, by `level_area`: the other axis is the up axis the geometry says when its level area
+    would count as a floor (`FLOOR_MIN_COVER` of the footprint across it) and is `UP_AXIS_MARGIN` times this
+    one's, or `UP_AXIS_STOREY_MARGIN` times with the mesh `MIN_STOREY_HEIGHT` tall or more along it (a room
+    no deeper than that ratio times its height cannot be told from its walls, and passes). Then a ValueError
+    naming ``path``, both areas and the up_axis to pass; or, for an up axis the user ``given``, a logged
+    warning: theirs is obeyed."""
+    other = "z" if up_axis == "y" else "y"
+    # Read y-up, the file's z is -y now (Y_UP_TO_Z_UP); read z-up, its y is y.
+    area, other_area = level_area(mesh, 2), level_area(mesh, 1, -1.0 if up_axis == "y" else 1.0)
+    x, height, depth = mesh.extents     # read the other way up, its height is along y
+    ratio = other_area / area if area > 0 else np.inf
+    clear = ratio >= UP_AXIS_MARGIN or (ratio >= UP_AXIS_STOREY_MARGIN and height >= MIN_STOREY_HEIGHT)
+    if not (clear and other_area >= FLOOR_MIN_COVER * x * depth):
+        return
+    measured = (f"its largest level surface in its lower half is {area:.1f} m² read {up_axis}-up and "
+                f"{other_area:.1f} m² ({ratio:.2f} times that) read {other}-up")
+    if given:
+        log.warning("mesh file %s: read %s-up as asked, but %s: it looks %s-up (--up-axis %s)",
+                    path, up_axis, measured, other, other)
+        return
+    raise ValueError(f"mesh file {path}: {measured} (a floor is the largest; read the wrong way up, it is a wall), "
+                     f"so it looks {other}-up, not {up_axis}-up as assumed for {path.suffix or 'its'} files: pass "
+                     f"--up-axis {other} (up_axis={other!r}); --up-axis {up_axis} reads it {up_axis}-up anyway")
 
 
 def _read(path: pathlib.Path, process: bool):

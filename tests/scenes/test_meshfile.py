@@ -230,3 +230,100 @@ def test_the_floor_is_found_whichever_way_the_faces_are_wound(tmp_path):
     scan = trimesh.util.concatenate([floor_down, stray, wall])
     assert not scan.is_watertight
     assert detect_floor_height(scan) == pytest.approx(0.0, abs=1e-3)   # the sheet and the wall's underside
+
+
+def _box(lo, hi):
+    return trimesh.creation.box(bounds=[lo, hi])
+
+
+def _room(length, width, height, ceiling=True, furniture=False):
+    """A Z-up box room: a 0.1 m floor slab (top at z = 0), four 0.1 m walls, optionally a ceiling slab, a table
+    and a bed."""
+    parts = [_box([0, 0, -0.1], [length, width, 0]), _box([0, 0, 0], [length, 0.1, height]),
+             _box([0, width - 0.1, 0], [length, width, height]), _box([0, 0, 0], [0.1, width, height]),
+             _box([length - 0.1, 0, 0], [length, width, height])]
+    if ceiling:
+        parts.append(_box([0, 0, height], [length, width, height + 0.1]))
+    if furniture:
+        parts += [_box([1, 1, 0], [2.2, 1.8, 0.75]),
+                  _box([length - 2, width - 1.5, 0], [length - 0.2, width - 0.2, 0.5])]
+    return trimesh.util.concatenate(parts)
+
+
+def _flat(ceiling=True):
+    """A 10 x 8 m Z-up flat: outer walls, four inner ones with doorways, a table and a bed."""
+    walls = [([0, 0], [10, 0.15]), ([0, 7.85], [10, 8]), ([0, 0], [0.15, 8]), ([9.85, 0], [10, 8]), ([4, 0], [4.1, 3]),
+             ([4, 4], [4.1, 8]), ([4.1, 5], [7, 5.1]), ([8, 5], [9.85, 5.1])]
+    parts = [_box([0, 0, -0.1], [10, 8, 0])] + [_box([*a, 0], [*b, 2.6]) for a, b in walls]
+    parts += [_box([1, 1, 0], [2.2, 1.8, 0.75]), _box([6, 1, 0], [8, 2.5, 0.5])]
+    if ceiling:
+        parts.append(_box([0, 0, 2.6], [10, 8, 2.7]))
+    return trimesh.util.concatenate(parts)
+
+
+def _scan_room(length, width, height, ceiling=True):
+    """The inner surfaces of a room alone, one sheet each, as a scan has them (open, not watertight)."""
+    def quad(corners):
+        return trimesh.Trimesh(corners, [[0, 1, 2], [0, 2, 3]]).subdivide().subdivide()
+
+    L, W, H = length, width, height
+    sheets = [quad([[0, 0, 0], [L, 0, 0], [L, W, 0], [0, W, 0]]), quad([[0, 0, 0], [0, 0, H], [L, 0, H], [L, 0, 0]]),
+              quad([[0, W, 0], [L, W, 0], [L, W, H], [0, W, H]]), quad([[0, 0, 0], [0, W, 0], [0, W, H], [0, 0, H]]),
+              quad([[L, 0, 0], [L, 0, H], [L, W, H], [L, W, 0]])]
+    if ceiling:
+        sheets.append(quad([[0, 0, H], [0, W, H], [L, W, H], [L, 0, H]]))
+    return trimesh.util.concatenate(sheets)
+
+
+# name: (Z-up mesh, whether its Y-up export is refused when read as .obj under "auto"). The ratio of the level areas
+# (meshfile.UP_AXIS_MARGIN's comment) is in the second column's comment: right way up / wrong way up.
+UP_AXIS_CASES = {
+    "room_5x4": (lambda: _room(5, 4, 2.5), True),                                       # 0.64 / 1.56
+    "room_5x4_open": (lambda: _room(5, 4, 2.5, ceiling=False), True),                   # 0.62 / 1.61
+    "room_3x3_open_furnished": (lambda: _room(3, 3, 2.5, ceiling=False, furniture=True), True),   # 0.61 / 1.63
+    "room_8x6_furnished": (lambda: _room(8, 6, 2.5, furniture=True), True),             # 0.41 / 2.45
+    "flat": (_flat, True),                                                              # 0.32 / 3.12
+    "flat_open": (lambda: _flat(ceiling=False), True),                                  # 0.31 / 3.23
+    "floor_only_scan_with_a_box": (lambda: trimesh.util.concatenate([_scan_room(6, 4, 2.5).submesh(
+        [np.arange(32)], append=True), _box([1, 1, 0], [1.5, 1.5, 0.5])]), True),          # 0.01 / unbounded
+    "scan_room_5x4": (lambda: _scan_room(5, 4, 2.5), True),                             # 0.62 / 1.60
+    "scan_room_5x4_open": (lambda: _scan_room(5, 4, 2.5, ceiling=False), True),         # 0.62 / 1.60
+    # A corridor reads as well on its side (a floor, a ceiling, one wall missing): not refused either way.
+    "corridor_2m": (lambda: _room(20, 2, 2.5), False),                                  # 1.23 / 0.81
+    "corridor_1.5m_open": (lambda: _room(20, 1.5, 2.5, ceiling=False), False),          # 1.53 / 0.65
+    "corridor_1.5m_open_along_y": (lambda: _room(1.5, 20, 2.5, ceiling=False), True),   # 0.13 / 7.80
+    "closet_1.4m": (lambda: _room(1.4, 1.4, 2.4), False),                               # 1.63 / 0.61
+}
+
+
+@pytest.mark.parametrize("case", UP_AXIS_CASES)
+def test_a_mesh_read_the_wrong_way_up_is_refused_naming_the_up_axis_to_pass(tmp_path, case, caplog):
+    """Blender exports .obj Y-up; "auto" read every .obj Z-up, and a Y-up room became a scene on its wall (floor
+    found at -4.0 m), reported as OK. The same rooms stored Z-up load as before, with their floor at z = 0."""
+    make, refused = UP_AXIS_CASES[case]
+    z_up, y_up = tmp_path / f"{case}.z.obj", tmp_path / f"{case}.y.obj"
+    make().export(z_up)
+    make().apply_transform(np.linalg.inv(Y_UP_TO_Z_UP)).export(y_up)
+    assert load_mesh_file(z_up).floor_height == pytest.approx(0.0, abs=1e-6)
+    if refused:
+        with pytest.raises(ValueError, match=rf"mesh file {re.escape(str(y_up))}: its largest level surface .* read "
+                                             r"z-up and .* read y-up .*pass --up-axis y \(up_axis='y'\)"):
+            load_mesh_file(y_up)
+    else:
+        load_mesh_file(y_up)
+    with caplog.at_level("WARNING", logger="mjsocial.scenes.meshfile"):
+        scene = load_mesh_file(y_up, up_axis="y")            # told: no check, no warning
+        assert scene.floor_height == pytest.approx(0.0, abs=1e-6)
+        assert not caplog.text
+        load_mesh_file(y_up, up_axis="z")                    # told wrong: obeyed, with a warning if it shows
+    assert ("looks y-up (--up-axis y)" in caplog.text) == refused
+
+
+def test_a_z_up_gltf_is_refused_under_auto_and_loads_when_told(caplog):
+    """habitat-sim's simple_room.glb is Z-up against glTF's convention: "auto" read it Y-up, a scene on its side."""
+    path = pathlib.Path(__file__).resolve().parents[2] / "assets" / "real-meshes" / "simple_room.glb"
+    with pytest.raises(ValueError, match=r"simple_room\.glb: .* is 4\.0 m² read y-up and 118\.3 m² \(29\.57 times "
+                                         r"that\) read z-up .*not y-up as assumed for \.glb files: pass --up-axis z"):
+        load_mesh_file(path)
+    assert load_mesh_file(path, up_axis="z").floor_height == pytest.approx(0.145, abs=0.005)
+    assert load_mesh_file(path.with_name("stage_floor1.glb")).mesh.extents[2] < 2.0   # Y-up, as assumed
