@@ -194,6 +194,7 @@ def scene_summary(asset: SceneAsset) -> dict:
         "quality_ok": q["ok"],
         "navigable_m2": round(info["navigable_area"], 1),
         "unreachable_m2": round(unreachable_area(asset.navmap), 1),
+        "floor_z_m": round(asset.floor_height, 2),   # where the robot stands: a mesh file's floor as detected
         "triangles": info["visual_faces"],
         "build_s": round(info["build_seconds"], 1),
     }

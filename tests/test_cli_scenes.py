@@ -23,6 +23,8 @@ def test_info_describes_the_shipped_scenes(capsys):
     header = out.splitlines()[0].split()
     assert header[:6] == ["scene", "area_m2", "class", "hulls", "stolen_floor_pct", "doorways"]
     assert "build_s" in header
+    assert "floor_z_m" in header    # where the robot stands: a mesh file's floor is detected, and may be wrong
+    assert all(row["floor_z_m"] == 0.0 for row in dataset.read_summaries(SHIPPED))
     for split in ("train", "val", "test"):
         for area in ("small", "medium", "large"):
             assert f"{split}-" in out and area in out

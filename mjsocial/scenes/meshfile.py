@@ -86,7 +86,8 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
 
     floor_height is the height of the largest upward-facing horizontal area in the lower half of the
     mesh (faces wound either way: `detect_floor_height`); a mesh with no such area covering
-    FLOOR_MIN_COVER of its footprint (a single object) stands on its lowest point instead. Raises
+    FLOOR_MIN_COVER of its footprint (a single object) stands on its lowest point instead. A mesh with
+    two floors or more a storey apart (`floor_levels`) is refused, naming their heights. Raises
     FileNotFoundError or ValueError naming the file: for NaN or infinite vertex coordinates (counted in
     the file as written, before trimesh's processing would drop them and their faces), fewer than
     MIN_VERTICES distinct corners, less than MIN_AREA of surface, no extent along x or y, or more than
@@ -107,6 +108,12 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
         mesh.apply_transform(Y_UP_TO_Z_UP)
     _check_geometry(mesh, path, "y" if y_up else "z")
     check_up_axis(mesh, path, "y" if y_up else "z", given=up_axis != "auto")
+    levels = floor_levels(mesh)
+    if len(levels) > 1:   # the largest in the lower half was taken, silently: an upper storey as often as not
+        found = ", ".join(f"{area:.1f} m² at z = {z:.2f} m" for z, area in levels)
+        raise ValueError(f"mesh file {path}: {len(levels)} floors a storey apart or more ({found}, read "
+                         f"{'y' if y_up else 'z'}-up): a scene has one floor. Split the mesh per storey (cut it at "
+                         f"a height between two floors, e.g. in Blender) and build each file as a scene")
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
@@ -240,6 +247,43 @@ def detect_floor_height(mesh: trimesh.Trimesh) -> float:
     if height is None and not mesh.is_watertight:
         height = _floor_facing(mesh, -normal_z)
     return float(mesh.bounds[0, 2]) if height is None else height
+
+
+def floor_levels(mesh: trimesh.Trimesh) -> list[tuple[float, float]]:
+    """(z in m, area in m²) of every floor of a Z-up ``mesh``, by z: each an upward-facing horizontal area
+    (faces wound as `detect_floor_height` reads them) covering `FLOOR_MIN_COVER` of the footprint at one
+    height (`FLOOR_BIN`, a bin either side), with `MIN_STOREY_HEIGHT` of the mesh above it (a roof, the top
+    of a ceiling slab, has none), and none larger within `MIN_STOREY_HEIGHT` (a bed, a table, a step: the
+    same storey). A one-storey mesh has one floor, or none (a single object, a mesh less than
+    MIN_STOREY_HEIGHT tall); a building one per storey."""
+    normal_z = mesh.face_normals[:, 2]
+    if mesh.is_watertight and mesh.volume < 0:
+        normal_z = -normal_z
+    levels = _levels_facing(mesh, normal_z)
+    if not levels and not mesh.is_watertight:
+        levels = _levels_facing(mesh, -normal_z)
+    return sorted(levels)
+
+
+def _levels_facing(mesh: trimesh.Trimesh, normal_z: np.ndarray) -> list[tuple[float, float]]:
+    centers, areas = mesh.triangles_center, mesh.area_faces
+    zmin, zmax = mesh.bounds[:, 2]
+    up = (normal_z > FLOOR_MAX_TILT_COS) & (centers[:, 2] <= zmax - MIN_STOREY_HEIGHT)
+    if not up.any():
+        return []
+    extent = mesh.bounds[1, :2] - mesh.bounds[0, :2]
+    z, a = centers[up, 2], areas[up]
+    bins = np.maximum(np.floor((z - zmin) / FLOOR_BIN).astype(np.int64), 0)
+    per_bin = np.bincount(bins, weights=a)
+    level = np.convolve(per_bin, np.ones(3), mode="same")      # a floor on a bin edge falls into two bins
+    apart = int(np.ceil(MIN_STOREY_HEIGHT / FLOOR_BIN))
+    found = []
+    while level.size and level.max() >= FLOOR_MIN_COVER * extent[0] * extent[1]:
+        best = int(np.argmax(level))
+        sel = np.abs(bins - best) <= 1
+        found.append((float(np.average(z[sel], weights=a[sel])), float(a[sel].sum())))
+        level[max(best - apart + 1, 0):best + apart] = 0.0
+    return found
 
 
 def _floor_facing(mesh: trimesh.Trimesh, normal_z: np.ndarray) -> float | None:

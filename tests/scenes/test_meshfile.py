@@ -315,7 +315,10 @@ def test_a_mesh_read_the_wrong_way_up_is_refused_naming_the_up_axis_to_pass(tmp_
         scene = load_mesh_file(y_up, up_axis="y")            # told: no check, no warning
         assert scene.floor_height == pytest.approx(0.0, abs=1e-6)
         assert not caplog.text
-        load_mesh_file(y_up, up_axis="z")                    # told wrong: obeyed, with a warning if it shows
+        try:                                                 # told wrong: obeyed, with a warning if it shows
+            load_mesh_file(y_up, up_axis="z")
+        except ValueError as err:                            # a flat's walls read as floors
+            assert "floors a storey apart" in str(err) and case.startswith("flat")
     assert ("looks y-up (--up-axis y)" in caplog.text) == refused
 
 
@@ -327,3 +330,37 @@ def test_a_z_up_gltf_is_refused_under_auto_and_loads_when_told(caplog):
         load_mesh_file(path)
     assert load_mesh_file(path, up_axis="z").floor_height == pytest.approx(0.145, abs=0.005)
     assert load_mesh_file(path.with_name("stage_floor1.glb")).mesh.extents[2] < 2.0   # Y-up, as assumed
+
+
+def _two_storeys(upper_width=8.0):
+    """A ground storey 8 x 6 x 2.5 m (floor top at z = 0) and an upper one 8 x ``upper_width`` x 2.9 m on it (floor
+    top at z = 2.6, under the mesh's half height; closed by a ceiling slab), both furnished."""
+    ground = _room(8, 6, 2.5, ceiling=False, furniture=True)
+    upper = _room(8, upper_width, 2.9, furniture=True)
+    upper.apply_translation([0, 0, 2.6])
+    return trimesh.util.concatenate([ground, upper])
+
+
+@pytest.mark.parametrize("upper_width", [8.0, 6.0])
+def test_a_mesh_of_two_storeys_is_refused_naming_both_floors(tmp_path, upper_width):
+    """The largest upward-facing area in the lower half was taken for the floor: the upper storey's when it was the
+    larger, and the build table named no floor height."""
+    path = tmp_path / "house.obj"
+    _two_storeys(upper_width).export(path)
+    if upper_width > 6:
+        assert detect_floor_height(_two_storeys(upper_width)) == pytest.approx(2.6)   # what was built
+    area = 8 * upper_width
+    with pytest.raises(ValueError, match=rf"house\.obj: 2 floors a storey apart or more \(48\.0 m² at z = 0\.00 m, "
+                                         rf"{area:.1f} m² at z = 2\.60 m, read z-up\).*Split the mesh per storey"):
+        load_mesh_file(path)
+
+
+@pytest.mark.parametrize("make", [lambda: _room(8, 6, 2.5, furniture=True), _flat, lambda: _flat(ceiling=False),
+                                  lambda: trimesh.util.concatenate([_room(8, 6, 4.5), _box([1, 0, 0], [3, 0.6, 2.1])])])
+def test_one_storey_has_one_floor_level(make):
+    """A ceiling slab's top (a roof: nothing above it), furniture tops and a 2.1 m wardrobe in a 4.5 m hall are no
+    second storey."""
+    from mjsocial.scenes.meshfile import floor_levels
+
+    [(z, _)] = floor_levels(make())
+    assert z == pytest.approx(0.0)
