@@ -100,6 +100,8 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
         # Every file is read and checked before the first is decomposed (minutes each): a bad second file
         # used to fail only after the first's decomposition.
         loaded = [load_mesh_file(path, up_axis=up_axis) for path in taken.values()]
+        for path, scene in zip(taken.values(), loaded):
+            _check_room_before_decomposing(scene, path, asset_params)
         sources = [lambda scene=scene: scene for scene in loaded]
 
     # Nothing is written until every scene is built and has its episodes: a scene that failed (its episodes
@@ -126,6 +128,23 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
         _write_asset(asset, scene_spec, out / "scenes" / asset.name)
     write_split(out, spec.split, episodes_by_scene)
     return rows
+
+
+def _check_room_before_decomposing(scene, path: Path, asset_params: AssetParams) -> None:
+    """EpisodeSamplingError naming ``path`` for a mesh too small for one episode (`check_room_for_episodes`, on
+    the mesh's own navigability map, `mesh_navmap`): a 1.4 m closet was found so only after its decomposition
+    and the sampler's 2000 tries, 6.5 minutes. A mesh with no room for the robot at all is left to
+    `build_scene_asset`'s own error (is it a single object?), raised before it decomposes anything."""
+    from mjsocial.asset.scene_asset import mesh_navmap
+    from mjsocial.episodes import EpisodeSamplingError, check_room_for_episodes
+
+    navmap = mesh_navmap(scene, asset_params)
+    if navmap.num_components:
+        try:
+            check_room_for_episodes(navmap, scene.name)
+        except EpisodeSamplingError as err:
+            raise EpisodeSamplingError(f"mesh file {path} (measured on the mesh before its decomposition, floor at "
+                                       f"z = {scene.floor_height:.2f} m): {err}") from None
 
 
 def _check_scenes_of_other_splits(out: Path, split: str, names) -> None:

@@ -310,3 +310,34 @@ def test_a_clash_with_an_existing_split_is_found_before_any_scene_is_built(tmp_p
         dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=1,
                                                               area_classes=("small",)))
     assert not (tmp_path / "o" / "scenes").exists()
+
+
+def test_a_mesh_too_small_for_episodes_is_refused_before_any_is_decomposed(tmp_path, capsys, monkeypatch):
+    """A 1.4 m closet was found unable to hold an episode only after its CoACD decomposition and the sampler's
+    2000 tries (6.5 minutes), and the room before it was decomposed first."""
+    import trimesh
+
+    def box(lo, hi):
+        return trimesh.creation.box(bounds=[lo, hi])
+
+    def room(side):   # floor slab, four 0.1 m walls 2.4 m high, ceiling
+        s = side
+        return trimesh.util.concatenate([
+            box([0, 0, -0.1], [s, s, 0]), box([0, 0, 0], [s, 0.1, 2.4]), box([0, s - 0.1, 0], [s, s, 2.4]),
+            box([0, 0, 0], [0.1, s, 2.4]), box([s - 0.1, 0, 0], [s, s, 2.4]), box([0, 0, 2.4], [s, s, 2.5])])
+
+    def decompose(*args, **kwargs):
+        raise AssertionError("a scene was decomposed")
+
+    monkeypatch.setattr(dataset, "build_scene_asset", decompose)
+    big, closet = tmp_path / "room.obj", tmp_path / "closet.obj"
+    room(4.0).export(big)
+    room(1.4).export(closet)
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(big), str(closet), "--out",
+                     str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert (f"mesh file {closet} (measured on the mesh before its decomposition, floor at z = 0.00 m): scene "
+            f"'closet': too small for episodes: its largest navigable region (0.42 m² where the robot's centre fits, "
+            f"of 0.42 m² in all) has no two points more than 0.90 m apart along the floor, and an episode's start and "
+            f"goal must be EpisodeParams.min_geodesic = 1.5 m apart" in err)
+    assert not (tmp_path / "o").exists()

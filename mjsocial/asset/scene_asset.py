@@ -199,6 +199,16 @@ def original_navmap(scene: SceneMesh, params: AssetParams, grid: occupancy.Grid,
     return NavMap(floor & ~occupied, grid.origin, grid.resolution, params.robot_radius)
 
 
+def mesh_navmap(scene: SceneMesh, params: AssetParams = AssetParams()) -> NavMap:
+    """The navigability of ``scene``'s mesh itself, on the grid `build_scene_asset` uses, before any
+    decomposition (seconds, not minutes): the hulls enclose the mesh's surfaces, so the map they give the
+    robot has no more room (CoACD's remeshing of a scan aside, by a voxel)."""
+    grid = _grid(scene.mesh, params.navmap_resolution)
+    v, f = np.asarray(scene.mesh.vertices), np.asarray(scene.mesh.faces)
+    floor = occupancy.floor_cells(v, f, grid, scene.floor_height, params.floor_tolerance, params.floor_gap_closing)
+    return original_navmap(scene, params, grid, floor)
+
+
 def hull_navmap(hulls, scene: SceneMesh, params: AssetParams, grid: occupancy.Grid,
                 floor: np.ndarray) -> NavMap:
     """Navigability from the collision hulls: what the simulated robot can actually reach."""

@@ -86,6 +86,7 @@ class _Sampler:
                 raise EpisodeSamplingError(f"scene {scene_id!r}: no cell of the largest navigable component "
                                            f"({navmap.component_areas()[self.component]:.1f} m²) has the "
                                            f"clearance asked for {what} points")
+        _check_reach(navmap, self.component, self.robot_cells, scene_id, params)
 
     def point(self, cells: np.ndarray) -> np.ndarray:
         """A uniform point (x, y, m) in a random cell of ``cells``, kept inside the cell."""
@@ -170,6 +171,41 @@ class _Sampler:
             f"[{self.params.min_geodesic}, {self.params.max_geodesic}] m) or use a larger scene.")
 
 
+def check_room_for_episodes(navmap: NavMap, scene_id: str, params: EpisodeParams = EpisodeParams()) -> None:
+    """EpisodeSamplingError naming ``scene_id``, its largest navigable region's area and ``params.min_geodesic``
+    if `sample_episodes` cannot draw one episode on ``navmap``, for certain: no start/goal cell pair it draws
+    from is far enough apart along the floor; or no cell has the clearance asked for. Exact for those two
+    rules (the sampler's own cells and its first test, `_check_reach`); a scene it passes may still fail on
+    people's points or the geodesic/Euclidean ratio. It takes a Dijkstra or two on a map whose region spans
+    under ``min_geodesic``, none on a larger one."""
+    if navmap.num_components == 0:
+        raise EpisodeSamplingError(f"scene {scene_id!r}: no navigable cell: the robot fits nowhere on its floor")
+    _Sampler(navmap, scene_id, params, np.random.default_rng(0), 0.0)
+
+
+def _check_reach(navmap: NavMap, component: int, cells: np.ndarray, scene_id: str, params: EpisodeParams) -> None:
+    """EpisodeSamplingError unless two of ``cells`` (flat indices on ``component``) can pass `start_and_goal`'s
+    first test, grid distance + one cell >= ``min_geodesic``. The grid's edges are as long as the moves, so the
+    grid distance is at least the straight one: cells as far apart as that need no search. Else, with ``p``
+    the component's cell farthest from its edges, d(a, b) <= d(a, p) + d(p, b) <= 2 max d(p, .), by one Dijkstra
+    (the graph is symmetric): under ``min_geodesic`` less a cell, no pair passes."""
+    res = navmap.resolution
+    ii, jj = np.divmod(cells, navmap.shape[1])
+    if max(np.ptp(ii), np.ptp(jj)) * res + res >= params.min_geodesic:
+        return
+    on_component = navmap.labels == component
+    centre = int(np.argmax(np.where(on_component, ndimage.distance_transform_edt(on_component), -1.0)))
+    field = navmap.distance_field(navmap.cell_to_world(np.array(np.divmod(centre, navmap.shape[1]))))
+    reach = 2.0 * float(field.ravel()[cells].max()) + res
+    if reach < params.min_geodesic:
+        raise EpisodeSamplingError(
+            f"scene {scene_id!r}: too small for episodes: its largest navigable region "
+            f"({navmap.component_areas()[component]:.2f} m² where the robot's centre fits, of "
+            f"{navmap.navigable_area:.2f} m² in all) has no two points more than {reach:.2f} m apart along the "
+            f"floor, and an episode's start and goal must be EpisodeParams.min_geodesic = {params.min_geodesic} m "
+            f"apart. Use a larger scene.")
+
+
 def sample_episodes(navmap: NavMap, scene_id: str, area_class: str, num_episodes: int, seed: int,
                     floor_height: float, params: EpisodeParams = EpisodeParams()) -> list[Episode]:
     """``num_episodes`` episodes on ``navmap``'s largest navigable component, ids ``"{scene}_{k:04d}"``.
@@ -179,7 +215,8 @@ def sample_episodes(navmap: NavMap, scene_id: str, area_class: str, num_episodes
     area_class:   "small" | "medium" | "large", picks the number of people (`constants.HUMANS_PER_AREA_CLASS`).
     seed:         with the scene id, seeds the one generator used; same inputs give the same episodes.
     floor_height: m, MuJoCo z of every position.
-    Raises EpisodeSamplingError, saying what was rejected how often, when the scene cannot yield them.
+    Raises EpisodeSamplingError, saying what was rejected how often, when the scene cannot yield them; at
+    once, naming its area, for a scene too small for any (`check_room_for_episodes`).
     """
     if area_class not in constants.HUMANS_PER_AREA_CLASS:
         raise ValueError(f"area_class must be one of {sorted(constants.HUMANS_PER_AREA_CLASS)}, got {area_class!r}")

@@ -1,8 +1,11 @@
 """The PointNav-style episode sampler: determinism, the geodesic rules, people per area class."""
 
+import re
+
 import numpy as np
 import pytest
 
+from mjsocial.asset.navmap import NavMap
 from mjsocial.constants import HUMAN_RADIUS
 from mjsocial.episodes import (
     EpisodeParams,
@@ -75,8 +78,13 @@ def test_every_position_navigable_on_the_largest_component(islands):
 
 
 def test_impossible_scene_says_why(two_rooms):
-    params = EpisodeParams(min_geodesic=30.0, max_geodesic=40.0, max_tries=20)
+    # 8.5 m at most between two points: 9 m passes the bound (12.38 m, twice the reach from the middle) and fails
+    params = EpisodeParams(min_geodesic=9.0, max_geodesic=40.0, max_tries=20)
     with pytest.raises(EpisodeSamplingError, match=r"'two_rooms'.*20 tries.*geodesic out of range: 200"):
+        sample_episodes(two_rooms, "two_rooms", "small", 1, seed=0, floor_height=0.0, params=params)
+    params = EpisodeParams(min_geodesic=30.0, max_geodesic=40.0, max_tries=20)   # refused before any try
+    with pytest.raises(EpisodeSamplingError, match=r"'two_rooms': too small for episodes: .*24\.25 m².* no two "
+                                                   r"points more than 12\.38 m apart.*min_geodesic = 30\.0 m"):
         sample_episodes(two_rooms, "two_rooms", "small", 1, seed=0, floor_height=0.0, params=params)
     with pytest.raises(ValueError, match="area_class"):
         sample_episodes(two_rooms, "two_rooms", "huge", 1, seed=0, floor_height=0.0)
@@ -101,3 +109,50 @@ def test_people_face_their_first_waypoint_and_robots_any_way(two_rooms):
     yaws = np.array([e.start_yaw for e in sample_episodes(two_rooms, "two_rooms", "small", 40, seed=5,
                                                           floor_height=0.0)])
     assert 0.25 < np.mean(yaws < 0) < 0.75          # drawn over the whole circle, not half of it
+
+
+def _small_maps():
+    """Free floor (5 cm cells) from 0.8 to 2.2 m across: squares, oblongs, an L and a U, each just under or over
+    what one episode needs (the robot's centre keeps 0.25 m from the edges)."""
+    maps = {}
+    for side in (0.8, 1.2, 1.4, 1.5, 1.6, 1.8, 2.2):
+        n = int(round(side / 0.05))
+        maps[f"square {side} m"] = np.pad(np.ones((n, n), bool), 2)
+    maps["oblong 1.2 x 1.9 m"] = np.pad(np.ones((24, 38), bool), 2)
+    maps["oblong 1.2 x 2.1 m"] = np.pad(np.ones((24, 42), bool), 2)
+    ell = np.zeros((30, 30), bool)
+    ell[:12, :], ell[:, :12] = True, True
+    maps["L 1.5 m legs 0.6 m wide"] = np.pad(ell, 2)
+    u = np.zeros((24, 24), bool)
+    u[:, :11], u[:, 13:], u[:11, :] = True, True, True     # a U round a 0.1 m wall 0.65 m long
+    maps["U 1.2 m"] = np.pad(u, 2)
+    return maps
+
+
+@pytest.mark.parametrize("name", _small_maps())
+def test_a_scene_too_small_for_any_episode_is_refused_at_once_and_no_other(name):
+    """A 1.4 m closet was found unable to hold an episode only after 2000 goals of 10 starts each. Exactness,
+    against every pair of cells: refused exactly when no pair passes the sampler's own first test (grid distance
+    plus a cell >= min_geodesic), the bound (twice the reach from the middle) tight enough on all of these."""
+    from scipy.sparse import csgraph
+
+    from mjsocial.episodes import check_room_for_episodes
+
+    navmap = NavMap(free=_small_maps()[name], origin=(0.0, 0.0), resolution=0.05, robot_radius=0.25)
+    params = EpisodeParams()
+    cells = np.flatnonzero(navmap.labels.ravel() == navmap.largest_component())
+    farthest = csgraph.dijkstra(navmap._graph, indices=cells)[:, cells].max() if cells.size else 0.0
+    possible = farthest + navmap.resolution >= params.min_geodesic
+    if possible:
+        check_room_for_episodes(navmap, name)
+        if name == "square 2.2 m":   # the others are served seldom: their only far pairs lie corner to corner
+            [episode] = sample_episodes(navmap, name, "small", 1, seed=0, floor_height=0.0)
+            assert episode.geodesic_distance >= params.min_geodesic
+    else:
+        area = navmap.component_areas()[navmap.largest_component()] if cells.size else 0.0
+        for refuse in (lambda: check_room_for_episodes(navmap, name),
+                       lambda: sample_episodes(navmap, name, "small", 1, seed=0, floor_height=0.0)):
+            with pytest.raises(EpisodeSamplingError, match=rf"'{re.escape(name)}': too small for episodes: .*"
+                                                           rf"\({area:.2f} m² where the robot's centre fits.*"
+                                                           r"min_geodesic = 1\.5 m apart"):
+                refuse()
