@@ -85,7 +85,8 @@ def scene_spec(asset, *, timestep: float = constants.PHYSICS_DT, visual: bool = 
 
     centre = 0.5 * (lo + hi)
     world.add_light(name="sun", pos=[*map(float, centre), asset.floor_height + 6.0], dir=[0, 0, -1],
-                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.3, 0.3, 0.3], specular=[0.15, 0.15, 0.15])
+                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False, diffuse=[0.3, 0.3, 0.3],
+                    specular=[0.15, 0.15, 0.15])
     return spec
 
 
