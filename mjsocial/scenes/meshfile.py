@@ -113,7 +113,8 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
         found = ", ".join(f"{area:.1f} m² at z = {z:.2f} m" for z, area in levels)
         raise ValueError(f"mesh file {path}: {len(levels)} floors a storey apart or more ({found}, read "
                          f"{'y' if y_up else 'z'}-up): a scene has one floor. Split the mesh per storey (cut it at "
-                         f"a height between two floors, e.g. in Blender) and build each file as a scene")
+                         f"a height between two floors, e.g. in Blender) and build each file as a scene; if it has "
+                         f"one storey, these are walls read as floors: pass --up-axis {'z' if y_up else 'y'}")
     return SceneMesh(
         name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,

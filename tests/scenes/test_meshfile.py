@@ -319,6 +319,7 @@ def test_a_mesh_read_the_wrong_way_up_is_refused_naming_the_up_axis_to_pass(tmp_
             load_mesh_file(y_up, up_axis="z")
         except ValueError as err:                            # a flat's walls read as floors
             assert "floors a storey apart" in str(err) and case.startswith("flat")
+            assert str(err).endswith("if it has one storey, these are walls read as floors: pass --up-axis y")
     assert ("looks y-up (--up-axis y)" in caplog.text) == refused
 
 
