@@ -38,6 +38,7 @@ EXTRA_METRICS = (
     ("min_human_distance", "min human distance (m)", "{:.3f}"),
     ("time_to_collision", "time to human collision (s)", "{:.2f}"),
     ("mean_jerk", "mean jerk (m/s^3)", "{:.2f}"),
+    ("max_jerk", "max jerk (m/s^3)", "{:.2f}"),
     ("path_length", "path length (m)", "{:.2f}"),
     ("episode_length", "episode length (steps)", "{:.1f}"),
     ("return", "return", "{:.3f}"),

@@ -78,6 +78,9 @@ def test_table_has_the_paper_columns_and_the_extras(evaluation):
     assert f"{total['mean']:.4f} [{total['ci_low']:.4f}, {total['ci_high']:.4f}]" in header[4]
     for _, label, _ in results.EXTRA_METRICS:
         assert label in table
+    # Every metric of results.json is printed: max_jerk was left out of the table.
+    printed = {key for key, _ in results.MAIN_METRICS} | {key for key, _, _ in results.EXTRA_METRICS}
+    assert printed == set(summary["summary"]["metrics"])
 
 
 def test_read_results_errors(tmp_path):
