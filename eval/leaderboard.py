@@ -23,7 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
-from eval.results import MAIN_METRICS, read_results
+from eval.results import MAIN_METRICS, RESULTS_FILE, read_results
 
 MARKDOWN_FILE, PNG_FILE = "leaderboard.md", "leaderboard.png"
 
@@ -228,6 +228,18 @@ def bar_chart(entries: Sequence[Entry]) -> np.ndarray:
     return image
 
 
+def _refuse_duplicates(dirs: Sequence[str | Path]) -> None:
+    """Raise ValueError, naming both arguments, where two of ``dirs`` are the same results.json (``run``,
+    ``run/`` and ``run/results.json``, or a link to it): it would be ranked against itself."""
+    seen = {}
+    for d in dirs:
+        path = Path(d)
+        file = (path / RESULTS_FILE if path.is_dir() else path).resolve()
+        if file in seen:
+            raise ValueError(f"{seen[file]} and {d} are the same evaluation ({file}); name each one once")
+        seen[file] = d
+
+
 def compare(dirs: Sequence[str | Path], out: str | Path | None = None, reference: bool = False) -> str:
     """The Markdown leaderboard of evaluation directories ``dirs`` (plus the seed paper's rows with
     ``reference``); with ``out``, also write ``leaderboard.md`` and ``leaderboard.png`` there."""
@@ -235,6 +247,7 @@ def compare(dirs: Sequence[str | Path], out: str | Path | None = None, reference
 
     if not dirs:
         raise ValueError("compare needs at least one evaluation directory")
+    _refuse_duplicates(dirs)
     entries = [entry_from_results(d) for d in dirs] + (reference_entries() if reference else [])
     board = markdown_table(entries)
     if out is not None:

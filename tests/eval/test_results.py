@@ -202,6 +202,18 @@ def test_compare_without_reference_has_no_reference_rows(tmp_path):
         leaderboard.compare([tmp_path / "nowhere"])
 
 
+def test_compare_refuses_the_same_evaluation_twice(tmp_path):
+    """``run``, ``run/`` and ``run/results.json`` are one evaluation: it was ranked 1, 2 and 3."""
+    run = _fake_results(tmp_path, "run", 1.0)
+    (tmp_path / "link").symlink_to(run)
+    pairs = [(run, f"{run}/"), (run, run / results.RESULTS_FILE), (f"{run}/", tmp_path / "link")]
+    for k, (first, second) in enumerate(pairs):
+        with pytest.raises(ValueError, match=re.escape(f"{first} and {second} are the same evaluation "
+                                                       f"({(run / results.RESULTS_FILE).resolve()})")):
+            leaderboard.compare([first, _fake_results(tmp_path, f"other{k}", 0.5), second])
+    assert "| 1 | run |" in leaderboard.compare([run, tmp_path / "other0"])
+
+
 def test_run_figures_and_interval_cells(evaluation):
     """3 episodes in 1.0 s on 1 worker are 3 episodes/s; a table cell reads "mean [low, high]"."""
     _, summary, _, _ = evaluation
