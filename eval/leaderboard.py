@@ -50,9 +50,10 @@ class Entry:
     name: the policy or team; metrics: {metric key: (mean, ci_low, ci_high)}, bounds None when unknown;
     protocol, task, split, episodes (None when unknown): what was measured; source: where the row comes
     from (an evaluation directory, or the seed paper); reference: a published row, not measured here;
-    task_config: the task's full configuration; data_hashes: {file: sha256} of the split's episode files
-    and of the scenes that ran (both empty when unknown); seed, version: the evaluation's seed and
-    mjsocial version (None when unknown); privileged: the policy reads the simulator (`Policy.privileged`).
+    task_config: the task's full configuration; episode_files: {file: sha256} of the split's episode
+    files; scenes: {scene: sha256 of its scene.json} of the scenes that ran (both empty when unknown);
+    seed, version: the evaluation's seed and mjsocial version (None when unknown); privileged: the policy
+    reads the simulator (`Policy.privileged`).
     """
 
     name: str
@@ -64,7 +65,8 @@ class Entry:
     source: str
     reference: bool = False
     task_config: dict = dataclasses.field(default_factory=dict)
-    data_hashes: dict = dataclasses.field(default_factory=dict)
+    episode_files: dict = dataclasses.field(default_factory=dict)
+    scenes: dict = dataclasses.field(default_factory=dict)
     seed: int | None = None
     version: str | None = None
     privileged: bool = False
@@ -84,8 +86,7 @@ def entry_from_results(path: str | Path) -> Entry:
                  task=results["task"]["name"], split=results["split"]["name"], episodes=summary["num_episodes"],
                  source=f"{path} (mjsocial {results.get('mjsocial_version', '?')})",
                  task_config=results["task"].get("config", {}),
-                 data_hashes={**results["split"].get("episode_files", {}),
-                              **{f"scenes/{k}": v for k, v in results["split"].get("scenes", {}).items()}},
+                 episode_files=results["split"].get("episode_files", {}), scenes=results["split"].get("scenes", {}),
                  seed=results.get("seed"), version=results.get("mjsocial_version"),
                  privileged=results["policy"].get("privileged") is True)
 
@@ -135,7 +136,7 @@ def markdown_table(entries: Sequence[Entry]) -> str:
 
 def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     """A note for each way the measured rows were not measured alike: protocol, task, split (by name and
-    by its episode files), episode count, any task setting (people, step limit, observations ...), the
+    by its episode files), a scene that ran in several rows but was built differently, episode count, any task setting (people, step limit, observations ...), the
     seed and the mjsocial version."""
     notes = []
     for what in ("protocol", "task", "split"):
@@ -143,9 +144,14 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
         if len(values) > 1:
             notes.append(f"Note: the measured rows differ in {what} ({', '.join(values)}); compare rows of "
                          f"the same {what}.")
-    if len({json.dumps(e.data_hashes, sort_keys=True) for e in measured}) > 1:
-        notes.append("Note: the measured rows ran on different episode files or scenes (their hashes in "
-                     "results.json differ), whatever their split is called.")
+    if len({json.dumps(e.episode_files, sort_keys=True) for e in measured}) > 1:
+        notes.append("Note: the measured rows ran on different episode files (their hashes in results.json "
+                     "differ), whatever their split is called.")
+    rebuilt = sorted(name for name in {name for e in measured for name in e.scenes}
+                     if len({e.scenes[name] for e in measured if name in e.scenes}) > 1)
+    if rebuilt:   # only scenes that several rows ran in: running other scenes is another episode selection
+        notes.append(f"Note: the measured rows ran in different builds of the scene(s) {', '.join(rebuilt)} "
+                     f"(their scene.json hashes in results.json differ).")
     counts = sorted({e.episodes for e in measured if e.episodes is not None})
     if len(counts) > 1:
         notes.append(f"Note: the measured rows differ in episode count ({', '.join(map(str, counts))}).")

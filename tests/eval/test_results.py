@@ -156,13 +156,14 @@ def test_read_results_names_the_bad_field(tmp_path, case):
 
 # -- leaderboard ----------------------------------------------------------------------------------------
 
-def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4):
-    """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8."""
+def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4, scenes=None):
+    """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8; ``scenes``:
+    {scene: hash} of the scenes that ran (none listed by default)."""
     episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
                 for s in [success] * (count - 1) + [0.0]]
     summary = {"format": results.RESULTS_FORMAT, "policy": {"name": name}, "protocol": {"name": protocol},
                "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
-               "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}},
+               "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}, "scenes": scenes or {}},
                "seed": 0, "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
     directory = root / name
     directory.mkdir()
@@ -235,8 +236,26 @@ def test_compare_notes_every_way_the_rows_were_not_measured_alike(tmp_path):
         _fake_results(tmp_path, "other_files", 1.0, files={"content/a.json.gz": "bb"}, count=6)])
     assert "differ in the task setting humans (false, true)" in board
     assert "differ in the task setting max_steps (40, 500)" in board
-    assert "ran on different episode files or scenes" in board
+    assert "ran on different episode files" in board
     assert "differ in episode count (4, 6)" in board
+
+
+def test_compare_tells_other_episode_files_from_other_scene_builds(tmp_path):
+    """Two runs of one split with other --episodes list other scenes in split.scenes: that is a different
+    episode selection (noted as the count), not different files or scenes, as the note hashed together
+    said. A scene both ran in with another hash is a different build; other episode files their own note."""
+    board = leaderboard.compare([_fake_results(tmp_path, "few", 1.0, count=2, scenes={"s0": "h0"}),
+                                 _fake_results(tmp_path, "many", 0.0, count=6, scenes={"s0": "h0", "s1": "h1"})])
+    assert "differ in episode count (2, 6)" in board
+    assert "episode files" not in board and "scene" not in board.split("H-Coll: lower is better.")[1]
+    board = leaderboard.compare([tmp_path / "few", tmp_path / "many",
+                                 _fake_results(tmp_path, "rebuilt", 0.5, count=6, scenes={"s0": "h0", "s1": "new"})])
+    assert "ran in different builds of the scene(s) s1 (their scene.json hashes" in board
+    assert "episode files" not in board
+    board = leaderboard.compare([tmp_path / "few", _fake_results(tmp_path, "other", 0.5, count=2, scenes={"s0": "h0"},
+                                                                 files={"content/a.json.gz": "bb"})])
+    assert "ran on different episode files (their hashes in results.json differ)" in board
+    assert "different builds" not in board
 
 def _board_entry(name, total, low, high):
     return leaderboard.Entry(name, {k: (total, low, high) for k, _ in results.MAIN_METRICS},
