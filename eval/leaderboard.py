@@ -6,7 +6,8 @@ Each row is one ``results.json`` (`eval.results`): SR, SPL, PSC, H-Coll and Tota
 bootstrap intervals, the protocol, task, split and episode count. Rows are sorted by Total, highest first.
 With ``reference``, the seed paper's published rows (`REFERENCE_ROWS`: the Falcon baseline and the top
 three teams of its Table I) are ranked beside ours and marked with a dagger: they were measured on
-Social-HM3D in Habitat, on the challenge's private test set, not in this simulator, and have no intervals.
+Social-HM3D in Habitat, on the challenge's private test set, not in this simulator, and have no intervals;
+a further note says so where measured rows ran under another protocol than theirs (robosense).
 
 The chart (`bar_chart`) has one group of five bars per row, in table order, the bar height the mean and a
 whisker the interval; reference groups are drawn pale and labelled ``REF``, ours with their rank. It is
@@ -126,12 +127,27 @@ def markdown_table(entries: Sequence[Entry]) -> str:
         lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")   # a | would split a cell
     lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
               "seed paper. H-Coll: lower is better."]
-    lines += _mismatch_notes([e for e in rows if not e.reference])
+    measured = [e for e in rows if not e.reference]
+    lines += _mismatch_notes(measured)
     if any(e.reference for e in rows):
         lines.append(REFERENCE_NOTE)
+        lines += _reference_protocol_note([e for e in rows if e.reference], measured)
     if any(e.privileged for e in rows):
         lines.append(PRIVILEGED_NOTE)
     return "\n".join(lines)
+
+
+def _reference_protocol_note(references: Sequence[Entry], measured: Sequence[Entry]) -> list[str]:
+    """A note where measured rows ran under a protocol other than the reference rows' (robosense): their
+    success and PSC are defined otherwise (`mjsocial.metrics.PROTOCOLS`), beyond the † note's caveats."""
+    theirs = sorted({e.protocol for e in references})
+    others = sorted({e.protocol for e in measured} - set(theirs))
+    if not others:
+        return []
+    return [f"Note: the reference rows (†) were scored under the {', '.join(theirs)} protocol, measured rows "
+            f"here under {', '.join(others)}: success and PSC are defined differently, so SR, SPL, PSC and "
+            f"Total are not comparable with them even as a rough guide; compare with --protocol "
+            f"{', '.join(theirs)} runs."]
 
 
 def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:

@@ -305,6 +305,18 @@ def test_reference_rows_add_no_mismatch_notes(tmp_path):
     assert "†" in board and "Note:" not in board
 
 
+def test_reference_rows_of_another_protocol_get_a_note(tmp_path):
+    """The seed paper's rows are robosense; ranked among falcon rows they had only the generic † note."""
+    robosense = leaderboard.compare([_fake_results(tmp_path, "rob", 1.0)], reference=True)
+    assert "protocol" not in robosense.split("H-Coll: lower is better.")[1]
+    board = leaderboard.compare([_fake_results(tmp_path, "fal", 1.0, protocol="falcon")], reference=True)
+    assert ("Note: the reference rows (†) were scored under the robosense protocol, measured rows here under "
+            "falcon: success and PSC are defined differently") in board
+    assert "protocol" not in leaderboard.compare([tmp_path / "fal"]).split("H-Coll: lower is better.")[1]
+    mixed = leaderboard.compare([tmp_path / "rob", tmp_path / "fal"], reference=True)
+    assert "differ in protocol (falcon, robosense)" in mixed and "measured rows here under falcon:" in mixed
+
+
 def test_rows_of_different_splits_get_a_note():
     def entry(name, split):
         return leaderboard.Entry(name, {k: (0.5, 0.4, 0.6) for k, _ in results.MAIN_METRICS}, "robosense", "all",
