@@ -3,7 +3,7 @@
     board = compare(["runs/oracle", "runs/random"], out="runs/board", reference=True)
 
 Each row is one ``results.json`` (`eval.results`): SR, SPL, PSC, H-Coll and Total with their 95 %
-bootstrap intervals, the protocol, task, split and episode count. Rows are sorted by Total, highest first.
+intervals (Wilson score for SR and H-Coll, percentile bootstrap for the others), the protocol, task, split and episode count. Rows are sorted by Total, highest first.
 With ``reference``, the seed paper's published rows (`REFERENCE_ROWS`: the Falcon baseline and the top
 three teams of its Table I) are ranked beside ours and marked with a dagger: they were measured on
 Social-HM3D in Habitat, on the challenge's private test set, not in this simulator, and have no intervals;
@@ -54,7 +54,8 @@ class Entry:
     task_config: the task's full configuration; episode_files: {file: sha256} of the split's episode
     files; scenes: {scene: sha256 of its scene.json} of the scenes that ran (both empty when unknown);
     seed, version: the evaluation's seed and mjsocial version (None when unknown); privileged: the policy
-    reads the simulator (`Policy.privileged`).
+    reads the simulator (`Policy.privileged`); intervals: {metric key: "wilson" or "bootstrap"}, the kind
+    of each interval (empty for reference rows; "bootstrap" for all in results written before Wilson).
     """
 
     name: str
@@ -71,6 +72,7 @@ class Entry:
     seed: int | None = None
     version: str | None = None
     privileged: bool = False
+    intervals: dict = dataclasses.field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -89,7 +91,8 @@ def entry_from_results(path: str | Path) -> Entry:
                  task_config=results["task"].get("config", {}),
                  episode_files=results["split"].get("episode_files", {}), scenes=results["split"].get("scenes", {}),
                  seed=results.get("seed"), version=results.get("mjsocial_version"),
-                 privileged=results["policy"].get("privileged") is True)
+                 privileged=results["policy"].get("privileged") is True,
+                 intervals={key: summary["metrics"][key].get("interval", "bootstrap") for key, _ in MAIN_METRICS})
 
 
 def reference_entries() -> list[Entry]:
@@ -125,9 +128,9 @@ def markdown_table(entries: Sequence[Entry]) -> str:
         cells = ["†" if e.reference else str(rank), name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
                  e.protocol, e.task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
         lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")   # a | would split a cell
-    lines += ["", "Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; mean [95 % bootstrap CI], fractions as in the "
-              "seed paper. H-Coll: lower is better."]
     measured = [e for e in rows if not e.reference]
+    lines += ["", f"Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; {_interval_legend(measured)}, fractions as in "
+              f"the seed paper. H-Coll: lower is better."]
     lines += _mismatch_notes(measured)
     if any(e.reference for e in rows):
         lines.append(REFERENCE_NOTE)
@@ -135,6 +138,22 @@ def markdown_table(entries: Sequence[Entry]) -> str:
     if any(e.privileged for e in rows):
         lines.append(PRIVILEGED_NOTE)
     return "\n".join(lines)
+
+
+def _interval_legend(measured: Sequence[Entry]) -> str:
+    """"mean [95 % CI: Wilson score for SR, H-Coll; percentile bootstrap for SPL, PSC, Total]", the kinds
+    of the measured rows' intervals; where rows differ in them, "mean [95 % CI]" (and `_mismatch_notes`
+    has a note)."""
+    kinds = {json.dumps(e.intervals, sort_keys=True) for e in measured}
+    if len(kinds) != 1:
+        return "mean [95 % CI]"
+    intervals = measured[0].intervals
+    by_kind = {kind: [title for key, title in MAIN_METRICS if intervals.get(key) == kind]
+               for kind in ("wilson", "bootstrap")}
+    if not by_kind["wilson"]:
+        return "mean [95 % bootstrap CI]"
+    return (f"mean [95 % CI: Wilson score for {', '.join(by_kind['wilson'])}; percentile bootstrap for "
+            f"{', '.join(by_kind['bootstrap'])}]")
 
 
 def _reference_protocol_note(references: Sequence[Entry], measured: Sequence[Entry]) -> list[str]:
@@ -152,8 +171,9 @@ def _reference_protocol_note(references: Sequence[Entry], measured: Sequence[Ent
 
 def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     """A note for each way the measured rows were not measured alike: protocol, task, split (by name and
-    by its episode files), a scene that ran in several rows but was built differently, episode count, any task setting (people, step limit, observations ...), the
-    seed and the mjsocial version."""
+    by its episode files), a scene that ran in several rows but was built differently, episode count, any
+    task setting (people, step limit, observations ...), the seed, the kinds of interval and the mjsocial
+    version."""
     notes = []
     for what in ("protocol", "task", "split"):
         values = sorted({getattr(e, what) for e in measured})
@@ -180,6 +200,12 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     if len(seeds) > 1:
         notes.append(f"Note: the measured rows differ in seed ({', '.join(seeds)}): the people's speeds, pauses "
                      f"and ORCA nudges differ, so the rows are not paired comparisons.")
+    kinds = {key: sorted({e.intervals.get(key, "bootstrap") for e in measured}) for key, _ in MAIN_METRICS}
+    mixed = [title for key, title in MAIN_METRICS if len(kinds[key]) > 1]
+    if mixed:
+        notes.append(f"Note: the measured rows' intervals of {', '.join(mixed)} are of different kinds (Wilson "
+                     f"score, percentile bootstrap: results.json written before Wilson intervals have bootstrap "
+                     f"ones, which are too narrow for rates at small n).")
     versions = sorted({str(e.version) for e in measured})
     if len(versions) > 1:
         notes.append(f"Note: the measured rows come from different mjsocial versions ({', '.join(versions)}).")

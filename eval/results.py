@@ -4,14 +4,16 @@ An evaluation directory holds::
 
     results.json    what ran (command, package version, policy and checkpoint hash, protocol, task preset,
                     seed, split and the hashes of its episode files and of the scenes that ran) and the
-                    summary (means, 95 % bootstrap CIs)
+                    summary (means, 95 % CIs: Wilson score for rates, percentile bootstrap otherwise)
     episodes.json   one row per episode: scene_id, episode_id, policy_seed, humans, return, metrics
     episodes.csv    the same rows as CSV (empty cell = undefined metric)
     table.txt       the printed table
 
 Numbers are fractions in [0, 1] with four decimals, as in the seed paper's Table I (SR 0.6560). The
-summary comes from `mjsocial.metrics.aggregate`: episode means, percentile-bootstrap intervals over
-episodes seeded with the evaluation seed, Total = 0.4 SR + 0.3 SPL + 0.3 PSC from the means.
+summary comes from `mjsocial.metrics.aggregate`: episode means; Wilson score intervals for the rates of 0/1
+outcomes (SR, H-Coll, static collision, timeout), percentile-bootstrap intervals over episodes seeded with the
+evaluation seed for the other metrics; Total = 0.4 SR + 0.3 SPL + 0.3 PSC from the means, its interval
+bootstrapped. Each metric's ``interval`` names its kind.
 """
 
 from __future__ import annotations
@@ -128,9 +130,20 @@ def _departures(config: dict) -> str:
     return "".join(f" | {word}" for word in words)
 
 
+def _interval_heading(metrics: dict, confidence: int) -> str:
+    """"mean [95 % CI: ...]": which metrics have Wilson intervals, from their ``interval`` (a summary
+    written before Wilson intervals has none: all bootstrap)."""
+    labels = [title for key, title in MAIN_METRICS if metrics[key].get("interval") == "wilson"]
+    labels += [label for key, label, _ in EXTRA_METRICS if metrics[key].get("interval") == "wilson"]
+    if not labels:
+        return f"mean [{confidence} % bootstrap CI]"
+    return f"mean [{confidence} % CI: Wilson score for {', '.join(labels)}; percentile bootstrap for the rest]"
+
+
 def format_table(results: dict) -> str:
     """The printed summary of a ``results.json`` dict: a header naming the run, the seed paper's
-    columns with 95 % CIs, then the extras (each with the number of episodes where it is defined)."""
+    columns with 95 % CIs (`_interval_heading` says of which kind), then the extras (each with the number
+    of episodes where it is defined)."""
     summary, task = results["summary"], results["task"]
     confidence = round(100 * summary["confidence"])
     header = (f"policy {results['policy']['name']} | task {task['name']} | split {results['split']['name']} | "
@@ -139,7 +152,7 @@ def format_table(results: dict) -> str:
               f"mjsocial {results['mjsocial_version']}")
     metrics = summary["metrics"]
     width = max(len(_cell(metrics[key])) for key, _ in MAIN_METRICS)
-    lines = [header, f"mean [{confidence} % bootstrap CI], fractions as in the seed paper", "",
+    lines = [header, f"{_interval_heading(metrics, confidence)}, fractions as in the seed paper", "",
              "  ".join(f"{title:<{width}}" for _, title in MAIN_METRICS),
              "  ".join(f"{_cell(metrics[key]):<{width}}" for key, _ in MAIN_METRICS), ""]
     label_width = max(len(label) for _, label, _ in EXTRA_METRICS)
@@ -300,6 +313,7 @@ def _check_fields(file: Path, results) -> None:
     for key, _ in MAIN_METRICS:
         stats = {stat: _field(file, results, "summary", "metrics", key, stat, kind=(int, float))
                  for stat in ("mean", "ci_low", "ci_high")}
+        _field(file, results, "summary", "metrics", key, "interval", kind=str, required=False)   # none before Wilson
         for stat, value in stats.items():
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{file}: field 'summary.metrics.{key}.{stat}': expected a fraction in [0, 1], "

@@ -51,7 +51,7 @@ def test_results_json_names_everything_needed_to_reproduce_a_row(evaluation):
         assert digest == runner.sha256_file(data_dir / split / name)
     assert saved["summary"]["num_episodes"] == 3 and saved["summary"]["seed"] == 3
     for key, _ in results.MAIN_METRICS:
-        assert set(saved["summary"]["metrics"][key]) == {"mean", "ci_low", "ci_high", "n"}
+        assert set(saved["summary"]["metrics"][key]) == {"mean", "ci_low", "ci_high", "n", "interval"}
 
 
 def test_per_episode_files_hold_the_rows(evaluation):
@@ -73,6 +73,8 @@ def test_table_has_the_paper_columns_and_the_extras(evaluation):
     assert table.strip() == results.format_table(summary)
     header = table.splitlines()
     assert "protocol falcon" in header[0] and "3 episodes" in header[0]
+    assert header[1] == ("mean [95 % CI: Wilson score for SR, H-Coll, static collision rate, timeout rate; "
+                         "percentile bootstrap for the rest], fractions as in the seed paper")
     assert header[3].split() == ["SR", "SPL", "PSC", "H-Coll", "Total"]
     total = summary["summary"]["metrics"]["total"]
     assert f"{total['mean']:.4f} [{total['ci_low']:.4f}, {total['ci_high']:.4f}]" in header[4]
@@ -157,10 +159,12 @@ def test_read_results_names_the_bad_field(tmp_path, case):
 # -- leaderboard ----------------------------------------------------------------------------------------
 
 def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4, scenes=None):
-    """An evaluation directory whose episodes all have the given success, SPL 0.5, PSC 0.8; ``scenes``:
-    {scene: hash} of the scenes that ran (none listed by default)."""
+    """An evaluation directory of ``count`` episodes, a share ``success`` of the first count - 1 successes
+    (SPL 0.5, PSC 0.8) and the others failures with a collision; ``scenes``: {scene: hash} of the scenes
+    that ran (none listed by default)."""
+    successes = round(success * (count - 1))
     episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
-                for s in [success] * (count - 1) + [0.0]]
+                for s in [1.0] * successes + [0.0] * (count - successes)]
     summary = {"format": results.RESULTS_FORMAT, "policy": {"name": name}, "protocol": {"name": protocol},
                "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
                "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}, "scenes": scenes or {}},
@@ -201,6 +205,34 @@ def test_compare_without_reference_has_no_reference_rows(tmp_path):
     assert "†" not in board and "| 1 | only |" in board
     with pytest.raises(FileNotFoundError, match="nowhere: no such file or directory"):
         leaderboard.compare([tmp_path / "nowhere"])
+
+
+def test_small_evaluations_have_rate_intervals_of_nonzero_width(tmp_path):
+    """6 episodes, all successes, printed SR 1.0000 [1.0000, 1.0000] (a bootstrap of six 1s); the Wilson
+    interval is [0.6097, 1.0000], and the leaderboard's legend says which intervals are Wilson's."""
+    rows = [{"scene_id": "s", "episode_id": str(i), "policy_seed": 0, "humans": 0, "success": 1.0, "spl": 0.9,
+             "psc": 1.0, "human_collision": 0.0} for i in range(6)]
+    metrics = results.summarize(rows)["metrics"]
+    assert results._cell(metrics["success"]) == "1.0000 [0.6097, 1.0000]"
+    assert results._cell(metrics["human_collision"]) == "0.0000 [0.0000, 0.3903]"
+    assert results._cell(metrics["spl"]) == "0.9000 [0.9000, 0.9000]"   # continuous: the bootstrap, as before
+    board = leaderboard.compare([_fake_results(tmp_path, "a", 1.0)])
+    assert ("mean [95 % CI: Wilson score for SR, H-Coll; percentile bootstrap for SPL, PSC, Total], fractions "
+            "as in the seed paper") in board
+
+
+def test_results_written_before_wilson_intervals_still_compare(tmp_path):
+    """A results.json without the metrics' ``interval`` (all bootstrap then) reads, and ranked beside a new
+    one gets a note that its SR and H-Coll intervals are of another kind."""
+    old = _fake_results(tmp_path, "old", 1.0)
+    document = json.loads((old / results.RESULTS_FILE).read_text())
+    for stat in document["summary"]["metrics"].values():
+        del stat["interval"]
+    (old / results.RESULTS_FILE).write_text(json.dumps(document))
+    assert "mean [95 % bootstrap CI]" in leaderboard.compare([old])
+    board = leaderboard.compare([old, _fake_results(tmp_path, "new", 1.0)])
+    assert "Note: the measured rows' intervals of SR, H-Coll are of different kinds" in board
+    assert "; mean [95 % CI], fractions" in board
 
 
 def test_compare_refuses_the_same_evaluation_twice(tmp_path):

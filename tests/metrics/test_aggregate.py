@@ -7,6 +7,7 @@ import pytest
 from metric_records import record_from_path, straight_line
 
 from mjsocial.metrics import aggregate, episode_metrics, get_protocol, total_score
+from mjsocial.metrics.aggregate import BINARY_METRICS
 
 
 def _episodes(count=40, seed=1):
@@ -54,7 +55,7 @@ def test_partially_defined_metric_averages_where_defined():
     assert summary["ci_low"] <= summary["mean"] <= summary["ci_high"]
     never = [dict(e, time_to_collision=None) for e in episodes]
     assert aggregate(never)["metrics"]["time_to_collision"] == {"mean": None, "ci_low": None, "ci_high": None,
-                                                                "n": 0}
+                                                                "n": 0, "interval": "bootstrap"}
 
 
 def test_a_metric_no_resample_draws_has_a_mean_and_no_interval():
@@ -62,7 +63,7 @@ def test_a_metric_no_resample_draws_has_a_mean_and_no_interval():
     episodes = [dict(e, time_to_collision=None) for e in _episodes(count=200)]
     episodes[0]["time_to_collision"] = 1.0
     summary = aggregate(episodes, num_resamples=1, seed=1)["metrics"]["time_to_collision"]
-    assert summary == {"mean": 1.0, "ci_low": None, "ci_high": None, "n": 1}
+    assert summary == {"mean": 1.0, "ci_low": None, "ci_high": None, "n": 1, "interval": "bootstrap"}
 
 
 def test_deterministic_for_a_seed():
@@ -71,13 +72,52 @@ def test_deterministic_for_a_seed():
     assert aggregate(episodes, seed=3)["metrics"]["spl"] != aggregate(episodes, seed=4)["metrics"]["spl"]
 
 
-def test_single_episode_interval_is_degenerate():
+def test_single_episode_interval():
+    """One episode: a bootstrap interval is degenerate (every resample is that episode); a rate's Wilson
+    interval is not (1 success of 1: [0.2065, 1])."""
     metrics = episode_metrics(record_from_path(straight_line()), get_protocol("robosense"))
     result = aggregate([metrics])
     for name, summary in result["metrics"].items():
-        if summary["mean"] is not None:
+        if summary["mean"] is not None and name not in BINARY_METRICS:
+            assert summary["interval"] == "bootstrap"
             assert summary["ci_low"] == summary["mean"] == summary["ci_high"], name
+    assert result["metrics"]["success"]["mean"] == 1.0 and result["metrics"]["human_collision"]["mean"] == 0.0
+    assert result["metrics"]["success"]["ci_low"] == pytest.approx(0.206549, abs=1e-6)
+    assert result["metrics"]["human_collision"]["ci_high"] == pytest.approx(1 - 0.206549, abs=1e-6)
     assert result["metrics"]["total"]["mean"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("successes, n", [(6, 6), (0, 6), (3, 6), (1, 40), (39, 40), (0, 1), (17, 300)])
+@pytest.mark.parametrize("confidence", [0.95, 0.8])
+def test_rates_have_wilson_intervals(successes, n, confidence):
+    """The 0/1 metrics' intervals are Wilson score intervals, as scipy computes them: 6 oracle episodes,
+    all successes, printed SR 1.0000 [1.0000, 1.0000] with the bootstrap; Wilson gives [0.6097, 1]."""
+    from scipy.stats import binomtest
+
+    outcomes = [1.0] * successes + [0.0] * (n - successes)
+    episodes = [{"success": s, "spl": s, "psc": 1.0, "human_collision": 1.0 - s, "static_collision": s,
+                 "timeout": 0.0} for s in outcomes]
+    metrics = aggregate(episodes, confidence=confidence)["metrics"]
+    expected = binomtest(successes, n).proportion_ci(confidence_level=confidence, method="wilson")
+    for name in BINARY_METRICS:
+        assert metrics[name]["interval"] == "wilson" and metrics[name]["n"] == n
+    for name, k in (("success", successes), ("static_collision", successes), ("human_collision", n - successes)):
+        assert metrics[name]["mean"] == k / n
+        low, high = (expected.low, expected.high) if name != "human_collision" else (1 - expected.high,
+                                                                                    1 - expected.low)
+        assert (metrics[name]["ci_low"], metrics[name]["ci_high"]) == pytest.approx((low, high), abs=1e-12)
+        assert 0.0 <= metrics[name]["ci_low"] <= metrics[name]["mean"] <= metrics[name]["ci_high"] <= 1.0
+    assert metrics["timeout"]["ci_low"] == 0.0 < metrics["timeout"]["ci_high"]
+    assert metrics["spl"]["interval"] == metrics["total"]["interval"] == "bootstrap"
+    if successes == n == 6 and confidence == 0.95:
+        assert (round(metrics["success"]["ci_low"], 4), metrics["success"]["ci_high"]) == (0.6097, 1.0)
+        assert metrics["spl"]["ci_low"] == metrics["spl"]["ci_high"] == 1.0   # the bootstrap's collapse, kept for SPL
+
+
+def test_a_rate_must_be_0_or_1():
+    episodes = _episodes(count=3)
+    with pytest.raises(ValueError, match="metric 'human_collision' of episode 1 must be 0 or 1 .* got 0.5"):
+        aggregate([episodes[0], dict(episodes[1], human_collision=0.5), episodes[2]])
 
 
 def test_bad_input():
@@ -102,13 +142,16 @@ def _half_successes(count=40):
 
 @pytest.mark.parametrize("confidence, z", [(0.95, 1.959964), (0.9, 1.644854)])
 def test_interval_width_matches_the_normal_approximation(confidence, z):
-    """40 episodes with SR = 0.5: the bootstrap interval of the mean spans about 2 z sqrt(p (1 - p) / n)
-    (0.31 at 95 %, 0.26 at 90 %); a 95 % interval computed with the 90 % tails would be ~16 % too narrow."""
-    summary = aggregate(_half_successes(40), confidence=confidence)["metrics"]["success"]
+    """40 episodes with SR = SPL = 0.5: SR's Wilson interval and SPL's bootstrap interval of the mean each
+    span about 2 z sqrt(p (1 - p) / n) (0.31 at 95 %, 0.26 at 90 %); a 95 % interval computed with the 90 %
+    tails would be ~16 % too narrow."""
+    metrics = aggregate(_half_successes(40), confidence=confidence)["metrics"]
     expected = 2.0 * z * math.sqrt(0.5 * 0.5 / 40)
-    assert summary["mean"] == 0.5
-    assert summary["ci_high"] - summary["ci_low"] == pytest.approx(expected, rel=0.1)
-    assert summary["ci_low"] + summary["ci_high"] == pytest.approx(1.0, abs=0.03)   # about symmetric
+    for name, interval in (("success", "wilson"), ("spl", "bootstrap")):
+        summary = metrics[name]
+        assert summary["mean"] == 0.5 and summary["interval"] == interval
+        assert summary["ci_high"] - summary["ci_low"] == pytest.approx(expected, rel=0.1)
+        assert summary["ci_low"] + summary["ci_high"] == pytest.approx(1.0, abs=0.03)   # about symmetric
 
 
 def test_interval_is_the_documented_percentile_bootstrap():
