@@ -55,7 +55,8 @@ class Entry:
     files; scenes: {scene: sha256 of its scene.json} of the scenes that ran (both empty when unknown);
     seed, version: the evaluation's seed and mjsocial version (None when unknown); privileged: the policy
     reads the simulator (`Policy.privileged`); intervals: {metric key: "wilson" or "bootstrap"}, the kind
-    of each interval (empty for reference rows; "bootstrap" for all in results written before Wilson).
+    of each interval (empty for reference rows; "bootstrap" for all in results written before Wilson);
+    stack: the ``versions`` block of results.json (`eval.results.stack_versions`; empty when unknown).
     """
 
     name: str
@@ -73,6 +74,7 @@ class Entry:
     version: str | None = None
     privileged: bool = False
     intervals: dict = dataclasses.field(default_factory=dict)
+    stack: dict = dataclasses.field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -92,7 +94,8 @@ def entry_from_results(path: str | Path) -> Entry:
                  episode_files=results["split"].get("episode_files", {}), scenes=results["split"].get("scenes", {}),
                  seed=results.get("seed"), version=results.get("mjsocial_version"),
                  privileged=results["policy"].get("privileged") is True,
-                 intervals={key: summary["metrics"][key].get("interval", "bootstrap") for key, _ in MAIN_METRICS})
+                 intervals={key: summary["metrics"][key].get("interval", "bootstrap") for key, _ in MAIN_METRICS},
+                 stack=results.get("versions", {}))
 
 
 def reference_entries() -> list[Entry]:
@@ -172,8 +175,8 @@ def _reference_protocol_note(references: Sequence[Entry], measured: Sequence[Ent
 def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     """A note for each way the measured rows were not measured alike: protocol, task, split (by name and
     by its episode files), a scene that ran in several rows but was built differently, episode count, any
-    task setting (people, step limit, observations ...), the seed, the kinds of interval and the mjsocial
-    version."""
+    task setting (people, step limit, observations ...), the seed, the kinds of interval, the mjsocial
+    version, and the stack (`Entry.stack`: mujoco and dm_control versions, git commit, robot MJCF)."""
     notes = []
     for what in ("protocol", "task", "split"):
         values = sorted({getattr(e, what) for e in measured})
@@ -209,7 +212,41 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     versions = sorted({str(e.version) for e in measured})
     if len(versions) > 1:
         notes.append(f"Note: the measured rows come from different mjsocial versions ({', '.join(versions)}).")
+    notes += _stack_notes(measured)
     return notes
+
+
+def _stack_notes(measured: Sequence[Entry]) -> list[str]:
+    """Notes on rows run on other mujoco or dm_control versions, other code (git commit) or another robot
+    MJCF; rows whose results.json predates the versions block get one note of their own, not one per item."""
+    notes = []
+    unknown, known = [e for e in measured if not e.stack], [e for e in measured if e.stack]
+    if unknown and known:
+        notes.append(f"Note: the results of {', '.join(sorted({e.name for e in unknown}))} record no code or stack "
+                     f"versions (written before results.json had them): whether they ran the same code, mujoco "
+                     f"and robot as the other rows is unknown.")
+    for key in ("mujoco", "dm_control"):
+        values = sorted({str(e.stack.get(key) or "unknown") for e in known})
+        if len(values) > 1:
+            notes.append(f"Note: the measured rows ran with different {key} versions ({', '.join(values)}): the "
+                         f"physics may differ.")
+    commits = sorted({_commit(e.stack) for e in known})
+    if len(commits) > 1:
+        notes.append(f"Note: the measured rows ran from different mjsocial code ({', '.join(commits)}).")
+    robots = {json.dumps(e.stack.get("robot_mjcf_sha256"), sort_keys=True) for e in known}
+    if len(robots) > 1:
+        notes.append("Note: the measured rows ran with different robot models (their robot MJCF hashes in "
+                     "results.json differ).")
+    return notes
+
+
+def _commit(stack: dict) -> str:
+    """A row's code as a note names it: "commit 1a2b3c4d5e6f" (+ "with uncommitted changes"), or "unknown
+    commit" (not run from a git checkout, or git was missing)."""
+    commit = stack.get("git_commit")
+    if not isinstance(commit, str):
+        return "unknown commit"
+    return f"commit {commit[:12]}" + (" with uncommitted changes" if stack.get("git_uncommitted_changes") else "")
 
 
 # ------------------------------------------------------------------------------------------------------

@@ -3,11 +3,16 @@
 An evaluation directory holds::
 
     results.json    what ran (command, package version, policy and checkpoint hash, protocol, task preset,
-                    seed, split and the hashes of its episode files and of the scenes that ran) and the
-                    summary (means, 95 % CIs: Wilson score for rates, percentile bootstrap otherwise)
+                    seed, split and the hashes of its episode files and of the scenes that ran), with what
+                    stack (`stack_versions`: Python and package versions, the git commit of the mjsocial
+                    checkout, the robot MJCF's hashes) and the summary (means, 95 % CIs: Wilson score for rates, percentile bootstrap otherwise)
     episodes.json   one row per episode: scene_id, episode_id, policy_seed, humans, return, metrics
     episodes.csv    the same rows as CSV (empty cell = undefined metric)
     table.txt       the printed table
+
+The same command writes the same results.json, byte for byte, but for its ``run`` timings (``wall_s``,
+``episodes_per_s``), and ``run.workers`` and ``command`` where ``--workers`` differs: nothing else in it
+depends on the time or the machine's load (no timestamps).
 
 Numbers are fractions in [0, 1] with four decimals, as in the seed paper's Table I (SR 0.6560). The
 summary comes from `mjsocial.metrics.aggregate`: episode means; Wilson score intervals for the rates of 0/1
@@ -20,9 +25,12 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import importlib.metadata
 import io
 import json
 import os
+import platform
+import subprocess
 from pathlib import Path
 from typing import Sequence
 
@@ -49,7 +57,10 @@ EXTRA_METRICS = (
 ID_COLUMNS = ("scene_id", "episode_id", "policy_seed", "humans")
 
 RESULTS_FILE, EPISODES_JSON, EPISODES_CSV, TABLE_FILE = "results.json", "episodes.json", "episodes.csv", "table.txt"
-RESULTS_FORMAT = 1
+RESULTS_FORMAT = 1   # format 1 files written before the "versions" block still read: the leaderboard takes it as unknown
+
+#: The distributions whose installed versions results.json records (`stack_versions`); None if not installed.
+VERSIONED_PACKAGES = ("mujoco", "dm_control", "numpy", "scipy", "numba", "torch")
 
 
 def episode_metric_dicts(rows: Sequence[dict]) -> list[dict]:
@@ -72,6 +83,55 @@ def _scene_hashes(data_dir: Path, rows: Sequence[dict]) -> dict:
 
     names = sorted({scene_name(row["scene_id"]) for row in rows})
     return {name: sha256_file(data_dir / "scenes" / name / "scene.json") for name in names}
+
+
+def package_version(name: str) -> str | None:
+    """The installed version of distribution ``name`` (importlib.metadata, as pip reports it), None if absent."""
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _git(directory: Path, *args: str) -> str | None:
+    """The stripped stdout of ``git -C directory args``; None if git is missing, fails or takes over 10 s."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}   # a GIT_DIR would name another repo
+    try:
+        done = subprocess.run(["git", "-C", str(directory), *args], capture_output=True, text=True, timeout=10,
+                              env=env, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def git_state(package_dir: str | Path) -> dict:
+    """``{"git_commit": HEAD's hash, "git_uncommitted_changes": bool}`` of the git checkout that tracks
+    ``package_dir/__init__.py``; both None where it is not in one (an installed wheel, or a package
+    directory inside some other repository that does not track it) or git is missing. Uncommitted changes
+    are those to tracked files (untracked files, e.g. evaluation output, do not count). Never raises."""
+    package_dir = Path(package_dir)
+    unknown = {"git_commit": None, "git_uncommitted_changes": None}
+    if _git(package_dir, "ls-files", "--error-unmatch", "__init__.py") is None:
+        return unknown
+    commit = _git(package_dir, "rev-parse", "HEAD")
+    status = _git(package_dir, "status", "--porcelain", "--untracked-files=no")
+    if commit is None or status is None:
+        return unknown
+    return {"git_commit": commit, "git_uncommitted_changes": status != ""}
+
+
+def stack_versions() -> dict:
+    """The ``versions`` block of results.json: the Python version, `VERSIONED_PACKAGES`' versions (None
+    where not installed), `git_state` of the mjsocial package, and ``robot_mjcf_sha256``: {file: sha256} of
+    the robot MJCF files (``assets/robot/*.xml``, `mjsocial.paths.assets_dir`)."""
+    import mjsocial
+    from eval.runner import sha256_file
+    from mjsocial.paths import assets_dir
+
+    robot_dir = assets_dir() / "robot"
+    return {"python": platform.python_version(), **{name: package_version(name) for name in VERSIONED_PACKAGES},
+            **git_state(Path(mjsocial.__file__).resolve().parent),
+            "robot_mjcf_sha256": {p.name: sha256_file(p) for p in sorted(robot_dir.glob("*.xml"))}}
 
 
 def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, command: str, workers: int,
@@ -97,6 +157,7 @@ def make_results(spec, task_config, policy: dict, rows: Sequence[dict], *, comma
     return {
         "format": RESULTS_FORMAT,
         "mjsocial_version": mjsocial.__version__,
+        "versions": stack_versions(),
         "command": command,
         "policy": policy,
         "protocol": dataclasses.asdict(get_protocol(spec.protocol_name)),
@@ -304,6 +365,7 @@ def _check_fields(file: Path, results) -> None:
     for section in ("policy", "protocol", "task", "split"):
         _field(file, results, section, "name", kind=str)
     _field(file, results, "task", "config", kind=dict, required=False)
+    _field(file, results, "versions", kind=dict, required=False)   # absent in results written before it
     for section in ("episode_files", "scenes"):
         for key in _field(file, results, "split", section, kind=dict, required=False) or {}:
             _field(file, results, "split", section, key, kind=str)

@@ -264,11 +264,18 @@ def _takes_seed(factory) -> bool:
 
 def policy_info(spec: str, seed: int = 0) -> dict:
     """What results files record about a policy: spec, name, kind, privileged, checkpoint SHA-256
-    (None unless the spec is a file). Loads the policy once, so a bad spec fails here, early."""
+    (None unless the spec is a file), and for ``module:callable`` the module's file and its SHA-256
+    (both None otherwise, or where the module has no file). Loads the policy once, so a bad spec fails
+    here, early."""
     policy = load_policy(spec, seed)
     kind = policy_kind(spec)
+    module_file = getattr(sys.modules.get(spec.partition(":")[0]), "__file__", None) if kind == "python" else None
+    if module_file is not None and not Path(module_file).is_file():
+        module_file = None
     return {"spec": spec, "name": policy.name, "kind": kind, "privileged": bool(policy.privileged),
-            "checkpoint_sha256": sha256_file(spec) if kind == "checkpoint" else None}
+            "checkpoint_sha256": sha256_file(spec) if kind == "checkpoint" else None,
+            "module_file": None if module_file is None else str(Path(module_file).resolve()),
+            "module_sha256": None if module_file is None else sha256_file(module_file)}
 
 
 def select_episodes(spec: EvalSpec, num_episodes: int | None = None):

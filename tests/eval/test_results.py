@@ -2,14 +2,22 @@
 
 import csv
 import dataclasses
+import importlib.metadata
 import json
+import platform
 import re
+import shutil
+import subprocess
+from pathlib import Path
 
 import mediapy
+import mujoco
 import numpy as np
 import pytest
+from eval_policies import __file__ as eval_policies_file
 
 import mjsocial
+import mjsocial.paths
 from eval import leaderboard, results, runner
 from mjsocial.metrics import PROTOCOLS
 
@@ -34,7 +42,8 @@ def test_results_json_names_everything_needed_to_reproduce_a_row(evaluation):
     assert saved["command"] == "mjsocial eval ..."
     assert saved["seed"] == 3
     assert saved["policy"] == {"spec": SPEC.policy, "name": "goal_seeker", "kind": "python", "privileged": False,
-                               "checkpoint_sha256": None}
+                               "checkpoint_sha256": None, "module_file": str(Path(eval_policies_file).resolve()),
+                               "module_sha256": runner.sha256_file(eval_policies_file)}
     assert saved["protocol"] == json.loads(json.dumps(dataclasses.asdict(PROTOCOLS["falcon"])))
     assert saved["task"]["name"] == "all"
     assert saved["task"]["config"] == json.loads(json.dumps(dataclasses.asdict(config)))
@@ -52,6 +61,59 @@ def test_results_json_names_everything_needed_to_reproduce_a_row(evaluation):
     assert saved["summary"]["num_episodes"] == 3 and saved["summary"]["seed"] == 3
     for key, _ in results.MAIN_METRICS:
         assert set(saved["summary"]["metrics"][key]) == {"mean", "ci_low", "ci_high", "n", "interval"}
+
+
+def test_results_json_names_the_code_and_stack(evaluation):
+    """mjsocial_version is 0.1.0 on every commit: results.json also records the git commit of the checkout,
+    the package versions and the robot MJCF's hashes, so two results can be told apart by what ran them."""
+    versions = json.loads((evaluation[0] / results.RESULTS_FILE).read_text())["versions"]
+    assert versions["python"] == platform.python_version()
+    for name in ("mujoco", "dm_control", "numpy", "scipy", "numba"):
+        assert versions[name] == importlib.metadata.version(name)
+    assert versions["mujoco"] == mujoco.__version__
+    assert "torch" in versions and versions["torch"] == results.package_version("torch")
+    package = Path(mjsocial.__file__).resolve().parent
+    head = subprocess.run(["git", "-C", str(package), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode == 0:   # the tests run from a checkout
+        assert versions["git_commit"] == head.stdout.strip()
+        assert isinstance(versions["git_uncommitted_changes"], bool)
+    robot = mjsocial.paths.assets_dir() / "robot"
+    assert versions["robot_mjcf_sha256"] == {p.name: runner.sha256_file(p) for p in sorted(robot.glob("*.xml"))}
+    assert {"diffdrive.xml", "planar.xml"} <= set(versions["robot_mjcf_sha256"])
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="git is not installed")
+def test_git_state_is_none_outside_a_checkout_or_without_git(tmp_path, monkeypatch):
+    unknown = {"git_commit": None, "git_uncommitted_changes": None}
+    assert results.git_state(tmp_path) == unknown
+    assert results.git_state(tmp_path / "missing") == unknown
+    untracked = tmp_path / "repo" / "pkg"   # a package directory inside a repository that does not track it
+    untracked.mkdir(parents=True)
+    (untracked / "__init__.py").write_text("")
+    subprocess.run(["git", "init", "-q", str(tmp_path / "repo")], check=True)
+    assert results.git_state(untracked) == unknown
+    subprocess.run(["git", "-C", str(untracked), "add", "__init__.py"], check=True)
+    subprocess.run(["git", "-C", str(untracked), "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x"],
+                   check=True)
+    state = results.git_state(untracked)
+    assert len(state["git_commit"]) == 40 and state["git_uncommitted_changes"] is False
+    (untracked / "__init__.py").write_text("x = 1\n")
+    (untracked / "output.txt").write_text("untracked files do not count\n")
+    assert results.git_state(untracked) == {**state, "git_uncommitted_changes": True}
+    monkeypatch.setenv("PATH", str(tmp_path / "no_git_here"))
+    assert results.git_state(untracked) == unknown
+    assert results.stack_versions()["git_commit"] is None
+
+
+def test_the_same_command_writes_the_same_results_but_for_its_timings(evaluation):
+    """No timestamps: a rerun differs only in ``run`` (and ``command``, ``run.workers`` for other --workers)."""
+    _, first, _, _ = evaluation
+    keys, config = runner.select_episodes(SPEC, 3)
+    rows = runner.evaluate(SPEC, keys, progress=False)
+    again = results.make_results(SPEC, config, runner.policy_info(SPEC.policy), rows, command="mjsocial eval ...",
+                                 workers=1, wall_s=2.5)
+    assert again["run"] != first["run"]
+    assert json.dumps({**again, "run": None}, indent=1) == json.dumps({**first, "run": None}, indent=1)
 
 
 def test_per_episode_files_hold_the_rows(evaluation):
@@ -123,6 +185,7 @@ BAD_RESULTS = {
     "zero episodes": (_set("summary.num_episodes", 0), "'summary.num_episodes': expected an integer >= 1"),
     "bool episodes": (_set("summary.num_episodes", True), "'summary.num_episodes': expected int"),
     "config a list": (_set("task.config", []), "'task.config': expected dict"),
+    "versions a list": (_set("versions", []), "'versions': expected dict"),
     "hash a number": (_set("split.episode_files", {"val.json.gz": 3}), "'split.episode_files.val.json.gz'"),
     "empty object": (lambda d: d.clear(), "missing field 'format'"),
     # Out of range: a percentage would rank first and be clipped in the chart; swapped bounds would pass as an interval.
@@ -158,10 +221,12 @@ def test_read_results_names_the_bad_field(tmp_path, case):
 
 # -- leaderboard ----------------------------------------------------------------------------------------
 
-def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4, scenes=None):
+def _fake_results(root, name, success, protocol="robosense", config=None, files=None, count=4, scenes=None,
+                  versions=None):
     """An evaluation directory of ``count`` episodes, a share ``success`` of the first count - 1 successes
     (SPL 0.5, PSC 0.8) and the others failures with a collision; ``scenes``: {scene: hash} of the scenes
-    that ran (none listed by default)."""
+    that ran (none listed by default); ``versions``: the versions block (none by default, as results.json
+    had before it)."""
     successes = round(success * (count - 1))
     episodes = [{"success": s, "spl": 0.5 * s, "psc": 0.8, "human_collision": 1.0 - s}
                 for s in [1.0] * successes + [0.0] * (count - successes)]
@@ -169,10 +234,44 @@ def _fake_results(root, name, success, protocol="robosense", config=None, files=
                "task": {"name": "all", "config": {"humans": True, "max_steps": 500, **(config or {})}},
                "split": {"name": "val", "episode_files": files or {"content/a.json.gz": "aa"}, "scenes": scenes or {}},
                "seed": 0, "mjsocial_version": "0.1.0", "summary": results.summarize(episodes)}
+    if versions is not None:
+        summary["versions"] = versions
     directory = root / name
     directory.mkdir()
     (directory / results.RESULTS_FILE).write_text(json.dumps(summary))
     return directory
+
+
+STACK = {"python": "3.11.7", "mujoco": "4.0.1", "dm_control": "1.0.52", "numpy": "2.4.6", "scipy": "1.17.1",
+         "numba": "0.68.1", "torch": None, "git_commit": "a" * 40, "git_uncommitted_changes": False,
+         "robot_mjcf_sha256": {"diffdrive.xml": "d1", "planar.xml": "p1"}}
+
+
+def test_compare_notes_rows_run_on_another_stack_or_commit(tmp_path):
+    """mjsocial_version is the same on every commit: rows from other code or another MuJoCo got no note."""
+    alike = [_fake_results(tmp_path, "a", 1.0, versions=STACK), _fake_results(tmp_path, "b", 0.0, versions=STACK)]
+    assert "Note:" not in leaderboard.compare(alike)
+    other = _fake_results(tmp_path, "other", 0.5, versions={
+        **STACK, "mujoco": "3.3.0", "dm_control": "1.0.30", "git_commit": "b" * 40, "git_uncommitted_changes": True,
+        "robot_mjcf_sha256": {"diffdrive.xml": "d2", "planar.xml": "p1"}})
+    board = leaderboard.compare(alike + [other])
+    assert "ran with different mujoco versions (3.3.0, 4.0.1): the physics may differ" in board
+    assert "ran with different dm_control versions (1.0.30, 1.0.52)" in board
+    assert (f"ran from different mjsocial code (commit {'a' * 12}, commit {'b' * 12} with uncommitted changes)"
+            in board)
+    assert "ran with different robot models" in board
+    # A results.json written before the versions block reads, and its stack is unknown.
+    old = _fake_results(tmp_path, "old", 1.0)
+    assert "versions" not in json.loads((old / results.RESULTS_FILE).read_text())
+    assert leaderboard.entry_from_results(old).stack == {}
+    board = leaderboard.compare([alike[0], old])
+    assert ("Note: the results of old record no code or stack versions (written before results.json had them): "
+            "whether they ran the same code, mujoco and robot as the other rows is unknown.") in board
+    assert "Note: the measured rows ran" not in board
+    wheel = _fake_results(tmp_path, "wheel", 0.5, versions={**STACK, "git_commit": None,
+                                                             "git_uncommitted_changes": None})
+    assert f"different mjsocial code (commit {'a' * 12}, unknown commit)" in leaderboard.compare([alike[0], wheel])
+    assert "Note: the measured rows ran" not in leaderboard.compare([old, _fake_results(tmp_path, "old2", 0.0)])
 
 
 def test_compare_ranks_by_total_and_marks_reference_rows(tmp_path):
