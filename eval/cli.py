@@ -4,11 +4,12 @@
     mjsocial eval --policy orca --split DIR --workers 2 --video 3 --out runs/orca
     mjsocial eval compare runs/random runs/orca --reference --out runs/board
 
-An evaluation prints SR, SPL, PSC, H-Coll and Total (fractions, as in the seed paper) with 95 % bootstrap
-intervals, then the extra metrics, and writes ``OUT/results.json``, ``episodes.csv``, ``episodes.json``,
-``table.txt`` and, with ``--video K``, ``OUT/videos/`` (see `eval.results`). The same command gives the
-same numbers with any ``--workers``. ``compare`` writes ``leaderboard.md`` and ``leaderboard.png``
-(see `eval.leaderboard`). Bad input is an error naming the problem (exit code 2).
+An evaluation prints SR, SPL, PSC, H-Coll and Total (fractions, as in the seed paper) with 95 % intervals
+(Wilson score for the rates, percentile bootstrap otherwise), then the extra metrics, and writes
+``OUT/results.json``, ``episodes.csv``, ``episodes.json``, ``table.txt`` and, with ``--video K``,
+``OUT/videos/`` (see `eval.results`). The same command gives the same numbers with any ``--workers``.
+``compare`` writes ``leaderboard.md`` and ``leaderboard.png`` (see `eval.leaderboard`). Bad input is an
+error naming the problem (exit code 2).
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
     board = compare(["runs/oracle", "runs/random"], out="runs/board", reference=True)
 
 Each row is one ``results.json`` (`eval.results`): SR, SPL, PSC, H-Coll and Total with their 95 %
-intervals (Wilson score for SR and H-Coll, percentile bootstrap for the others), the protocol, task, split and episode count. Rows are sorted by Total, highest first.
+intervals (Wilson score for SR and H-Coll, percentile bootstrap for the others), the protocol, task, split
+and episode count. Rows are sorted by Total, highest first.
 With ``reference``, the seed paper's published rows (`REFERENCE_ROWS`: the Falcon baseline and the top
 three teams of its Table I) are ranked beside ours and marked with a dagger: they were measured on
 Social-HM3D in Habitat, on the challenge's private test set, not in this simulator, and have no intervals;

@@ -5,7 +5,8 @@ An evaluation directory holds::
     results.json    what ran (command, package version, policy and checkpoint hash, protocol, task preset,
                     seed, split and the hashes of its episode files and of the scenes that ran), with what
                     stack (`stack_versions`: Python and package versions, the git commit of the mjsocial
-                    checkout, the robot MJCF's hashes) and the summary (means, 95 % CIs: Wilson score for rates, percentile bootstrap otherwise)
+                    checkout, the robot MJCF's hashes) and the summary (means, 95 % CIs: Wilson score for
+                    rates, percentile bootstrap otherwise)
     episodes.json   one row per episode: scene_id, episode_id, policy_seed, humans, return, metrics
     episodes.csv    the same rows as CSV (empty cell = undefined metric)
     table.txt       the printed table
@@ -57,7 +58,8 @@ EXTRA_METRICS = (
 ID_COLUMNS = ("scene_id", "episode_id", "policy_seed", "humans")
 
 RESULTS_FILE, EPISODES_JSON, EPISODES_CSV, TABLE_FILE = "results.json", "episodes.json", "episodes.csv", "table.txt"
-RESULTS_FORMAT = 1   # format 1 files written before the "versions" block still read: the leaderboard takes it as unknown
+# Format 1 files written before the "versions" block still read: the leaderboard takes their stack as unknown.
+RESULTS_FORMAT = 1
 
 #: The distributions whose installed versions results.json records (`stack_versions`); None if not installed.
 VERSIONED_PACKAGES = ("mujoco", "dm_control", "numpy", "scipy", "numba", "torch")

@@ -33,6 +33,6 @@ from mjsocial.episodes.schema import (
 __all__ = [
     "Episode", "EpisodeFormatError", "EpisodeParams", "EpisodeSamplingError", "HumanSpec", "check_room_for_episodes",
     "episode_to_json", "from_habitat", "read_episode_file", "read_split", "read_split_files", "resolve_scene",
-    "rotation_to_yaw", "sample_episodes", "scene_name", "split_files", "split_names", "stable_hash", "to_habitat", "validate_episodes",
-    "write_episode_file", "write_split", "yaw_to_rotation",
+    "rotation_to_yaw", "sample_episodes", "scene_name", "split_files", "split_names", "stable_hash", "to_habitat",
+    "validate_episodes", "write_episode_file", "write_split", "yaw_to_rotation",
 ]

@@ -479,7 +479,8 @@ def test_an_extra_without_an_interval_prints_its_mean(evaluation):
     _, summary, _, _ = evaluation
     edited = copy.deepcopy(summary)
     edited["summary"]["metrics"]["time_to_collision"] = {"mean": 2.5, "ci_low": None, "ci_high": None, "n": 1}
-    line = next(line for line in results.format_table(edited).splitlines() if line.startswith("time to human collision"))
+    table = results.format_table(edited).splitlines()
+    line = next(line for line in table if line.startswith("time to human collision"))
     assert "2.50 [n/a]" in line and "n=1" in line
 
 

@@ -162,7 +162,8 @@ def test_a_mesh_far_from_the_origin_is_refused_before_its_vertices_lose_millimet
     decomposition ("coplanar vertices"), naming no offset."""
     path = tmp_path / "site.obj"
     trimesh.creation.box(bounds=[[1e6, 2e6, -0.1], [1e6 + 8, 2e6 + 6, 3]]).export(path)
-    with pytest.raises(ValueError, match=r"site\.obj lies up to 2\.00001e\+06 m from the origin.*centre, 1e\+06, 2e\+06"):
+    with pytest.raises(ValueError,
+                       match=r"site\.obj lies up to 2\.00001e\+06 m from the origin.*centre, 1e\+06, 2e\+06"):
         load_mesh_file(path)
     near = tmp_path / "near.obj"
     trimesh.creation.box(bounds=[[5e3, -5e3, -0.1], [5e3 + 8, -5e3 + 6, 3]]).export(near)
