@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from eval.results import MAIN_METRICS, RESULTS_FILE, read_results
+from eval.results import MAIN_METRICS, RESULTS_FILE, departures, read_results
 
 MARKDOWN_FILE, PNG_FILE = "leaderboard.md", "leaderboard.png"
 
@@ -129,8 +129,9 @@ def markdown_table(entries: Sequence[Entry]) -> str:
     for e in rows:
         rank += not e.reference
         name = f"{e.name} ‡" if e.privileged else e.name
+        task = ", ".join([e.task, *departures(e.task_config)])   # a run without people must not pass unseen
         cells = ["†" if e.reference else str(rank), name, *(_cell(*e.metrics[key]) for key, _ in MAIN_METRICS),
-                 e.protocol, e.task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
+                 e.protocol, task, e.split, "" if e.episodes is None else str(e.episodes), e.source]
         lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")   # a | would split a cell
     measured = [e for e in rows if not e.reference]
     lines += ["", f"Ranked by Total = 0.4 SR + 0.3 SPL + 0.3 PSC; {_interval_legend(measured)}, fractions as in "

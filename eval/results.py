@@ -182,15 +182,16 @@ def _cell(stat: dict, fmt: str = "{:.4f}") -> str:
     return f"{fmt.format(stat['mean'])} [{fmt.format(stat['ci_low'])}, {fmt.format(stat['ci_high'])}]"
 
 
-def _departures(config: dict) -> str:
-    """What sets a run apart from the benchmark's episodes, for its header (``--no-humans``, ``--max-steps``):
-    such a run's PSC of 1 and H-Coll of 0, or its short episodes, must not pass for a standard run's."""
+def departures(config: dict) -> list[str]:
+    """What sets a run apart from the benchmark's episodes, from its task config (``--no-humans``,
+    ``--max-steps``), for the table's header and the leaderboard's task column: such a run's PSC of 1 and
+    H-Coll of 0, or its short episodes, must not pass for a standard run's."""
     from mjsocial.constants import MAX_EPISODE_STEPS
 
     words = [] if config.get("humans", True) else ["no humans"]
     if config.get("max_steps", MAX_EPISODE_STEPS) != MAX_EPISODE_STEPS:
         words.append(f"episodes cut at {config['max_steps']} steps (not {MAX_EPISODE_STEPS})")
-    return "".join(f" | {word}" for word in words)
+    return words
 
 
 def _interval_heading(metrics: dict, confidence: int) -> str:
@@ -211,7 +212,7 @@ def format_table(results: dict) -> str:
     confidence = round(100 * summary["confidence"])
     header = (f"policy {results['policy']['name']} | task {task['name']} | split {results['split']['name']} | "
               f"protocol {results['protocol']['name']} | seed {results['seed']} | "
-              f"{summary['num_episodes']} episodes{_departures(task['config'])} | "
+              f"{summary['num_episodes']} episodes{''.join(f' | {w}' for w in departures(task['config']))} | "
               f"mjsocial {results['mjsocial_version']}")
     metrics = summary["metrics"]
     width = max(len(_cell(metrics[key])) for key, _ in MAIN_METRICS)

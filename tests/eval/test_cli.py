@@ -390,6 +390,8 @@ def test_a_run_without_people_or_with_short_episodes_says_so_in_its_header(tmp_p
     header = printed.getvalue().splitlines()[0]
     assert " | 1 episodes | no humans | episodes cut at 3 steps (not 500) | mjsocial " in header
     assert (out / results.TABLE_FILE).read_text().splitlines()[0] == header
+    board = leaderboard.compare([out])   # alone, no difference between rows to note: its task cell says so
+    assert "| robosense | all, no humans, episodes cut at 3 steps (not 500) | val |" in board
 
 
 @pytest.mark.parametrize("content, message", [
