@@ -368,6 +368,17 @@ class NavMap:
             raise ValueError("the navigability map has no navigable cell")
         return ndimage.distance_transform_edt(~self.navigable, return_distances=False, return_indices=True)
 
+    @functools.cached_property
+    def _clearance(self) -> np.ndarray:
+        """(H, W) m from each cell's centre to the nearest blocked (not free) cell's centre; 0 on blocked cells."""
+        return ndimage.distance_transform_edt(self.free) * self.resolution
+
+    def clearance(self, xy) -> float:
+        """m from the cell of world x, y to the nearest blocked cell, between cell centres (0 if blocked, or off
+        the map). A cell is navigable where this is at least about the robot's radius (the erosion's disk)."""
+        i, j = self.world_to_cell(xy)
+        return float(self._clearance[i, j]) if self._inside(np.array([i, j])) else 0.0
+
     def nearest_navigable(self, xy) -> np.ndarray:
         """World x, y (m) itself if navigable, else the centre of the nearest navigable cell."""
         xy = np.asarray(xy, dtype=np.float64)

@@ -120,8 +120,11 @@ def rotation_to_yaw(rotation: Sequence[float]) -> float:
     if not abs(norm - 1.0) <= 1e-3:
         raise ValueError(f"not a unit quaternion [x, y, z, w] (norm {norm:.6g})")
     if not 2.0 * math.hypot(x, z) / norm <= MAX_TILT:
+        # Read as [w, x, y, z] (scipy's and MuJoCo's order), a yaw about +Y has its 2nd and 4th entries zero.
+        order = (", as a yaw about +Y would in the order [w, x, y, z]: habitat writes [x, y, z, w]"
+                 if 2.0 * math.hypot(y, w) / norm <= MAX_TILT else "")
         raise ValueError(f"not a rotation about +Y only: it tilts the up axis by "
-                         f"{math.degrees(2.0 * math.hypot(x, z) / norm):.3g} deg")
+                         f"{math.degrees(2.0 * math.hypot(x, z) / norm):.3g} deg{order}")
     return _yaw([x, y, z, w])
 
 
@@ -230,6 +233,7 @@ def _parse_goal(fields: _Fields) -> tuple[np.ndarray, float | None]:
 
 def _parse_humans(fields: _Fields, info: dict) -> list[HumanSpec]:
     """Pops the people's fields from ``info`` (a copy of the file's info) and returns them."""
+    absent = "human_num" not in info
     num = info.pop("human_num", 0)
     if not isinstance(num, int) or isinstance(num, bool) or num < 0:
         raise fields.error("info.human_num", f"expected an integer >= 0, got {_short(num)}")
@@ -254,6 +258,13 @@ def _parse_humans(fields: _Fields, info: dict) -> list[HumanSpec]:
             raise fields.error(f"info.{stray[0]}", f"waypoints must be numbered 1..K without gaps, "
                                                    f"but human_{i}_waypoint_{k}_position is missing")
         humans.append(HumanSpec(start_position=start, start_yaw=yaw, waypoints=np.stack(waypoints)))
+    # People's fields without a human_num were carried through as unknown fields: the people dropped without
+    # a word (Falcon's reset reads human_num). Fields beyond a human_num given are
+    # ignored, as Falcon ignores them.
+    people = sorted(key for key in info if re.fullmatch(r"human_\d+_waypoint_\d+_(position|rotation)", key))
+    if absent and people:
+        raise fields.error("info.human_num", f"missing, but info holds people's fields ({people[0]}, ...): set "
+                                             f"human_num to the number of people (0 to have none)")
     return humans
 
 
@@ -323,7 +334,9 @@ def split_files(directory: str | Path, split: str) -> list[Path]:
     split_dir = Path(directory) / split
     top = split_dir / f"{split}.json.gz"
     if not top.is_file():
-        raise FileNotFoundError(f"{top}: no such episode file (split {split!r} of {directory})")
+        plain = top.with_suffix("")   # val.json: habitat-lab reads only the gzip-compressed name too
+        hint = f"; {plain.name} is there: compress it (gzip {plain.name})" if plain.is_file() else ""
+        raise FileNotFoundError(f"{top}: no such episode file (split {split!r} of {directory}){hint}")
     content_path = _load_document(top).get("content_scenes_path", CONTENT_SCENES_PATH)
     if content_path != CONTENT_SCENES_PATH:
         raise EpisodeFormatError(f"{top}: field 'content_scenes_path': only {CONTENT_SCENES_PATH!r} is "
@@ -462,9 +475,14 @@ def _describe(position: np.ndarray) -> str:
     return f"{np.round(position, 3).tolist()} m (MuJoCo x, y, z) = {habitat} (Habitat x, y, z)"
 
 
+#: Episodes that do not fit their scene, named in full in `validate_episodes`' error; the rest are counted.
+MAX_LISTED_PROBLEMS = 10
+
+
 def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height: float, source,
                       floor_tolerance: float = FLOOR_TOLERANCE) -> None:
-    """Check that episodes fit their scene; raise `EpisodeFormatError` at the first that does not.
+    """Check that episodes fit their scene; raise `EpisodeFormatError` naming every one that does not (the
+    first problem of each, the first `MAX_LISTED_PROBLEMS` in full), so that a split is fixed in one pass.
 
     Every start, goal, human start and human waypoint must lie within ``floor_tolerance`` m of
     ``floor_height`` (m, MuJoCo z) and on ``navmap``'s navigable cells; the goal must be reachable from the
@@ -472,54 +490,82 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
     (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once);
     ``info.geodesic_distance`` (SPL's shortest path) may be no shorter than the straight line and must agree
     with the map's shortest path within `GEODESIC_TOLERANCE` (about 3 ms of search per episode).
-    ``source`` (a file or a name) starts the message, followed by the episode and the field as the file
+    ``source`` (a file or a name) starts each message, followed by the episode and the field as the file
     spells it.
     """
+    episodes = list(episodes)
+    problems = []
     for index, episode in enumerate(episodes):
-        where = f"{source}: episode {episode.episode_id!r} (#{index})"
-        points = [("start_position", episode.start_position), ("goals[0].position", episode.goal_position)]
-        for i, human in enumerate(episode.humans):
-            points.append((f"info.human_{i}_waypoint_0_position", human.start_position))
-            points += [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)]
-        for field, p in points:
-            if not abs(p[2] - floor_height) <= floor_tolerance:
-                raise EpisodeFormatError(
-                    f"{where}: field '{field}': {_describe(p)} is {p[2] - floor_height:+.3f} m off the floor "
-                    f"height {floor_height:.3f} m (tolerance {floor_tolerance} m): another storey?")
-            if not navmap.is_navigable(p[:2]):
-                i, j = navmap.world_to_cell(p[:2])
-                why = "blocked" if 0 <= i < navmap.shape[0] and 0 <= j < navmap.shape[1] else "outside the map"
-                raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not on the navigable "
-                                         f"map ({why})")
-        for i, human in enumerate(episode.humans):
-            gap = float(np.linalg.norm(human.start_position[:2] - episode.start_position[:2]))
-            if gap < ROBOT_RADIUS + HUMAN_RADIUS:
-                raise EpisodeFormatError(
-                    f"{where}: field 'info.human_{i}_waypoint_0_position': {_describe(human.start_position)} is "
-                    f"{gap:.3f} m from start_position {_describe(episode.start_position)}: the person would start "
-                    f"touching the robot (contact below {ROBOT_RADIUS + HUMAN_RADIUS} m between centres)")
-        groups = [(episode.start_position, [("goals[0].position", episode.goal_position)], "the start")]
-        for i, human in enumerate(episode.humans):
-            groups.append((human.start_position,
-                           [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)],
-                           f"human {i}'s start"))
-        for origin, targets, origin_name in groups:
-            component = navmap.component(origin[:2])
-            for field, p in targets:
-                if navmap.component(p[:2]) != component:
-                    raise EpisodeFormatError(f"{where}: field '{field}': {_describe(p)} is not reachable from "
-                                             f"{origin_name} {_describe(origin)}")
-        _check_geodesic(episode, navmap, where)
+        problem = _episode_problem(episode, navmap, floor_height, floor_tolerance)
+        if problem is not None:
+            problems.append(f"{source}: episode {episode.episode_id!r} (#{index}): {problem}")
+    if len(problems) == 1:
+        raise EpisodeFormatError(problems[0])
+    if problems:
+        listed = "\n  ".join(problems[:MAX_LISTED_PROBLEMS])
+        more = f"\n  ... and {len(problems) - MAX_LISTED_PROBLEMS} more" if len(problems) > MAX_LISTED_PROBLEMS else ""
+        raise EpisodeFormatError(f"{source}: {len(problems)} of {len(episodes)} episodes do not fit their scene:"
+                                 f"\n  {listed}{more}")
 
 
-def _check_geodesic(episode: Episode, navmap: NavMap, where: str) -> None:
+def _off_the_map(navmap: NavMap, xy: np.ndarray) -> str:
+    """Why the point ``xy`` (m) is not navigable, for the error: off the grid; not free floor; or free floor
+    too close to an obstacle for the robot's centre, with its clearance and the nearest navigable point."""
+    i, j = navmap.world_to_cell(xy)
+    if not (0 <= i < navmap.shape[0] and 0 <= j < navmap.shape[1]):
+        return "outside the map"
+    if not navmap.free[i, j]:
+        return "blocked: no free floor there (an obstacle, or no floor)"
+    nearest = navmap.nearest_navigable(xy)
+    return (f"blocked: free floor {navmap.clearance(xy):.2f} m from the nearest blocked cell, where the robot's "
+            f"centre needs {navmap.robot_radius} m, its radius (cells of {navmap.resolution} m, distances between "
+            f"cell centres); the nearest navigable point is {np.round(nearest, 3).tolist()} m, "
+            f"{float(np.linalg.norm(nearest - xy)):.2f} m away")
+
+
+def _episode_problem(episode: Episode, navmap: NavMap, floor_height: float, floor_tolerance: float) -> str | None:
+    """The first way ``episode`` does not fit its scene (`validate_episodes`), or None."""
+    points = [("start_position", episode.start_position), ("goals[0].position", episode.goal_position)]
+    for i, human in enumerate(episode.humans):
+        points.append((f"info.human_{i}_waypoint_0_position", human.start_position))
+        points += [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)]
+    for field, p in points:
+        if not abs(p[2] - floor_height) <= floor_tolerance:
+            return (f"field '{field}': {_describe(p)} is {p[2] - floor_height:+.3f} m off the floor height "
+                    f"{floor_height:.3f} m (tolerance {floor_tolerance} m): another storey?")
+        if not navmap.is_navigable(p[:2]):
+            return f"field '{field}': {_describe(p)} is not on the navigable map ({_off_the_map(navmap, p[:2])})"
+    for i, human in enumerate(episode.humans):
+        gap = float(np.linalg.norm(human.start_position[:2] - episode.start_position[:2]))
+        if gap < ROBOT_RADIUS + HUMAN_RADIUS:
+            return (f"field 'info.human_{i}_waypoint_0_position': {_describe(human.start_position)} is {gap:.3f} m "
+                    f"from start_position {_describe(episode.start_position)}: the person would start touching "
+                    f"the robot (contact below {ROBOT_RADIUS + HUMAN_RADIUS} m between centres)")
+    groups = [(episode.start_position, [("goals[0].position", episode.goal_position)], "the start")]
+    for i, human in enumerate(episode.humans):
+        groups.append((human.start_position,
+                       [(f"info.human_{i}_waypoint_{k}_position", w) for k, w in enumerate(human.waypoints, 1)],
+                       f"human {i}'s start"))
+    for origin, targets, origin_name in groups:
+        component = navmap.component(origin[:2])
+        for field, p in targets:
+            if navmap.component(p[:2]) != component:
+                return f"field '{field}': {_describe(p)} is not reachable from {origin_name} {_describe(origin)}"
+    return _geodesic_problem(episode, navmap)
+
+
+def _geodesic_problem(episode: Episode, navmap: NavMap) -> str | None:
     start, goal, claimed = episode.start_position[:2], episode.goal_position[:2], episode.geodesic_distance
     straight = float(np.linalg.norm(goal - start))
+    if claimed < straight - 1e-6:
+        return (f"field 'info.geodesic_distance': {claimed!r} m, shorter than the straight line from "
+                f"start_position to goals[0].position ({straight:.3f} m), which no path is: SPL divides by it; "
+                f"write the map's value (`NavMap.geodesic_distance`)")
     shortest = navmap.geodesic_distance(start, goal, search="astar")
     absolute, relative = GEODESIC_TOLERANCE
-    if claimed < straight - 1e-6 or abs(claimed - shortest) > absolute + relative * shortest:
-        raise EpisodeFormatError(
-            f"{where}: field 'info.geodesic_distance': {claimed!r} m, where the scene map's shortest path from "
-            f"start_position to goals[0].position is {shortest:.3f} m (straight line {straight:.3f} m; tolerance "
-            f"{absolute} m + {relative:.0%}): SPL divides by it; write the map's value "
-            f"(`NavMap.geodesic_distance`)")
+    if abs(claimed - shortest) > absolute + relative * shortest:
+        return (f"field 'info.geodesic_distance': {claimed!r} m, where the scene map's shortest path from "
+                f"start_position to goals[0].position is {shortest:.3f} m (straight line {straight:.3f} m; "
+                f"tolerance {absolute} m + {relative:.0%}): SPL divides by it; write the map's value "
+                f"(`NavMap.geodesic_distance`)")
+    return None

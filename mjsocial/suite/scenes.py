@@ -151,7 +151,11 @@ class EpisodeSource:
             for ep in file_episodes:
                 by_scene.setdefault(ep.scene_id, []).append(ep)
             for scene_id, eps in by_scene.items():
-                asset = self.asset(scene_id)
+                try:
+                    asset = self.asset(scene_id)
+                except FileNotFoundError as err:   # which file asked for it, and which episodes
+                    raise FileNotFoundError(f"{path}: episode {eps[0].episode_id!r}"
+                                            f"{f' and {len(eps) - 1} more' if len(eps) > 1 else ''}: {err}") from None
                 if asset.area_class in area_classes:
                     validate_episodes(eps, asset.navmap, asset.floor_height, source=path)
                     episodes.extend(eps)

@@ -4,6 +4,7 @@ import copy
 import gzip
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -163,6 +164,12 @@ BAD_EPISODES = {
                  "goals[0].position", "not finite"),
     "tilted rotation": (_edit(lambda r: r.update(start_rotation=[0.3, 0.0, 0.0, 0.954])), "start_rotation", "tilts"),
     "not unit rotation": (_edit(lambda r: r.update(start_rotation=[0.0, 0.0, 0.0, 2.0])), "start_rotation", "unit"),
+    # a yaw of 60 deg written [w, x, y, z]: it said only that it tilts the up axis by 115 deg
+    "rotation in the order w, x, y, z": (_edit(lambda r: r.update(start_rotation=[0.866, 0.0, 0.5, 0.0])),
+                                         "start_rotation", "in the order [w, x, y, z]: habitat writes [x, y, z, w]"),
+    # its people were dropped without a word
+    "people without human_num": (_edit(lambda r: r["info"].pop("human_num")), "info.human_num",
+                                 "missing, but info holds people's fields (human_0_waypoint_0_position, ...)"),
     "missing geodesic": (_edit(lambda r: r["info"].pop("geodesic_distance")), "info.geodesic_distance", "missing"),
     "human_num text": (_edit(lambda r: r["info"].update(human_num="1")), "info.human_num", "integer"),
     "missing human rotation": (_edit(lambda r: r["info"].pop("human_0_waypoint_0_rotation")),
@@ -299,13 +306,36 @@ def test_off_map_waypoint_names_source_episode_field_and_both_frames(two_rooms):
     message = str(e.value)
     assert message.startswith("content/two_rooms.json.gz: episode 'e0' (#1): field 'info.human_0_waypoint_2_position'")
     assert "[4.1, 1.0, 0.0] m (MuJoCo x, y, z) = [4.1, 0.0, -1.0] (Habitat x, y, z)" in message
-    assert "not on the navigable map (blocked)" in message
+    assert "not on the navigable map (blocked: no free floor there (an obstacle, or no floor))" in message
     with pytest.raises(EpisodeFormatError, match=r"field 'goals\[0\].position'.*outside the map"):
         validate_episodes([_episode(goal_position=[20.0, 2.0, 0.0])], two_rooms, 0.0, "x")
 
 
-@pytest.mark.parametrize("changes", [dict(geodesic_distance=1000.0), dict(geodesic_distance=0.01),
-                                     dict(geodesic_distance=5.0),     # under the straight line, 5.099 m
+def test_a_point_on_free_floor_too_close_to_a_wall_is_told_apart_from_one_in_an_obstacle(two_rooms):
+    """Both said only "blocked": a habitat start 0.2 m from a wall (its navmesh's agent may be thinner) could
+    not be told from one inside a table."""
+    near_wall = _episode(start_position=[0.3, 1.0, 0.0], humans=[])   # the room's floor begins at x = 0.1 m
+    with pytest.raises(EpisodeFormatError) as e:
+        validate_episodes([near_wall], two_rooms, 0.0, "x")
+    assert re.search(r"field 'start_position': .* is not on the navigable map \(blocked: free floor 0\.20 m from the "
+                     r"nearest blocked cell, where the robot's centre needs 0\.25 m, its radius \(cells of 0\.05 m, "
+                     r"distances between cell centres\); the nearest navigable point is \[0\.375, 1\.025\] m, "
+                     r"0\.08 m away\)$", str(e.value)), str(e.value)
+
+
+def test_every_episode_that_does_not_fit_is_named_at_once(two_rooms):
+    """Validation stopped at the first bad episode: a split with many was fixed one episode per run."""
+    bad = [_episode(episode_id=str(k), humans=[], geodesic_distance=9.0) for k in range(12)]
+    with pytest.raises(EpisodeFormatError) as e:
+        validate_episodes([_episode(humans=[])] + bad, two_rooms, 0.0, "x")
+    lines = str(e.value).splitlines()
+    assert lines[0] == "x: 12 of 13 episodes do not fit their scene:"
+    assert [line.split(":")[1] for line in lines[1:11]] == [f" episode '{k}' (#{k + 1})" for k in range(10)]
+    assert all("field 'info.geodesic_distance': 9.0 m" in line for line in lines[1:11])
+    assert lines[11] == "  ... and 2 more"
+
+
+@pytest.mark.parametrize("changes", [dict(geodesic_distance=1000.0),
                                      dict(goal_position=[1.0, 1.0, 0.0])])   # the goal on the start, 5.2 m claimed
 def test_a_geodesic_distance_the_map_disagrees_with_is_refused(two_rooms, changes):
     """SPL divides by it: 0.01 m where the map has 5.2 m made the oracle's SPL 0.002, without a word."""
@@ -316,6 +346,16 @@ def test_a_geodesic_distance_the_map_disagrees_with_is_refused(two_rooms, change
     shortest = two_rooms.geodesic_distance([1.0, 1.0], [6.0, 2.0])
     for near in (math.hypot(5.0, 1.0), shortest * 1.1 + 0.09):   # the straight line; just within the tolerance
         validate_episodes([_episode(humans=[], geodesic_distance=near)], two_rooms, 0.0, "x")
+
+
+@pytest.mark.parametrize("claimed", [5.0, 0.01])   # the straight line is 5.099 m
+def test_a_geodesic_distance_under_the_straight_line_says_so(two_rooms, claimed):
+    """It got the map-disagreement message, which did not say which rule it broke (0.01 m where the map has
+    5.2 m made the oracle's SPL 0.002, without a word)."""
+    with pytest.raises(EpisodeFormatError, match=rf"x: episode 'e0' \(#0\): field 'info.geodesic_distance': {claimed} "
+                                                 r"m, shorter than the straight line from start_position to "
+                                                 r"goals\[0\].position \(5.099 m\), which no path is"):
+        validate_episodes([_episode(humans=[], geodesic_distance=claimed)], two_rooms, 0.0, "x")
 
 
 def test_person_starting_on_the_robot_is_refused(two_rooms):

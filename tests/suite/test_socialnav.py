@@ -572,6 +572,30 @@ def test_missing_split_is_an_error(tmp_path):
         suite.load("socialnav", "small", task_kwargs={"split": str(tmp_path)})
 
 
+def test_a_split_without_its_compressed_file_or_its_scene_says_which_file(tmp_path):
+    """A plain val.json (habitat-lab reads the .gz name too) was "no such episode file" with no hint; an
+    episode file naming a scene not built named neither the file nor an episode."""
+    import gzip
+    import shutil
+
+    from mjsocial.suite.scenes import DEFAULT_DATA_DIR
+
+    split = tmp_path / "val"
+    shutil.copytree(DEFAULT_DATA_DIR / "val", split)
+    (split / "val.json").write_bytes(gzip.decompress((split / "val.json.gz").read_bytes()))
+    (split / "val.json.gz").unlink()
+    with pytest.raises(FileNotFoundError, match=r"val.json.gz: no such episode file .*; val.json is there: compress "
+                                                r"it \(gzip val.json\)"):
+        suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
+    (split / "val.json").rename(split / "val.json.gz.tmp")
+    (split / "val.json.gz").write_bytes(gzip.compress((split / "val.json.gz.tmp").read_bytes()))
+    (split / "val.json.gz.tmp").unlink()
+    (tmp_path / "scenes").mkdir()      # no scene built: the first content file's episodes name theirs
+    with pytest.raises(FileNotFoundError, match=r"content/val-000-small.json.gz: episode 'val-000-small_0000' and "
+                                                r"\d+ more: scene 'val-000-small': no scene asset at"):
+        suite.load("socialnav", "small", task_kwargs={"data_dir": tmp_path, "split": "val"})
+
+
 def test_a_control_step_other_than_the_tasks_is_an_error():
     with pytest.raises(ValueError, match=r"control step of 0.1 s; socialnav tasks run at 0.25 s"):
         suite.load("socialnav", "small", environment_kwargs={"control_timestep": 0.1})
