@@ -15,7 +15,7 @@ commands set at once) for ``SECONDS``. Per case (top height, approach):
 - ``front_m``: where its front (centre + ``ROBOT_RADIUS`` along x) ends; the edge is at ``EDGE_X``.
 
 The summary counts the cases whose swing exceeds ``SWING_LIMIT_DEG``. Deterministic: no random draws.
-Prints JSON (and writes it to DIR/edges.json with --out) plus a short table.
+Prints JSON on stdout (and writes it to DIR/edges.json with --out), a short table on stderr.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ Cases (target from the ORCA speed-up issue; a 2-core shared machine: medians):
 - ``compile``: in fresh processes with an empty numba cache directory (``cold``: numba compiles) and again
   with that directory filled (``cached``: numba loads): the import of `mjsocial.humans.orca` and the first
   ``orca_step`` and ``orca_velocities`` calls, s.
-Prints JSON (and writes it to DIR/orca.json with --out) plus a short table.
+Prints JSON on stdout (and writes it to DIR/orca.json with --out), a short table on stderr.
 """
 
 from __future__ import annotations

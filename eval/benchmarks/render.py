@@ -8,7 +8,7 @@ robot's depth camera (`DepthCamera`, 128², as the task does) in the procedural 
 in the scan-like version of the same apartment (`generate_apartment(..., scan_like=True)`: HM3D-like
 triangle counts), from ``views`` random robot poses inside the apartment, 3 renders each after one
 untimed render. Only the visual mesh and the robot are in the model (no collision hulls, no people, no
-CoACD), so this costs the apartment generation and nothing else. Prints JSON and a short table.
+CoACD), so this costs the apartment generation and nothing else. Prints JSON on stdout, a short table on stderr.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ Cases (targets on a 2-core machine, from the scene-pipeline issue):
 - ``medium``: a procedural medium apartment, first build with an empty cache (<= 60 s), then from cache
   (<= 1 s, median of the repeats);
 - ``large_scan``: a scan-like large apartment of >= 500k triangles (HM3D scale), first build (<= 10 min).
-Prints JSON (and writes it to DIR/scenes.json with --out) plus a short table.
+Prints JSON on stdout (and writes it to DIR/scenes.json with --out), a short table on stderr.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ with no Python around them. It is the part of the physics figure that no change 
 itself (timestep, solver, contacts, robot) can remove.
 Episode resets happen inside the timed blocks (a random policy bumps into people), after one warm-up block
 (the first episodes plan the people's paths and the goal's distance field; `NavMap` keeps them).
-Medians over repeated blocks of steps; prints JSON and a short table.
+Medians over repeated blocks of steps; prints JSON on stdout, a short table on stderr.
 """
 
 from __future__ import annotations
@@ -338,10 +338,10 @@ def _cli(args) -> int:
         from eval.benchmarks import report
 
         results = report.run(args.steps, args.blocks, args.workers, args.long_steps, args.skip_scan)
-        print(json.dumps(results, indent=1))
-        print(report.markdown(results))
+        print(json.dumps(results, indent=1))   # stdout is the JSON alone: `mjsocial bench --report > x.json`
+        print(report.markdown(results), file=sys.stderr)
         for path in report.write(results, out):
-            print(f"wrote {path}")
+            print(f"wrote {path}", file=sys.stderr)
         return 0
     results = run(args.steps, args.blocks, args.workers)
     emit(results, table(results), out, "sim.json")

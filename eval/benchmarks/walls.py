@@ -18,7 +18,7 @@ TURN_LEFT or TURN_RIGHT steps (which of the two drawn per trial), driven as the 
 - ``tilted_over_10_deg``, ``tilted_over_20_deg``, ``max_tilt_deg``: the largest tilt of the robot's body
   (its z axis from the vertical) during each trial.
 
-Same seed, same figures. Prints JSON (and writes it to DIR/walls.json with --out) plus a short table.
+Same seed, same figures. Prints JSON on stdout (and writes it to DIR/walls.json with --out), a short table on stderr.
 """
 
 from __future__ import annotations

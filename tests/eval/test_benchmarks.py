@@ -1,8 +1,10 @@
 """The simulation benchmark runs its cases and derives its figures as documented (a smoke test: no
 timing is asserted)."""
 
+import json
 import math
 import statistics
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,8 +115,29 @@ def _no_benchmark(monkeypatch):
     def run(*args, **kwargs):
         raise AssertionError("the benchmark ran")
 
-    for module in (orca, render, report, scenes, sim):
+    for module in (edges, orca, render, report, scenes, sim, walls):
         monkeypatch.setattr(module, "run", run)
+
+
+@pytest.mark.parametrize("main, argv, module", [
+    (lambda argv: cli.main(["bench", *argv]), [], sim),
+    (lambda argv: cli.main(["bench", *argv]), ["--out", "OUT"], sim),
+    (lambda argv: cli.main(["bench", *argv]), ["--report", "--out", "OUT"], report),
+    (orca.main, [], orca), (render.main, [], render), (scenes.main, [], scenes), (walls.main, [], walls),
+    (edges.main, [], edges)])
+def test_a_benchmark_prints_its_json_alone_on_stdout(main, argv, module, tmp_path, monkeypatch, capsys):
+    """``> x.json`` parses: the table, the report's Markdown and its "wrote" lines go to stderr."""
+    results = {"figure": 1.5}
+    monkeypatch.setattr(module, "run", lambda *args, **kwargs: results)
+    monkeypatch.setattr(module, "table", lambda r: "TABLE", raising=False)
+    monkeypatch.setattr(report, "markdown", lambda r: "MARKDOWN")
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out) == results
+    assert ("MARKDOWN" if module is report else "TABLE") in err
+    if module is report:
+        assert f"wrote {Path('OUT') / 'report.json'}" in err
 
 
 @pytest.mark.parametrize("main, flag, bound, value", [
