@@ -68,7 +68,7 @@ def markdown(results: dict) -> str:
         + ", ".join(f"{k} {v:.2f}" for k, v in d["split_ms"].items()) + " | |",
         f"| steps/s, depth, {w['workers']} worker processes (total) | {w['total_steps_per_s']:.0f} | |",
         f"| steps/s, state observations, {st['humans']} people, one env | {st['steps_per_s']:.0f} | ≥ 3000 |",
-        f"| state step split, ms (median block: {1e3 / st['steps_per_s']:.2f} ms) | "
+        f"| state step split, ms (median block: {st.get('step_ms', 1e3 / st['steps_per_s']):.2f} ms) | "
         + ", ".join(f"{k} {v:.2f}" for k, v in st["split_ms"].items()) + " | |",
         f"| steps/s, state observations, {sw['workers']} worker processes (total) | {sw['total_steps_per_s']:.0f} | |",
         f"| MuJoCo's 15 steps of a control step alone, ms: depth case / state case | {d['mujoco_alone_ms']:.3f} / "

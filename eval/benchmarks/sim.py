@@ -9,8 +9,8 @@ Cases (targets on a 2-core machine, from the simulation issue):
   the step's cost relative to the depth render alone (<= 1.5). The render alone is timed on the views
   the block's steps rendered (every 10th, re-rendered from its saved state right after the block), since
   what is in view sets the cost (one view of the medium scene costs 0.37 to 1.34 ms): the ratio is the
-  median over blocks of a block's mean step time over the mean render time of its own views, both
-  measured within seconds of each other on this shared machine;
+  median over blocks of each block's own ratio (its mean step time over the mean render time of its own
+  views, both measured within seconds of each other on this shared machine);
 - ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
@@ -21,7 +21,8 @@ with no Python around them. It is the part of the physics figure that no change 
 itself (timestep, solver, contacts, robot) can remove.
 Episode resets happen inside the timed blocks (a random policy bumps into people), after one warm-up block
 (the first episodes plan the people's paths and the goal's distance field; `NavMap` keeps them).
-Medians over repeated blocks of steps; prints JSON on stdout, a short table on stderr.
+Medians over repeated blocks of steps (of an even count, the mean of the two middle blocks'; a step's split
+is the mean of the blocks its median step time is taken over, and adds up to it); prints JSON on stdout, a short table on stderr.
 """
 
 from __future__ import annotations
@@ -81,9 +82,20 @@ def _run_steps(env, steps: int, seed: int = 0):
     return time.perf_counter() - t
 
 
-def _median_index(values: list[float]) -> int:
-    """The index of the (lower) median of ``values``: the median itself for an odd count."""
-    return values.index(statistics.median_low(values))
+def _middle(values: list[float]) -> list[int]:
+    """The indices of the values the median of ``values`` is taken over: the middle one of an odd count, the
+    two middle ones of an even count (whose mean is the median)."""
+    order = sorted(range(len(values)), key=values.__getitem__)
+    n = len(order)
+    return order[n // 2:n // 2 + 1] if n % 2 else order[n // 2 - 1:n // 2 + 1]
+
+
+def _median_split(rates: list[float], splits: list[dict]) -> tuple[float, dict]:
+    """The median step time (ms) over blocks of ``rates`` (steps/s), and the mean split (ms) of the blocks it is
+    taken over (the median block's, or the two middle ones'): its parts add up to that step time."""
+    mid = _middle(rates)
+    split = {k: statistics.fmean(splits[i][k] for i in mid) for k in splits[0]}
+    return statistics.median(1e3 / rate for rate in rates), split
 
 
 def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -> tuple[list[float], list[dict]]:
@@ -124,15 +136,20 @@ def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict
         mujoco_alone.after_block(b)
 
     rates, splits = _timed_blocks(env, steps, blocks, render=camera, after_block=after_block)
-    ratios = [1e3 / rate / statistics.mean(times) for rate, times in zip(rates, render_blocks)]
-    # The step time and its split are the median block's (the parts add up to it); the ratio and the two
-    # times it divides are the block of the median ratio's.
-    mid, at_ratio = _median_index(rates), _median_index(ratios)
-    return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
-            "step_ms": 1e3 / rates[mid], "views_per_block": len(render_blocks[0]),
-            "step_over_render": ratios[at_ratio], "blocks_step_over_render": ratios,
-            "ratio_step_ms": 1e3 / rates[at_ratio],
-            "ratio_render_alone_ms": statistics.mean(render_blocks[at_ratio]),
+    render_ms = [statistics.mean(times) for times in render_blocks]
+    ratios = [1e3 / rate / render for rate, render in zip(rates, render_ms)]
+    # steps/s, the step time and the ratio are each the median over blocks (of an even count: the mean of the
+    # two middle ones); the split is the mean of the median step time's blocks (its parts add up to it). The
+    # ratio is the median of the blocks' own ratios (each block's step time over its own views' render), and
+    # the two times shown with it are the means of that median's blocks (an odd count: the very block's).
+    step_ms, split = _median_split(rates, splits)
+    at_ratio = _middle(ratios)
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
+            "step_ms": step_ms, "views_per_block": len(render_blocks[0]),
+            "step_over_render": statistics.median(ratios), "blocks_step_over_render": ratios,
+            "blocks_render_alone_ms": render_ms,
+            "ratio_step_ms": statistics.fmean(1e3 / rates[i] for i in at_ratio),
+            "ratio_render_alone_ms": statistics.fmean(render_ms[i] for i in at_ratio),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
             "scene": task.episode.scene_id, "orca_alone_ms": _orca_alone_ms(task.episode.scene_id),
             "mujoco_alone_ms": mujoco_alone.median_ms(), "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
@@ -265,14 +282,14 @@ def bench_state(steps: int, blocks: int) -> dict:
     first_reset_s = time.perf_counter() - t
     mujoco_alone = _MujocoAlone(env.physics, VIEWS_EVERY, steps)
     rates, splits = _timed_blocks(env, steps, blocks, after_block=mujoco_alone.after_block)
-    mid = _median_index(rates)
+    step_ms, split = _median_split(rates, splits)
     reset_ms = []
     for _ in range(20):
         t = time.perf_counter()
         env.reset()
         reset_ms.append((time.perf_counter() - t) * 1e3)
-    return {"steps_per_s": rates[mid], "blocks_steps_per_s": rates, "split_ms": splits[mid],
-            "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
+    return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
+            "step_ms": step_ms, "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
             "humans": len(env.task.crowd.positions), "scene": env.task.episode.scene_id,
             "orca_alone_ms": _orca_alone_ms(env.task.episode.scene_id), "mujoco_alone_ms": mujoco_alone.median_ms(),
             "targets": {"steps_per_s": 3000}}

@@ -14,25 +14,33 @@ from mjsocial import cli
 
 
 def test_depth_and_state_cases_report_their_figures():
-    depth = sim.bench_depth(steps=15, blocks=3, views_every=5)
+    # an even count of blocks: the medians are the true ones (the mean of the two middle blocks'), not the lower
+    depth = sim.bench_depth(steps=15, blocks=4, views_every=5)
     assert depth["humans"] == 4 and depth["depth_size"] == 128
-    assert len(depth["blocks_steps_per_s"]) == 3
-    assert depth["steps_per_s"] == statistics.median(depth["blocks_steps_per_s"])
+    rates = depth["blocks_steps_per_s"]
+    assert len(rates) == 4
+    assert depth["steps_per_s"] == statistics.median(rates) != statistics.median_low(rates)
     assert set(depth["split_ms"]) == {"physics", "crowd", "render", "rest"}
     assert all(math.isfinite(v) and v > 0 for k, v in depth["split_ms"].items() if k != "rest")
-    # the split is the median block's: its parts add up to that block's step time
-    assert depth["step_ms"] == 1e3 / depth["steps_per_s"]
+    # the split is the mean of the two middle blocks': its parts add up to their median step time
+    assert depth["step_ms"] == pytest.approx(statistics.median(1e3 / r for r in rates), rel=1e-12)
     assert sum(depth["split_ms"].values()) == pytest.approx(depth["step_ms"], rel=1e-9)
-    # the ratio pairs each block's step time with the render alone of 3 of the views it rendered; the times
-    # shown with the median ratio are its block's, so they divide to it
-    assert depth["views_per_block"] == 3 and len(depth["blocks_step_over_render"]) == 3
-    assert depth["step_over_render"] == statistics.median(depth["blocks_step_over_render"]) > 0
-    assert depth["ratio_step_ms"] / depth["ratio_render_alone_ms"] == pytest.approx(depth["step_over_render"])
+    # the ratio pairs each block's step time with the render alone of 3 of the views it rendered, and is the
+    # median of these per-block ratios
+    ratios, render_ms = depth["blocks_step_over_render"], depth["blocks_render_alone_ms"]
+    assert depth["views_per_block"] == 3 and len(ratios) == 4
+    assert ratios == pytest.approx([1e3 / r / t for r, t in zip(rates, render_ms)], rel=1e-12)
+    assert depth["step_over_render"] == statistics.median(ratios) > 0
+    middle = sorted(range(4), key=ratios.__getitem__)[1:3]   # the times shown with it: its two blocks' means
+    assert depth["ratio_step_ms"] == pytest.approx(statistics.fmean(1e3 / rates[i] for i in middle), rel=1e-12)
+    assert depth["ratio_render_alone_ms"] == pytest.approx(statistics.fmean(render_ms[i] for i in middle), rel=1e-12)
 
     state = sim.bench_state(steps=15, blocks=3)
     assert state["humans"] == 5
     assert set(state["split_ms"]) == {"physics", "crowd", "rest"}   # nothing rendered
-    assert sum(state["split_ms"].values()) == pytest.approx(1e3 / state["steps_per_s"], rel=1e-9)
+    assert state["steps_per_s"] == statistics.median(state["blocks_steps_per_s"])
+    assert state["step_ms"] == 1e3 / state["steps_per_s"]   # an odd count: the median block's
+    assert sum(state["split_ms"].values()) == pytest.approx(state["step_ms"], rel=1e-9)
     assert state["reset_ms"] > 0 and state["first_reset_s"] > 0 and state["env_build_s"] > 0
     for case in (depth, state):   # ORCA's part of the crowd figure, timed alone on the case's own scene
         assert 0 < case["orca_alone_ms"] < 1.0
