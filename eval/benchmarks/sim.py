@@ -11,7 +11,9 @@ Cases (targets on a 2-core machine, from the simulation issue):
   what is in view sets the cost (one view of the medium scene costs 0.37 to 1.34 ms): the ratio is the
   median over blocks of each block's own ratio (its mean step time over the mean render time of its own
   views, both measured within seconds of each other on this shared machine);
-- ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s;
+- ``depth_2_workers``: the same in 2 spawned worker processes, total steps/s: each warms up, then all start
+  at a barrier and time ``--blocks`` blocks; the total is all their steps over the window from the first
+  one's start to the last one's end (`bench_workers`);
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
   same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
 - ``state_2_workers``: the state case in 2 spawned worker processes, total steps/s.
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import queue
 import statistics
 import sys
 import time
@@ -64,13 +67,21 @@ def _make_env(task: str, **task_kwargs):
     return suite.load("socialnav", task, task_kwargs={"seed": 0, **task_kwargs})
 
 
-def _run_steps(env, steps: int, seed: int = 0):
+def _clock() -> float:
+    """Seconds on CLOCK_MONOTONIC: one clock for every process of the machine, so that the worker processes'
+    timed spans can be laid side by side."""
+    return time.clock_gettime(time.CLOCK_MONOTONIC)
+
+
+def _steps_span(env, steps: int, seed: int = 0) -> tuple[float, float]:
+    """Resets ``env`` (untimed), then takes ``steps`` control steps of a fixed random policy (resetting where an
+    episode ends): the `_clock` times (s) just before the first step and just after the last."""
     import numpy as np
 
     rng = np.random.default_rng(seed)
     spec = env.action_spec()
     timestep = env.reset()
-    t = time.perf_counter()
+    t = _clock()
     for _ in range(steps):
         if hasattr(spec, "num_values"):
             action = int(rng.integers(1, spec.num_values))  # no STOP: keep episodes going
@@ -79,7 +90,13 @@ def _run_steps(env, steps: int, seed: int = 0):
         timestep = env.step(action)
         if timestep.last():
             env.reset()
-    return time.perf_counter() - t
+    return t, _clock()
+
+
+def _run_steps(env, steps: int, seed: int = 0) -> float:
+    """Seconds of `_steps_span`'s ``steps`` control steps."""
+    start, end = _steps_span(env, steps, seed)
+    return end - start
 
 
 def _middle(values: list[float]) -> list[int]:
@@ -249,24 +266,84 @@ def _render_alone_ms(camera, states, repeats: int = 4) -> list[float]:
     return times
 
 
-def _worker(args):
-    task, steps = args
-    name, kwargs = (task, {}) if isinstance(task, str) else task
-    env = _make_env(name, **kwargs)
-    _run_steps(env, steps)  # warm up: scene model, GL context, the first episodes' plans
-    return steps / _run_steps(env, steps)
+def _worker(index: int, task, steps: int, blocks: int, barrier, results) -> None:
+    """One worker process of `bench_workers`: builds its env, warms it up (``steps`` steps: scene model, GL
+    context, the first episodes' plans), waits at ``barrier`` for the others, then times ``blocks`` blocks of
+    ``steps`` steps; puts (index, ready, spans) on ``results``: ``ready`` the `_clock` time its warm-up ended,
+    ``spans`` each block's (start, end) `_clock` times (s); or (index, None, the error) where it failed."""
+    import traceback
+
+    env = None
+    try:
+        name, kwargs = (task, {}) if isinstance(task, str) else task
+        env = _make_env(name, **kwargs)
+        _run_steps(env, steps, seed=blocks)  # warm up
+        ready = _clock()
+        barrier.wait()
+        spans = [_steps_span(env, steps, seed=b) for b in range(blocks)]
+        results.put((index, ready, spans))
+    except BaseException:
+        barrier.abort()   # the others stop waiting for this one
+        results.put((index, None, traceback.format_exc()))
+    finally:
+        if env is not None:
+            env.close()
 
 
-def bench_workers(task, steps: int, workers: int) -> dict:
+#: Seconds a worker waits at the barrier for the others to warm up, and the parent for a worker's result.
+WORKER_TIMEOUT_S = 600.0
+
+
+def bench_workers(task, steps: int, workers: int, blocks: int = 1) -> dict:
     """Total steps/s of ``workers`` spawned processes each stepping its own env of ``task`` (a task name, or
-    (name, task kwargs))."""
+    (name, task kwargs)) in a common window.
+
+    Each worker builds and warms up its env, then all wait at a barrier and each times ``blocks`` blocks of
+    ``steps`` steps from there. ``total_steps_per_s`` is all the workers' timed steps over the window from
+    the first worker's first timed step to the last one's last step (s, ``window_s``): what the set of
+    processes delivered together, a worker that finishes early counting as idle for the rest of the window.
+    ``all_timing_s`` is the part of the window during which every worker was stepping; ``per_worker_steps_per_s``
+    each worker's own steps over its own timed span."""
     ctx = multiprocessing.get_context("spawn")  # never fork after GL use
-    with ctx.Pool(workers) as pool:
-        t = time.perf_counter()
-        per_worker = pool.map(_worker, [(task, steps)] * workers)
-        wall = time.perf_counter() - t
-    return {"workers": workers, "per_worker_steps_per_s": per_worker,
-            "total_steps_per_s": sum(per_worker), "wall_s_incl_startup": wall}
+    barrier, results = ctx.Barrier(workers, timeout=WORKER_TIMEOUT_S), ctx.Queue()
+    t = time.perf_counter()
+    procs = [ctx.Process(target=_worker, args=(i, task, steps, blocks, barrier, results), daemon=True)
+             for i in range(workers)]
+    for proc in procs:
+        proc.start()
+    try:
+        done, deadline = {}, time.perf_counter() + 2 * WORKER_TIMEOUT_S
+        while len(done) < workers:
+            try:
+                index, ready, spans = results.get(timeout=1.0)
+            except queue.Empty:
+                dead = [i for i, proc in enumerate(procs) if i not in done and proc.exitcode is not None]
+                if dead or time.perf_counter() > deadline:
+                    # a worker killed (a signal, out of memory) puts nothing
+                    raise RuntimeError(f"benchmark worker {(dead or ['?'])[0]} of {workers} ({task!r}) "
+                                       f"{'exited with code ' + str(procs[dead[0]].exitcode) if dead else 'timed out'}"
+                                       f" without a result") from None
+                continue
+            if ready is None:
+                raise RuntimeError(f"benchmark worker {index} of {workers} ({task!r}) failed:\n{spans}")
+            done[index] = (ready, spans)
+    finally:
+        barrier.abort()
+        for proc in procs:
+            proc.join(timeout=30)
+            if proc.is_alive():
+                proc.terminate()
+    wall = time.perf_counter() - t
+    ready = [done[i][0] for i in range(workers)]
+    spans = [done[i][1] for i in range(workers)]
+    first, last = min(s[0][0] for s in spans), max(s[-1][1] for s in spans)
+    both = min(s[-1][1] for s in spans) - max(s[0][0] for s in spans)
+    return {"workers": workers, "steps": steps, "blocks": blocks,
+            "total_steps_per_s": workers * blocks * steps / (last - first), "window_s": last - first,
+            "all_timing_s": max(0.0, both),
+            "per_worker_steps_per_s": [blocks * steps / (s[-1][1] - s[0][0]) for s in spans],
+            "workers_ready_s": [r - first for r in ready],   # before the window's start: <= 0
+            "wall_s_incl_startup": wall}
 
 
 STATE_TASK = ("all_state", {"max_humans": 5, "area_classes": ("large",)})
@@ -297,9 +374,9 @@ def bench_state(steps: int, blocks: int) -> dict:
 
 def run(steps: int, blocks: int, workers: int) -> dict:
     return {"depth": bench_depth(steps, blocks),
-            f"depth_{workers}_workers": bench_workers("medium", steps, workers),
+            f"depth_{workers}_workers": bench_workers("medium", steps, workers, blocks),
             "state": bench_state(steps, blocks),
-            f"state_{workers}_workers": bench_workers(STATE_TASK, steps, workers)}
+            f"state_{workers}_workers": bench_workers(STATE_TASK, steps, workers, blocks)}
 
 
 def _split(case: dict) -> str:

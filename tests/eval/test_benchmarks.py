@@ -60,6 +60,22 @@ def test_depth_and_state_cases_report_their_figures():
     assert "| +0.8 MiB (+0.0 MiB) |" in md   # a last segment that shrank by 0.012 MiB: not "-0.0"
 
 
+def test_workers_time_a_common_window():
+    """Every worker is warmed up before any starts its timed steps (a barrier), and the total is all their
+    steps over the one window from the first start to the last end, not a sum of rates timed apart."""
+    result = sim.bench_workers(("all_state", {"area_classes": ("small",)}), steps=10, workers=2, blocks=2)
+    assert result["workers"] == 2 and result["steps"] == 10 and result["blocks"] == 2
+    assert len(result["workers_ready_s"]) == 2 and max(result["workers_ready_s"]) <= 0.0
+    assert 0.0 < result["all_timing_s"] <= result["window_s"]
+    assert result["total_steps_per_s"] == pytest.approx(2 * 2 * 10 / result["window_s"], rel=1e-12)
+    assert result["total_steps_per_s"] <= sum(result["per_worker_steps_per_s"]) * (1 + 1e-12)
+
+
+def test_a_failing_worker_is_reported_not_waited_for():
+    with pytest.raises(RuntimeError, match=r"benchmark worker \d of 2 \('no_such_task'\) failed"):
+        sim.bench_workers("no_such_task", steps=10, workers=2)
+
+
 def test_mujoco_alone_replays_the_steps_the_env_took():
     """The MuJoCo-alone figure times the same computation as the step: a saved rollout, replayed on the
     scratch MjData, passes through the very states the env's step did."""
