@@ -29,6 +29,7 @@ is the mean of the blocks its median step time is taken over, and adds up to it)
 
 from __future__ import annotations
 
+import gc
 import json
 import multiprocessing
 import queue
@@ -45,10 +46,13 @@ VIEWS_EVERY = 10
 
 
 class _Timer:
-    """Accumulates the wall time of calls to one bound method (benchmark instrumentation only)."""
+    """Accumulates the wall time of calls to one bound method (benchmark instrumentation only), until
+    `remove`."""
 
     def __init__(self, obj, name: str):
         self.total = 0.0
+        self._obj, self._name = obj, name
+        self._own = vars(obj).get(name, _Timer)   # what `remove` puts back (_Timer: nothing of its own)
         original = getattr(obj, name)
 
         def timed(*args, **kwargs):
@@ -59,6 +63,13 @@ class _Timer:
                 self.total += time.perf_counter() - t
 
         setattr(obj, name, timed)
+
+    def remove(self) -> None:
+        """Put the method back as it was (a class's, such as the crowd's, would go on timing every later env)."""
+        if self._own is _Timer:
+            delattr(self._obj, self._name)
+        else:
+            setattr(self._obj, self._name, self._own)
 
 
 def _make_env(task: str, **task_kwargs):
@@ -123,23 +134,56 @@ def _timed_blocks(env, steps: int, blocks: int, render=None, after_block=None) -
     timers = {"physics": _Timer(physics, "step"), "crowd": _Timer(task.crowd.__class__, "step")}
     if render is not None:
         timers["render"] = _Timer(render, "render")
-    _run_steps(env, steps, seed=blocks)  # warm up
-    rates, splits = [], []
-    for b in range(blocks):
-        for tm in timers.values():
-            tm.total = 0.0
-        seconds = _run_steps(env, steps, seed=b)
-        rates.append(steps / seconds)
-        split = {k: tm.total / steps * 1e3 for k, tm in timers.items()}
-        split["rest"] = seconds / steps * 1e3 - sum(split.values())
-        splits.append(split)
-        if after_block is not None:
-            after_block(b)
+    try:
+        _run_steps(env, steps, seed=blocks)  # warm up
+        rates, splits = [], []
+        for b in range(blocks):
+            for tm in timers.values():
+                tm.total = 0.0
+            seconds = _run_steps(env, steps, seed=b)
+            rates.append(steps / seconds)
+            split = {k: tm.total / steps * 1e3 for k, tm in timers.items()}
+            split["rest"] = seconds / steps * 1e3 - sum(split.values())
+            splits.append(split)
+            if after_block is not None:
+                after_block(b)
+    finally:
+        for tm in reversed(timers.values()):
+            tm.remove()
     return rates, splits
+
+
+def _closed(env) -> None:
+    """Close ``env`` (its GL contexts, its scene models) as its case ends, and collect: the instrumentation's
+    closures hold it in reference cycles, which would keep it (and its memory) until some later collection."""
+    env.close()
+    gc.collect()
+
+
+def peak_rss_mib() -> float:
+    """Peak resident set size of this process so far, MiB: ``VmHWM`` of /proc/self/status (Linux), else
+    ``ru_maxrss`` (KiB on Linux)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def bench_depth(steps: int, blocks: int, views_every: int = VIEWS_EVERY) -> dict:
     env = _make_env("medium")
+    try:
+        return _bench_depth(env, steps, blocks, views_every)
+    finally:
+        _closed(env)
+
+
+def _bench_depth(env, steps: int, blocks: int, views_every: int) -> dict:
     env.reset()
     task, physics = env.task, env.physics
     camera, _ = task._sensors(physics.scene)
@@ -281,10 +325,10 @@ def _worker(index: int, task, steps: int, blocks: int, barrier, results) -> None
         ready = _clock()
         barrier.wait()
         spans = [_steps_span(env, steps, seed=b) for b in range(blocks)]
-        results.put((index, ready, spans))
+        results.put((index, ready, spans, peak_rss_mib()))
     except BaseException:
         barrier.abort()   # the others stop waiting for this one
-        results.put((index, None, traceback.format_exc()))
+        results.put((index, None, traceback.format_exc(), None))
     finally:
         if env is not None:
             env.close()
@@ -303,7 +347,8 @@ def bench_workers(task, steps: int, workers: int, blocks: int = 1) -> dict:
     the first worker's first timed step to the last one's last step (s, ``window_s``): what the set of
     processes delivered together, a worker that finishes early counting as idle for the rest of the window.
     ``all_timing_s`` is the part of the window during which every worker was stepping; ``per_worker_steps_per_s``
-    each worker's own steps over its own timed span."""
+    each worker's own steps over its own timed span; ``per_worker_peak_rss_mib`` each worker process's peak
+    resident memory (`peak_rss_mib`), MiB."""
     ctx = multiprocessing.get_context("spawn")  # never fork after GL use
     barrier, results = ctx.Barrier(workers, timeout=WORKER_TIMEOUT_S), ctx.Queue()
     t = time.perf_counter()
@@ -315,7 +360,7 @@ def bench_workers(task, steps: int, workers: int, blocks: int = 1) -> dict:
         done, deadline = {}, time.perf_counter() + 2 * WORKER_TIMEOUT_S
         while len(done) < workers:
             try:
-                index, ready, spans = results.get(timeout=1.0)
+                index, ready, spans, peak = results.get(timeout=1.0)
             except queue.Empty:
                 dead = [i for i, proc in enumerate(procs) if i not in done and proc.exitcode is not None]
                 if dead or time.perf_counter() > deadline:
@@ -326,7 +371,7 @@ def bench_workers(task, steps: int, workers: int, blocks: int = 1) -> dict:
                 continue
             if ready is None:
                 raise RuntimeError(f"benchmark worker {index} of {workers} ({task!r}) failed:\n{spans}")
-            done[index] = (ready, spans)
+            done[index] = (ready, spans, peak)
     finally:
         barrier.abort()
         for proc in procs:
@@ -343,6 +388,7 @@ def bench_workers(task, steps: int, workers: int, blocks: int = 1) -> dict:
             "all_timing_s": max(0.0, both),
             "per_worker_steps_per_s": [blocks * steps / (s[-1][1] - s[0][0]) for s in spans],
             "workers_ready_s": [r - first for r in ready],   # before the window's start: <= 0
+            "per_worker_peak_rss_mib": [done[i][2] for i in range(workers)],
             "wall_s_incl_startup": wall}
 
 
@@ -354,6 +400,13 @@ def bench_state(steps: int, blocks: int) -> dict:
     t = time.perf_counter()
     env = _make_env(name, **kwargs)
     env_build_s = time.perf_counter() - t   # the split, the scene asset, the model, the Environment
+    try:
+        return _bench_state(env, steps, blocks, env_build_s)
+    finally:
+        _closed(env)
+
+
+def _bench_state(env, steps: int, blocks: int, env_build_s: float) -> dict:
     t = time.perf_counter()
     env.reset()
     first_reset_s = time.perf_counter() - t
@@ -366,7 +419,8 @@ def bench_state(steps: int, blocks: int) -> dict:
         env.reset()
         reset_ms.append((time.perf_counter() - t) * 1e3)
     return {"steps_per_s": statistics.median(rates), "blocks_steps_per_s": rates, "split_ms": split,
-            "step_ms": step_ms, "env_build_s": env_build_s, "first_reset_s": first_reset_s, "reset_ms": statistics.median(reset_ms),
+            "step_ms": step_ms, "env_build_s": env_build_s, "first_reset_s": first_reset_s,
+            "reset_ms": statistics.median(reset_ms),
             "humans": len(env.task.crowd.positions), "scene": env.task.episode.scene_id,
             "orca_alone_ms": _orca_alone_ms(env.task.episode.scene_id), "mujoco_alone_ms": mujoco_alone.median_ms(),
             "targets": {"steps_per_s": 3000}}

@@ -133,6 +133,57 @@ def test_memory_growth_is_measured_after_each_segment():
     assert memory["steps"] == 12 and len(growth) == 3
     assert memory["growth_mib"] == growth[-1] and memory["growth_last_segment_mib"] == growth[2] - growth[1]
     assert memory["rss_after_mib"] == memory["rss_after_warmup_mib"] + growth[-1] > 0
+    assert memory["process_peak_rss_mib"] >= memory["rss_after_mib"]   # the peak of the process that measured it
+
+
+def test_memory_growth_runs_in_a_process_of_its_own():
+    """Its figures, its peak (VmHWM, read there) included, are a fresh spawned process's: no env of another
+    case in them, and the peak is never below the resident memory it measured."""
+    memory = report.memory_growth_process(12, segments=3)
+    assert memory["steps"] == 12 and len(memory["growth_by_segment_mib"]) == 3
+    assert memory["process_peak_rss_mib"] >= memory["rss_after_mib"] > 0
+
+
+def test_each_case_closes_its_env_and_removes_its_timers(monkeypatch):
+    """Before the memory figures are read: the envs (GL contexts, scene models) are closed as their cases end,
+    and the crowd's step, timed at class level, is its own again (it went on timing every later env)."""
+    from mjsocial.humans.crowd import Crowd
+
+    crowd_step, made = vars(Crowd)["step"], []
+    make_env = sim._make_env
+
+    def recording(*args, **kwargs):
+        made.append(make_env(*args, **kwargs))
+        return made[-1]
+
+    monkeypatch.setattr(sim, "_make_env", recording)
+    sim.bench_state(steps=15, blocks=1)
+    sim.bench_depth(steps=15, blocks=1, views_every=5)
+    assert len(made) == 2 and all(env._closed for env in made)
+    assert vars(Crowd)["step"] is crowd_step
+    assert "step" not in vars(made[0].physics)   # the instance's timer is gone, the class's method shows
+
+
+def test_the_committed_report_still_reads():
+    """The Markdown of the committed report, made from its JSON by today's code, is the committed one (a
+    report from before the peaks were told apart by process included)."""
+    results = Path(report.__file__).parent / "results"
+    committed = json.loads((results / "report-2core-cpu.json").read_text())
+    assert report.markdown(committed) == (results / "report-2core-cpu.md").read_text()
+
+
+def test_report_markdown_names_the_process_of_each_peak():
+    depth = {"depth_size": 128, "humans": 4, "steps_per_s": 700.0, "step_over_render": 2.0, "ratio_step_ms": 1.4,
+             "ratio_render_alone_ms": 0.7, "step_ms": 1.43, "split_ms": {"physics": 1.0}, "mujoco_alone_ms": 0.3}
+    state = {"humans": 5, "steps_per_s": 1800.0, "split_ms": {"physics": 0.5}, "mujoco_alone_ms": 0.25,
+             "env_build_s": 0.1, "first_reset_s": 0.05, "reset_ms": 2.0}
+    workers = {"workers": 2, "total_steps_per_s": 1000.0}
+    memory = {"steps": 6, "growth_mib": 0.8, "growth_last_segment_mib": 0.0, "growth_by_segment_mib": [0.8, 0.8],
+              "process_peak_rss_mib": 300.4, "simulation_peak_rss_mib": 420.0, "workers_peak_rss_mib": 350.6}
+    md = report.markdown({"simulation": {"depth": depth, "depth_2_workers": workers, "state": state,
+                                         "state_2_workers": workers}, "memory": memory, "scenes": {"cases": {}}})
+    assert ("| memory: peak RSS, MiB: the one-env cases' process / a worker process (most) / the growth run's "
+            "process | 420 / 351 / 300 | |") in md
 
 
 def _no_benchmark(monkeypatch):
