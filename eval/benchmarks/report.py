@@ -62,8 +62,16 @@ def memory_growth_process(steps: int, segments: int = SEGMENTS) -> dict:
         return pool.apply(memory_growth, (steps, segments))
 
 
+#: Timed builds of each scene from the cache (`scenes.run`'s ``cached_repeats``).
+CACHED_REPEATS = 5
+
+
 def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool) -> dict:
-    results = {"simulation": sim.run(steps, blocks, workers)}
+    """The report's results: ``setup`` (`sim.setup`: the parameters, versions, GL, CPU), ``simulation``
+    (`sim.run`), ``memory`` and ``scenes``."""
+    parameters = {"steps": steps, "blocks": blocks, "workers": workers, "report": True, "long_steps": long_steps,
+                  "skip_scan": skip_scan, "cached_repeats": CACHED_REPEATS}
+    results = {"setup": None, "simulation": sim.run(steps, blocks, workers)}
     # This process's peak through the one-env cases (each env closed as its case ends), before the scene
     # builds (whose meshes take far more, in this process and in CoACD's); the workers' are their own.
     simulation_peak = sim.peak_rss_mib()
@@ -71,7 +79,9 @@ def run(steps: int, blocks: int, workers: int, long_steps: int, skip_scan: bool)
                          "simulation_peak_rss_mib": simulation_peak,
                          "workers_peak_rss_mib": max(p for case in results["simulation"].values()
                                                      for p in case.get("per_worker_peak_rss_mib", ()))}
-    results["scenes"] = scenes.run(skip_scan, cached_repeats=5, workers=workers)
+    results["scenes"] = scenes.run(skip_scan, cached_repeats=CACHED_REPEATS, workers=workers)
+    cases = [*results["simulation"], "memory", *(f"scene {name}" for name in results["scenes"]["cases"])]
+    results["setup"] = sim.setup(parameters, cases, results["simulation"]["depth"].get("gl_renderer"))
     return results
 
 

@@ -212,6 +212,7 @@ def _bench_depth(env, steps: int, blocks: int, views_every: int) -> dict:
             "ratio_step_ms": statistics.fmean(1e3 / rates[i] for i in at_ratio),
             "ratio_render_alone_ms": statistics.fmean(render_ms[i] for i in at_ratio),
             "humans": len(task.crowd.positions), "depth_size": task.config.depth_size,
+            "gl_renderer": camera._ctx.renderer,
             "scene": task.episode.scene_id, "orca_alone_ms": _orca_alone_ms(task.episode.scene_id),
             "mujoco_alone_ms": mujoco_alone.median_ms(), "targets": {"steps_per_s": 300, "step_over_render": 1.5}}
 
@@ -433,6 +434,36 @@ def run(steps: int, blocks: int, workers: int) -> dict:
             f"state_{workers}_workers": bench_workers(STATE_TASK, steps, workers, blocks)}
 
 
+def cpu_model() -> str | None:
+    """The CPU's name (the first "model name" of /proc/cpuinfo), or None where there is none (not Linux, or
+    an architecture that names it otherwise)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return None
+
+
+def setup(parameters: dict, cases: list[str], gl_renderer: str | None) -> dict:
+    """The ``setup`` block of the benchmark JSON, what ran where: the command's ``parameters`` and the
+    ``cases`` run, `eval.results.stack_versions` (versions, git commit and uncommitted changes), the GL
+    backend (``MUJOCO_GL`` as set, the backend `mjsocial.sensors.gl` resolved, and ``GL_RENDERER`` of the depth
+    case's context: None where no depth case ran), the CPU's model and count (``os.cpu_count``) and the CPUs
+    this process may run on."""
+    import os
+
+    from eval.results import stack_versions
+    from mjsocial.sensors import gl
+
+    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    return {"parameters": parameters, "cases": cases, "versions": stack_versions(),
+            "gl": {"MUJOCO_GL": os.environ.get("MUJOCO_GL"), "backend": gl.backend(), "renderer": gl_renderer},
+            "cpu": {"model": cpu_model(), "count": os.cpu_count(), "usable": affinity}}
+
+
 def _split(case: dict) -> str:
     parts = {k: f"{k} {v:.3f}" for k, v in case["split_ms"].items()}
     parts["physics"] += f" (of it MuJoCo's steps, alone: {case['mujoco_alone_ms']:.3f})"
@@ -491,7 +522,9 @@ def _cli(args) -> int:
         for path in report.write(results, out):
             print(f"wrote {path}", file=sys.stderr)
         return 0
-    results = run(args.steps, args.blocks, args.workers)
+    cases = run(args.steps, args.blocks, args.workers)
+    parameters = {"steps": args.steps, "blocks": args.blocks, "workers": args.workers, "report": False}
+    results = {"setup": setup(parameters, list(cases), cases["depth"].get("gl_renderer")), **cases}
     emit(results, table(results), out, "sim.json")
     return 0
 

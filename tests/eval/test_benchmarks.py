@@ -202,17 +202,47 @@ def _no_benchmark(monkeypatch):
     (edges.main, [], edges)])
 def test_a_benchmark_prints_its_json_alone_on_stdout(main, argv, module, tmp_path, monkeypatch, capsys):
     """``> x.json`` parses: the table, the report's Markdown and its "wrote" lines go to stderr."""
-    results = {"figure": 1.5}
+    results = {"depth": {"figure": 1.5}}
     monkeypatch.setattr(module, "run", lambda *args, **kwargs: results)
     monkeypatch.setattr(module, "table", lambda r: "TABLE", raising=False)
     monkeypatch.setattr(report, "markdown", lambda r: "MARKDOWN")
+    monkeypatch.setattr(sim, "setup", lambda *args: {"parameters": {}})
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 0
     out, err = capsys.readouterr()
-    assert json.loads(out) == results
+    assert json.loads(out) == ({"setup": {"parameters": {}}, **results} if module is sim else results)
     assert ("MARKDOWN" if module is report else "TABLE") in err
     if module is report:
         assert f"wrote {Path('OUT') / 'report.json'}" in err
+
+
+def test_bench_json_says_what_ran(capsys):
+    """A real (short) `mjsocial bench`: its stdout parses, and names the parameters, the cases, the versions and
+    git state, the GL backend and renderer, and the CPU."""
+    import os
+
+    assert cli.main(["bench", "--steps", "10", "--blocks", "1", "--workers", "1"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    setup = results["setup"]
+    assert setup["parameters"] == {"steps": 10, "blocks": 1, "workers": 1, "report": False}
+    assert setup["cases"] == ["depth", "depth_1_workers", "state", "state_1_workers"] == list(results)[1:]
+    assert {"python", "mujoco", "dm_control", "git_commit", "git_uncommitted_changes"} <= set(setup["versions"])
+    assert setup["gl"]["MUJOCO_GL"] == os.environ.get("MUJOCO_GL")
+    assert setup["gl"]["backend"] in ("egl", "osmesa") and setup["gl"]["renderer"]
+    assert setup["cpu"]["count"] == os.cpu_count() and set(setup["cpu"]) == {"model", "count", "usable"}
+
+
+def test_report_json_says_what_ran(monkeypatch):
+    cases = {"depth": {"gl_renderer": "R"}, "depth_2_workers": {"per_worker_peak_rss_mib": [1.0, 2.0]}}
+    monkeypatch.setattr(sim, "run", lambda steps, blocks, workers: cases)
+    monkeypatch.setattr(report, "memory_growth_process", lambda steps: {"steps": steps})
+    monkeypatch.setattr(scenes, "run", lambda skip_scan, cached_repeats, workers: {"cases": {"medium": {}}})
+    results = report.run(20, 3, 2, 60, True)
+    setup = results["setup"]
+    assert setup["parameters"] == {"steps": 20, "blocks": 3, "workers": 2, "report": True, "long_steps": 60,
+                                   "skip_scan": True, "cached_repeats": report.CACHED_REPEATS}
+    assert setup["cases"] == ["depth", "depth_2_workers", "memory", "scene medium"]
+    assert setup["gl"]["renderer"] == "R" and results["memory"]["workers_peak_rss_mib"] == 2.0
 
 
 @pytest.mark.parametrize("main, flag, bound, value", [
