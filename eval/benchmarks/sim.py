@@ -493,6 +493,10 @@ def add_parser(subparsers) -> None:
     p.set_defaults(func=_cli)
 
 
+#: The long run's steps of --report where --long-steps is not given.
+LONG_STEPS = 18000
+
+
 def _arguments(p) -> None:
     from eval.benchmarks.report import SEGMENTS
 
@@ -500,23 +504,43 @@ def _arguments(p) -> None:
                    help=f"control steps per block (>= {VIEWS_EVERY}: every {VIEWS_EVERY}th step's view is timed)")
     p.add_argument("--blocks", type=integer(1), default=5, help="blocks per case (medians are reported)")
     p.add_argument("--workers", type=integer(1), default=2)
-    p.add_argument("--out", default=None, help="also write DIR/sim.json (DIR/report.* with --report)")
+    p.add_argument("--out", default=None, help="also write DIR/sim.json (with --report, where it is required: "
+                                               "DIR/report.json and DIR/report.md)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the sim.json, or with --report the report.json and report.md, already in --out")
     p.add_argument("--report", action="store_true",
-                   help="also run the scene build and memory benchmarks; write report.json and report.md")
-    p.add_argument("--long-steps", type=integer(SEGMENTS), default=18000,
-                   help=f"steps of the memory-growth run, in {SEGMENTS} segments (--report)")
+                   help="also run the scene build and memory benchmarks; write report.json and report.md to --out")
+    p.add_argument("--long-steps", type=integer(SEGMENTS), default=None,
+                   help=f"steps of the memory-growth run, in {SEGMENTS} segments (--report only; default {LONG_STEPS})")
     p.add_argument("--skip-scan", action="store_true", help="--report without the scan-like large scene")
 
 
+def _check_arguments(args) -> None:
+    """Refuse, before anything runs, what would be ignored or lost: --report's options without it, --report
+    without --out, files of the names this run writes already in --out without --overwrite."""
+    if not args.report:
+        given = [flag for flag, value in (("--long-steps", args.long_steps is not None),
+                                          ("--skip-scan", args.skip_scan)) if value]
+        if given:
+            raise ValueError(f"{', '.join(given)}: options of --report's benchmarks, which run only with --report")
+    elif args.out is None:
+        raise ValueError("--report writes report.json and report.md: name their directory with --out")
+    names = ["report.json", "report.md"] if args.report else ["sim.json"]
+    if args.out is not None:
+        check_output_dir(args.out)  # before the benchmarks run, not after
+        present = [str(Path(args.out) / name) for name in names if (Path(args.out) / name).exists()]
+        if present and not args.overwrite:
+            raise ValueError(f"--out {args.out}: {', '.join(present)} already there (--overwrite replaces it)")
+
+
 def _cli(args) -> int:
-    out = args.out if args.out is not None else ("bench" if args.report else None)
-    if out is not None:
-        check_output_dir(out)  # before the benchmarks run, not after
-        out = Path(out)
+    _check_arguments(args)
+    out = Path(args.out) if args.out is not None else None
     if args.report:
         from eval.benchmarks import report
 
-        results = report.run(args.steps, args.blocks, args.workers, args.long_steps, args.skip_scan)
+        long_steps = LONG_STEPS if args.long_steps is None else args.long_steps
+        results = report.run(args.steps, args.blocks, args.workers, long_steps, args.skip_scan)
         print(json.dumps(results, indent=1))   # stdout is the JSON alone: `mjsocial bench --report > x.json`
         print(report.markdown(results), file=sys.stderr)
         for path in report.write(results, out):

@@ -281,15 +281,46 @@ def test_a_benchmark_output_path_in_the_way_is_refused_before_it_runs(module, tm
         f"error: argument --out: {tmp_path}/F/sub: {tmp_path}/F exists and is not a directory")
 
 
-@pytest.mark.parametrize("argv, shown", [(["--out", "F"], "F"), (["--report", "--out", "F"], "F"),
-                                         (["--report"], "bench")])   # --report's default --out
-def test_bench_output_path_in_the_way_is_refused_before_it_runs(argv, shown, tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("argv", [["--out", "F"], ["--report", "--out", "F"]])
+def test_bench_output_path_in_the_way_is_refused_before_it_runs(argv, tmp_path, monkeypatch, capsys):
     _no_benchmark(monkeypatch)
     monkeypatch.chdir(tmp_path)
-    for name in ("F", "bench"):
-        (tmp_path / name).write_text("x")
+    (tmp_path / "F").write_text("x")
     assert cli.main(["bench", *argv]) == 2
-    assert capsys.readouterr().err == f"mjsocial: error: --out {shown}: exists and is not a directory\n"
+    assert capsys.readouterr().err == "mjsocial: error: --out F: exists and is not a directory\n"
+
+
+@pytest.mark.parametrize("argv, error", [
+    (["--report"], "--report writes report.json and report.md: name their directory with --out"),
+    (["--long-steps", "600"], "--long-steps: options of --report's benchmarks, which run only with --report"),
+    (["--skip-scan", "--out", "D"], "--skip-scan: options of --report's benchmarks, which run only with --report"),
+    (["--long-steps", "600", "--skip-scan"],
+     "--long-steps, --skip-scan: options of --report's benchmarks, which run only with --report"),
+])
+def test_bench_refuses_what_it_would_ignore_or_write_where_unasked(argv, error, tmp_path, monkeypatch, capsys):
+    """As `mjsocial video` and `eval` do: --report needs --out (it wrote ./bench unasked), and --report's own
+    options are not accepted and dropped without it."""
+    _no_benchmark(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["bench", *argv]) == 2
+    assert capsys.readouterr().err == f"mjsocial: error: {error}\n"
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("argv, name, module", [([], "sim.json", sim), (["--report"], "report.md", report)])
+def test_bench_replaces_its_files_only_with_overwrite(argv, name, module, tmp_path, monkeypatch, capsys):
+    _no_benchmark(monkeypatch)
+    (tmp_path / name).write_text("kept")
+    assert cli.main(["bench", *argv, "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == (f"mjsocial: error: --out {tmp_path}: {tmp_path / name} already there "
+                                       f"(--overwrite replaces it)\n")
+    assert (tmp_path / name).read_text() == "kept"
+    monkeypatch.setattr(module, "run", lambda *args: {"depth": {}} if module is sim else {})
+    monkeypatch.setattr(sim, "setup", lambda *args: {})
+    monkeypatch.setattr(sim, "table", lambda results: "TABLE")
+    monkeypatch.setattr(report, "markdown", lambda results: "MARKDOWN")
+    assert cli.main(["bench", *argv, "--out", str(tmp_path), "--overwrite"]) == 0
+    assert (tmp_path / name).read_text() != "kept"
 
 
 def test_wall_benchmark_counts_its_trials_and_repeats_itself():
