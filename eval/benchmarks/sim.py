@@ -15,16 +15,20 @@ Cases (targets on a 2-core machine, from the simulation issue):
   at a barrier and time ``--blocks`` blocks; the total is all their steps over the window from the first
   one's start to the last one's end (`bench_workers`);
 - ``state``: state observations (no rendering), a large scene with 5 people: steps/s (>= 3,000), the
-  same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones);
+  same split, and the cost of an episode reset (the first, with nothing planned yet, and later ones). It is
+  `STATE_TASK`: ``all_state`` on the large val scene (val-002-large, whose episodes hold 6 people, 5 kept),
+  without the 180-beam lidar of ``medium_state``, because the medium val episodes hold only 4 people;
 - ``state_2_workers``: the state case in 2 spawned worker processes, total steps/s.
-Both one-env cases also time MuJoCo alone (``mujoco_alone_ms``): the 15 MuJoCo steps of a control step, replayed
-from the states and controls of every 10th step of the block in one `mujoco.rollout` call on a scratch MjData,
-with no Python around them. It is the part of the physics figure that no change outside the simulation
-itself (timestep, solver, contacts, robot) can remove.
+Both one-env cases also time MuJoCo alone (``mujoco_alone_ms``): the 15 MuJoCo steps of a control step.
+Every 10th control step of a block is saved (its initial state, controls and warm start) and replayed after
+the block on a scratch MjData, one `mujoco.rollout` call each (15 steps, no Python around them); the figure
+is the median over blocks of a block's mean time per replayed control step. It is the part of the physics
+figure that no change outside the simulation itself (timestep, solver, contacts, robot) can remove.
 Episode resets happen inside the timed blocks (a random policy bumps into people), after one warm-up block
 (the first episodes plan the people's paths and the goal's distance field; `NavMap` keeps them).
 Medians over repeated blocks of steps (of an even count, the mean of the two middle blocks'; a step's split
-is the mean of the blocks its median step time is taken over, and adds up to it); prints JSON on stdout, a short table on stderr.
+is the mean of the blocks its median step time is taken over, and adds up to it); prints JSON on stdout, a
+short table on stderr.
 """
 
 from __future__ import annotations
