@@ -119,7 +119,7 @@ def _scenes_build(args) -> int:
                              area_classes=tuple(args.area_classes or ("small", "medium", "large")),
                              scan_like=args.scan_like, episode_seed=args.seed)
     rows = dataset.build_split(args.out, spec, AssetParams(), cache_dir=args.cache_dir, workers=args.workers,
-                               mesh_files=args.mesh or (), up_axis=args.up_axis)
+                               mesh_files=args.mesh or (), up_axis=args.up_axis, overwrite=args.overwrite)
     print(dataset.format_table(rows))
     print(f"\nwrote {len(rows)} scene(s) and {args.episodes_per_scene * len(rows)} episode(s) to {args.out}")
     return 0
@@ -149,6 +149,11 @@ def _add_scenes(sub) -> None:
                    help="up axis of --mesh files (auto: y for glTF, z otherwise; refused where the "
                         "geometry clearly says the other)")
     b.add_argument("--seed", type=seed, default=0, help="episode sampling seed")
+    b.add_argument("--overwrite", action="store_true",
+                   help="replace episode files of the split in --out that this build would write otherwise; "
+                        "without it they are refused (before any scene is built for files mjsocial did not "
+                        "write, such as habitat's; once the scenes are built and cached, before anything is "
+                        "written, for others); a rebuild with the same arguments writes the same bytes")
     b.add_argument("--workers", type=integer(1), default=2, help="parallel CoACD processes")
     b.add_argument("--cache-dir", default=None, help="decomposition cache (default $MJSOCIAL_CACHE "
                                                       "or ~/.cache/mjsocial)")

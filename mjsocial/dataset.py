@@ -60,14 +60,19 @@ def scene_name(split: str, index: int, area_class: str) -> str:
 
 def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams = AssetParams(),
                 cache_dir: str | Path | None = None, workers: int = 2, mesh_files=(),
-                up_axis: str = "auto") -> list[dict]:
+                up_axis: str = "auto", overwrite: bool = False) -> list[dict]:
     """Build ``spec``'s scenes (or the given mesh files, read with ``up_axis``), save the assets and
     write the episodes.
 
+    An episode file of the split that exists and would be written with other bytes is never replaced unless
+    ``overwrite``: one `mjsocial scenes build` cannot have written (`check_split_target`: habitat's, say) is
+    refused before any scene is built; one it may have written (a build with another seed, say) once the
+    scenes are built, before anything is written (their decompositions are cached: building again repeats
+    none). A rebuild with the same arguments writes the same bytes and needs no ``overwrite``.
     Returns one summary row per scene (see `scene_summary`).
     """
     from mjsocial.episodes import sample_episodes, write_split
-    from mjsocial.episodes.schema import check_split_target
+    from mjsocial.episodes.schema import check_split_target, replaced_files, split_file_bytes
     from mjsocial.scenes import generate_apartment, load_mesh_file, mesh_scene_name
 
     if not checks.is_integer(workers) or workers < 1:
@@ -94,7 +99,7 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             names.append(scene_name(spec.split, i, area))
             sources.append(lambda i=i, area=area: generate_apartment(
                 scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
-    check_split_target(out, spec.split, names)   # a clash with an existing split, before any work
+    check_split_target(out, spec.split, names, overwrite)   # a clash with an existing split, before any work
     _check_scenes_of_other_splits(out, spec.split, names)
     if mesh_files:
         # Every file is read and checked before the first is decomposed (minutes each): a bad second file
@@ -124,9 +129,15 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             log.warning("scene %s: %.1f m² of its navigable floor is cut off from the %.1f m² its episodes are "
                         "drawn in (a doorway narrower than the robot?): no episode goes there", asset.name,
                         cut_off, asset.navmap.navigable_area - cut_off)
+    replaced = replaced_files(split_file_bytes(out, spec.split, episodes_by_scene))
+    if replaced and not overwrite:   # before the assets too: the old episodes keep the scenes they were made on
+        raise FileExistsError(f"{', '.join(map(str, replaced))}: exist with other episodes than this build's "
+                              f"(another --seed or --episodes-per-scene, or edited since); nothing was written. The "
+                              f"scenes' decompositions are cached: pass --overwrite to replace the files, or write "
+                              f"to another --out, and building again repeats none of them")
     for asset, scene_spec in built:
         _write_asset(asset, scene_spec, out / "scenes" / asset.name)
-    write_split(out, spec.split, episodes_by_scene)
+    write_split(out, spec.split, episodes_by_scene, overwrite=overwrite)
     return rows
 
 

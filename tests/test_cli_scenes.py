@@ -341,3 +341,64 @@ def test_a_mesh_too_small_for_episodes_is_refused_before_any_is_decomposed(tmp_p
             f"of 0.42 m² in all) has no two points more than 0.90 m apart along the floor, and an episode's start and "
             f"goal must be EpisodeParams.min_geodesic = 1.5 m apart" in err)
     assert not (tmp_path / "o").exists()
+
+
+def _shipped_asset_as(monkeypatch):
+    """`build_scene_asset` replaced by the shipped small apartment renamed after the scene (no CoACD); returns
+    the list of scene names it was called for."""
+    import dataclasses
+
+    shipped, calls = SceneAsset.load(SHIPPED / "scenes" / "val-000-small"), []
+
+    def build(scene, *args, **kwargs):
+        calls.append(scene.name)
+        return dataclasses.replace(shipped, name=scene.name)
+
+    monkeypatch.setattr(dataset, "build_scene_asset", build)
+    return calls
+
+
+def test_a_build_never_replaces_an_episode_file_silently(tmp_path, capsys, monkeypatch):
+    """Habitat's episodes of scene `room` in --out/val, then `scenes build --mesh room.obj` into --out: exit 0,
+    the user's content file held sampled episodes and val.json.gz was rewritten (found by an audit). Now a file
+    mjsocial did not write is refused before any scene is built, one it wrote with other arguments once the
+    scenes are built, before anything is written; --overwrite replaces them, and a rebuild with the same
+    arguments needs none."""
+    import gzip
+    import json
+
+    import trimesh
+
+    calls = _shipped_asset_as(monkeypatch)
+    mesh = tmp_path / "room.obj"
+    trimesh.creation.box([4.0, 3.0, 0.1]).export(mesh)
+    out = tmp_path / "o"
+    top, content = out / "val" / "val.json.gz", out / "val" / "content" / "room.json.gz"
+    content.parent.mkdir(parents=True)
+    top.write_bytes(gzip.compress(json.dumps({"episodes": []}).encode()))   # as habitat writes them
+    [episode] = read_split(SHIPPED, "val")[:1]
+    from mjsocial.episodes import episode_to_json
+
+    content.write_bytes(gzip.compress(json.dumps({"episodes": [episode_to_json(episode) | {"scene_id": "room"}]})
+                                      .encode()))
+    users = {path: path.read_bytes() for path in (top, content)}
+    build = ["scenes", "build", "--split", "val", "--mesh", str(mesh), "--episodes-per-scene", "2", "--workers", "1",
+             "--out", str(out)]
+    assert cli.main(build) == 2
+    err = capsys.readouterr().err
+    assert f"{top}, {content}: episode file(s) that `mjsocial scenes build` did not write" in err
+    assert "--overwrite" in err and calls == [] and not (out / "scenes").exists()
+    assert {path: path.read_bytes() for path in users} == users
+
+    assert cli.main(build + ["--overwrite"]) == 0 and calls == ["room"]
+    capsys.readouterr()
+    built = content.read_bytes()
+    assert built != users[content] and [e.scene_id for e in read_split(out, "val")] == ["room", "room"]
+    assert cli.main(build) == 0   # the same arguments write the same bytes
+    assert content.read_bytes() == built
+    scene_json = (out / "scenes" / "room" / "scene.json").read_bytes()
+    assert cli.main(build + ["--seed", "1"]) == 2 and calls == ["room"] * 3
+    err = capsys.readouterr().err
+    assert f"{content}: exist with other episodes than this build's" in err and "--overwrite" in err
+    assert content.read_bytes() == built and (out / "scenes" / "room" / "scene.json").read_bytes() == scene_json
+    assert cli.main(build + ["--seed", "1", "--overwrite"]) == 0 and content.read_bytes() != built

@@ -42,6 +42,7 @@ from __future__ import annotations
 import gzip
 import json
 import math
+import os
 import re
 import zlib
 from collections.abc import Iterable, Mapping, Sequence
@@ -425,46 +426,120 @@ def episode_to_json(episode: Episode) -> dict:
     }
 
 
-def write_episode_file(path: str | Path, episodes: Iterable[Episode]) -> Path:
-    """Write ``{"episodes": [...]}`` to ``path`` (gzip JSON, deterministic bytes, atomic)."""
-    path = Path(path)
+def episode_file_bytes(episodes: Iterable[Episode]) -> bytes:
+    """The bytes `write_episode_file` writes for ``episodes``: ``{"episodes": [...]}`` as JSON with sorted keys
+    and no spaces, gzip-compressed (level 9) with mtime 0 and no file name in its header."""
     text = json.dumps({"episodes": [episode_to_json(e) for e in episodes]}, sort_keys=True,
                       separators=(",", ":"), allow_nan=False)
-    atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
+    return gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0)
+
+
+def write_episode_file(path: str | Path, episodes: Iterable[Episode]) -> Path:
+    """Write ``{"episodes": [...]}`` to ``path`` (gzip JSON, deterministic bytes: `episode_file_bytes`; atomic)."""
+    path = Path(path)
+    atomic_write_bytes(path, episode_file_bytes(episodes))
     return path
 
 
-def check_split_target(directory: str | Path, split: str, scenes: Iterable[str]) -> Path:
+_GZIP_HEADER = b"\x1f\x8b\x08\x00\x00\x00\x00\x00"   # deflate, no flags (no file name), mtime 0
+
+
+def could_be_built(path: str | Path, scene: str | None = None) -> bool:
+    """Whether ``path`` may be a file `mjsocial scenes build` wrote (`write_split`): the top-level
+    ``{split}.json.gz`` (``scene`` None) or the content file of ``scene``.
+
+    Such a file is gzip with no file name and mtime 0 in its header, holding JSON exactly as
+    `episode_file_bytes` writes it (sorted keys, no spaces) and only the field ``episodes``: empty in a top-level
+    file, every episode of its own scene (``scene_id`` = ``scene``) in a content file. habitat-lab's and
+    Falcon's files are not: ``gzip.open`` puts the file's name and a time in the header, ``json.dumps`` spaces
+    its separators, and their scene ids are paths (``hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb``).
+    False for anything unreadable. The test is one way: a file that passes it may still hold other episodes
+    than a build would write (another ``--seed``); only its bytes can tell.
+    """
+    try:
+        data = Path(path).read_bytes()
+        text = gzip.decompress(data).decode("utf-8")
+        doc = json.loads(text)
+        canonical = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+    if data[:8] != _GZIP_HEADER or text != canonical or not isinstance(doc, dict) or set(doc) != {"episodes"}:
+        return False
+    episodes = doc["episodes"]
+    if scene is None:
+        return episodes == []
+    return isinstance(episodes, list) and all(isinstance(e, dict) and e.get("scene_id") == scene for e in episodes)
+
+
+def check_split_target(directory: str | Path, split: str, scenes: Iterable[str], overwrite: bool = False) -> Path:
     """The split directory ``directory/split``, once checked to take content files of exactly ``scenes``.
 
     Raises ValueError for a scene name that cannot be a file name, FileExistsError if ``content/`` already
-    holds files of other scenes (`read_split` would mix them in). `write_split` runs it; run it before
-    building the scenes too, so a clash is found before the work.
+    holds files of other scenes (`read_split` would mix them in), or, unless ``overwrite``, if the split's
+    top-level file or one of ``scenes``' content files exists and is not one `mjsocial scenes build` may have
+    written (`could_be_built`: habitat's own files, say), since writing the split would replace it.
+    `write_split` runs it; run it before building the scenes too, so that a clash is found before the work.
     """
     scenes = set(scenes)
     for scene in scenes:
         if not scene or "/" in scene or "\\" in scene or scene.startswith("."):
             raise ValueError(f"scene name {scene!r} cannot be a content file name")
-    content = Path(directory) / split / "content"
+    split_dir = Path(directory) / split
+    content = split_dir / "content"
     stale = sorted(p.name for p in content.glob("*.json.gz") if p.name[:-len(".json.gz")] not in scenes)
     if stale:
         raise FileExistsError(f"{content}: holds episode files of other scenes ({', '.join(stale)}); "
                               f"write the split to an empty directory or remove them")
-    return Path(directory) / split
+    targets = [(split_dir / f"{split}.json.gz", None)] + [(content / f"{s}.json.gz", s) for s in sorted(scenes)]
+    foreign = [path for path, scene in targets if os.path.lexists(path) and not could_be_built(path, scene)]
+    if foreign and not overwrite:
+        raise FileExistsError(f"{', '.join(map(str, foreign))}: episode file(s) that `mjsocial scenes build` did not "
+                              f"write (not its byte layout, or episodes of other scene ids: habitat's or "
+                              f"Social-HM3D's files, say), which writing split {split!r} would replace with sampled "
+                              f"episodes; write to another directory, or pass --overwrite (overwrite=True) to "
+                              f"replace them")
+    return split_dir
 
 
-def write_split(directory: str | Path, split: str, episodes_by_scene: Mapping[str, Sequence[Episode]]) -> Path:
+def split_file_bytes(directory: str | Path, split: str,
+                     episodes_by_scene: Mapping[str, Sequence[Episode]]) -> dict[Path, bytes]:
+    """What `write_split` writes: each file's path and bytes, the top-level ``{split}.json.gz`` first."""
+    split_dir = Path(directory) / split
+    files = {split_dir / f"{split}.json.gz": episode_file_bytes([])}
+    for scene in sorted(episodes_by_scene):
+        files[split_dir / "content" / f"{scene}.json.gz"] = episode_file_bytes(episodes_by_scene[scene])
+    return files
+
+
+def replaced_files(files: Mapping[Path, bytes]) -> list[Path]:
+    """Those of ``files`` (path -> the bytes to write there) that exist with other bytes (or cannot be read)."""
+    def same(path: Path, data: bytes) -> bool:
+        try:
+            return path.read_bytes() == data
+        except OSError:
+            return False
+
+    return [path for path, data in files.items() if os.path.lexists(path) and not same(path, data)]
+
+
+def write_split(directory: str | Path, split: str, episodes_by_scene: Mapping[str, Sequence[Episode]],
+                overwrite: bool = False) -> Path:
     """Write a split: an empty ``{split}/{split}.json.gz`` and one ``content/{scene}.json.gz`` per scene.
 
     ``episodes_by_scene`` maps a content file name (habitat-lab uses `scene_name`) to its episodes.
     Raises FileExistsError if ``content/`` already holds files of other scenes (`read_split` would mix
-    them in). Returns the split directory.
+    them in), or, unless ``overwrite``, if a file it writes exists with other bytes (a rewrite of the same
+    episodes is byte-identical and goes ahead); nothing is written then. Returns the split directory.
     """
-    split_dir = check_split_target(directory, split, episodes_by_scene)
-    content = split_dir / "content"
-    write_episode_file(split_dir / f"{split}.json.gz", [])
-    for scene in sorted(episodes_by_scene):
-        write_episode_file(content / f"{scene}.json.gz", episodes_by_scene[scene])
+    split_dir = check_split_target(directory, split, episodes_by_scene, overwrite=overwrite)
+    files = split_file_bytes(directory, split, episodes_by_scene)
+    replaced = replaced_files(files)
+    if replaced and not overwrite:
+        raise FileExistsError(f"{', '.join(map(str, replaced))}: exist with other episodes than split {split!r} "
+                              f"would write; nothing was written: write to another directory, or pass "
+                              f"--overwrite (overwrite=True) to replace them")
+    for path, data in files.items():
+        atomic_write_bytes(path, data)
     return split_dir
 
 

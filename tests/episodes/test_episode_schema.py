@@ -149,6 +149,51 @@ def test_write_split_refuses_other_scenes_files(tmp_path, two_rooms):
         write_split(tmp_path, "train", {"two_rooms": episodes})
 
 
+def test_write_split_never_replaces_an_episode_file_silently(tmp_path, two_rooms):
+    """`scenes build --mesh` into a directory holding habitat's episodes of that scene replaced them with
+    sampled ones, exit 0 (found by an audit). A file mjsocial cannot have written is refused as the target is
+    checked; one it may have written, when its bytes would change; the same episodes again go ahead."""
+    from mjsocial.episodes.schema import check_split_target, could_be_built
+
+    episodes = sample_episodes(two_rooms, "two_rooms", "medium", 2, seed=3, floor_height=0.0)
+    split = write_split(tmp_path / "ours", "val", {"two_rooms": episodes})
+    top, content = split / "val.json.gz", split / "content" / "two_rooms.json.gz"
+    assert could_be_built(top) and could_be_built(content, "two_rooms")
+    before = content.read_bytes()
+    write_split(tmp_path / "ours", "val", {"two_rooms": episodes})   # byte-identical: no --overwrite needed
+    assert content.read_bytes() == before
+    other = sample_episodes(two_rooms, "two_rooms", "medium", 2, seed=4, floor_height=0.0)
+    with pytest.raises(FileExistsError, match=rf"{content}: exist with other episodes than split 'val' would "
+                                              rf"write; nothing was written.*--overwrite"):
+        write_split(tmp_path / "ours", "val", {"two_rooms": other})
+    assert content.read_bytes() == before
+    write_split(tmp_path / "ours", "val", {"two_rooms": other}, overwrite=True)
+    assert content.read_bytes() != before and read_split(tmp_path / "ours", "val") == read_episode_file(content)
+
+    # habitat's layout (gzip.open names the file and stamps a time; json.dumps spaces its separators)
+    habitat = tmp_path / "habitat" / "val"
+    (habitat / "content").mkdir(parents=True)
+    _write_raw(habitat / "val.json.gz", [])
+    raw = _raw_episode() | {"scene_id": "two_rooms"}
+    _write_raw(habitat / "content" / "two_rooms.json.gz", [raw])
+    files = {path: path.read_bytes() for path in habitat.rglob("*.json.gz")}
+    assert not could_be_built(habitat / "val.json.gz") and not could_be_built(habitat / "content/two_rooms.json.gz",
+                                                                              "two_rooms")
+    for refuse in (lambda: check_split_target(tmp_path / "habitat", "val", ["two_rooms"]),
+                   lambda: write_split(tmp_path / "habitat", "val", {"two_rooms": episodes})):
+        with pytest.raises(FileExistsError, match=rf"{habitat / 'val.json.gz'}, {habitat / 'content/two_rooms.json.gz'}"
+                                                  rf": episode file\(s\) that `mjsocial scenes build` did not write"):
+            refuse()
+    assert {path: path.read_bytes() for path in habitat.rglob("*.json.gz")} == files
+    # mjsocial's byte layout, but habitat's scene id (a path): a build names the content file's own scene
+    converted = tmp_path / "converted.json.gz"
+    write_episode_file(converted, read_episode_file(_write_raw(tmp_path / "raw.json.gz", [_raw_episode()])))
+    assert not could_be_built(converted, "TEEsavR23oF")
+    assert could_be_built(converted, "hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb")
+    (habitat / "content" / "broken.json.gz").write_bytes(b"not gzip")
+    assert not could_be_built(habitat / "content" / "broken.json.gz", "broken")
+
+
 # ------------------------------------------------------------------------------------------------
 # Bad files: each error names the file, the episode and the field
 def _edit(fn):
