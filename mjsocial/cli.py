@@ -1,6 +1,7 @@
 """The ``mjsocial`` command.
 
     mjsocial scenes build --split val --num-scenes N --episodes-per-scene K --out DIR
+    mjsocial scenes build --split val --mesh FILE... --no-episodes --out DIR    (then your episodes in DIR/val)
     mjsocial scenes info DIR
 
     mjsocial eval --policy oracle --split val --protocol robosense --episodes 30 --out DIR [--video K]
@@ -112,16 +113,25 @@ def _scenes_build(args) -> int:
     if args.mesh and procedural:   # they were ignored
         raise ValueError(f"{', '.join(procedural)}: for procedural scenes, not with --mesh (a mesh file is one scene, "
                          f"its area class measured)")
+    if args.no_episodes and args.episodes_per_scene is not None:
+        raise ValueError(f"--episodes-per-scene {args.episodes_per_scene} and --no-episodes: give one of them")
     check_output_dir(args.out)  # before the first scene is built, not when it is saved
 
+    per_scene = 0 if args.no_episodes else 10 if args.episodes_per_scene is None else args.episodes_per_scene
     spec = dataset.SplitSpec(split=args.split, num_scenes=3 if args.num_scenes is None else args.num_scenes,
-                             episodes_per_scene=args.episodes_per_scene,
+                             episodes_per_scene=per_scene,
                              area_classes=tuple(args.area_classes or ("small", "medium", "large")),
                              scan_like=args.scan_like, episode_seed=args.seed)
     rows = dataset.build_split(args.out, spec, AssetParams(), cache_dir=args.cache_dir, workers=args.workers,
                                mesh_files=args.mesh or (), up_axis=args.up_axis, overwrite=args.overwrite)
     print(dataset.format_table(rows))
-    print(f"\nwrote {len(rows)} scene(s) and {args.episodes_per_scene * len(rows)} episode(s) to {args.out}")
+    if args.no_episodes:
+        split_dir = Path(args.out) / args.split
+        print(f"\nwrote {len(rows)} scene(s) to {Path(args.out) / 'scenes'} and no episodes (--no-episodes): put "
+              f"the split's episode files in {split_dir} ({args.split}.json.gz, content/<scene>.json.gz) and "
+              f"evaluate with `mjsocial eval --split {split_dir}`")
+    else:
+        print(f"\nwrote {len(rows)} scene(s) and {per_scene * len(rows)} episode(s) to {args.out}")
     return 0
 
 
@@ -139,7 +149,10 @@ def _add_scenes(sub) -> None:
     b = s.add_parser("build", help="generate scenes, decompose them with CoACD, sample episodes")
     b.add_argument("--split", required=True, choices=("train", "val", "test"))
     b.add_argument("--num-scenes", type=integer(1), default=None, help="procedural scenes to build (default 3)")
-    b.add_argument("--episodes-per-scene", type=integer(1), default=10)
+    b.add_argument("--episodes-per-scene", type=integer(1), default=None, help="episodes sampled (default 10)")
+    b.add_argument("--no-episodes", action="store_true",
+                   help="build the scenes only (DIR/scenes), sample and write no episodes: for episode files of "
+                        "your own (habitat's, Social-HM3D's) in DIR/<split>, checked as the split loads")
     b.add_argument("--out", required=True, help="output directory (DIR/scenes, DIR/<split>)")
     b.add_argument("--area-classes", nargs="+", default=None, choices=("small", "medium", "large"),
                    help="cycled through scene by scene (default: small medium large)")

@@ -38,7 +38,9 @@ def scene_seed(split: str, index: int) -> int:
 
 @dataclasses.dataclass(frozen=True)
 class SplitSpec:
-    """What `build_split` makes: ``num_scenes`` procedural apartments cycling through ``area_classes``."""
+    """What `build_split` makes: ``num_scenes`` procedural apartments cycling through ``area_classes``, with
+    ``episodes_per_scene`` sampled episodes each; 0 samples none and writes no split (the scenes only, for
+    episodes of one's own: habitat's, say)."""
 
     split: str
     num_scenes: int
@@ -48,10 +50,10 @@ class SplitSpec:
     episode_seed: int = 0
 
     def __post_init__(self):
-        for name in ("num_scenes", "episodes_per_scene"):
+        for name, least in (("num_scenes", 1), ("episodes_per_scene", 0)):
             value = getattr(self, name)
-            if not checks.is_integer(value) or value < 1:
-                raise ValueError(f"SplitSpec.{name} must be an integer >= 1, got {value!r}")
+            if not checks.is_integer(value) or value < least:
+                raise ValueError(f"SplitSpec.{name} must be an integer >= {least}, got {value!r}")
 
 
 def scene_name(split: str, index: int, area_class: str) -> str:
@@ -69,6 +71,9 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     refused before any scene is built; one it may have written (a build with another seed, say) once the
     scenes are built, before anything is written (their decompositions are cached: building again repeats
     none). A rebuild with the same arguments writes the same bytes and needs no ``overwrite``.
+    With ``spec.episodes_per_scene`` 0 only the scenes are built and saved: no episodes are sampled, no split
+    file is written or checked, and a mesh is not held to the sampler's least room (the episodes one brings are
+    checked against the scene as the task loads them); a scene another split's episodes use is still refused.
     Returns one summary row per scene (see `scene_summary`).
     """
     from mjsocial.episodes import sample_episodes, write_split
@@ -99,14 +104,17 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
             names.append(scene_name(spec.split, i, area))
             sources.append(lambda i=i, area=area: generate_apartment(
                 scene_seed(spec.split, i), area, scan_like=spec.scan_like, name=scene_name(spec.split, i, area)))
-    check_split_target(out, spec.split, names, overwrite)   # a clash with an existing split, before any work
+    sampled = spec.episodes_per_scene > 0
+    if sampled:
+        check_split_target(out, spec.split, names, overwrite)   # a clash with an existing split, before any work
     _check_scenes_of_other_splits(out, spec.split, names)
     if mesh_files:
         # Every file is read and checked before the first is decomposed (minutes each): a bad second file
         # used to fail only after the first's decomposition.
         loaded = [load_mesh_file(path, up_axis=up_axis) for path in taken.values()]
         for path, scene in zip(taken.values(), loaded):
-            _check_room_before_decomposing(scene, path, asset_params)
+            if sampled:
+                _check_room_before_decomposing(scene, path, asset_params)
         sources = [lambda scene=scene: scene for scene in loaded]
 
     # Nothing is written until every scene is built and has its episodes: a scene that failed (its episodes
@@ -119,17 +127,18 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
         asset = build_scene_asset(scene, asset_params, cache_dir=cache_dir, workers=workers)
         seconds = time.perf_counter() - t0
         built.append((asset, compiled_spec(asset)))   # MuJoCo's refusal names the scene now, not at the end
-        episodes_by_scene[asset.name] = sample_episodes(
-            asset.navmap, scene_id=asset.name, area_class=asset.area_class,
-            num_episodes=spec.episodes_per_scene, seed=spec.episode_seed, floor_height=asset.floor_height)
+        if sampled:
+            episodes_by_scene[asset.name] = sample_episodes(
+                asset.navmap, scene_id=asset.name, area_class=asset.area_class,
+                num_episodes=spec.episodes_per_scene, seed=spec.episode_seed, floor_height=asset.floor_height)
         rows.append(scene_summary(asset) | {"seconds_this_run": round(seconds, 2)})
         log.info("scene %s: %s", asset.name, rows[-1])
         cut_off = unreachable_area(asset.navmap)
-        if cut_off > UNREACHABLE_REPORT_M2:
+        if sampled and cut_off > UNREACHABLE_REPORT_M2:
             log.warning("scene %s: %.1f m² of its navigable floor is cut off from the %.1f m² its episodes are "
                         "drawn in (a doorway narrower than the robot?): no episode goes there", asset.name,
                         cut_off, asset.navmap.navigable_area - cut_off)
-    replaced = replaced_files(split_file_bytes(out, spec.split, episodes_by_scene))
+    replaced = replaced_files(split_file_bytes(out, spec.split, episodes_by_scene)) if sampled else []
     if replaced and not overwrite:   # before the assets too: the old episodes keep the scenes they were made on
         raise FileExistsError(f"{', '.join(map(str, replaced))}: exist with other episodes than this build's "
                               f"(another --seed or --episodes-per-scene, or edited since); nothing was written. The "
@@ -137,7 +146,8 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
                               f"to another --out, and building again repeats none of them")
     for asset, scene_spec in built:
         _write_asset(asset, scene_spec, out / "scenes" / asset.name)
-    write_split(out, spec.split, episodes_by_scene, overwrite=overwrite)
+    if sampled:
+        write_split(out, spec.split, episodes_by_scene, overwrite=overwrite)
     return rows
 
 

@@ -103,9 +103,9 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
 
 def test_split_spec_and_build_split_refuse_bad_counts_naming_the_field(tmp_path):
     """The library's own checks, for callers that do not go through the command line."""
-    for field in ("num_scenes", "episodes_per_scene"):
-        with pytest.raises(ValueError, match=f"SplitSpec.{field} must be an integer >= 1, got 0"):
-            dataset.SplitSpec(split="val", **{"num_scenes": 1, "episodes_per_scene": 1, field: 0})
+    for field, value, least in (("num_scenes", 0, 1), ("episodes_per_scene", -1, 0)):   # 0 episodes: scenes only
+        with pytest.raises(ValueError, match=f"SplitSpec.{field} must be an integer >= {least}, got {value}"):
+            dataset.SplitSpec(split="val", **{"num_scenes": 1, "episodes_per_scene": 1, field: value})
     with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
         dataset.build_split(tmp_path / "o", dataset.SplitSpec(split="val", num_scenes=1, episodes_per_scene=1),
                             workers=0)
@@ -402,3 +402,128 @@ def test_a_build_never_replaces_an_episode_file_silently(tmp_path, capsys, monke
     assert f"{content}: exist with other episodes than this build's" in err and "--overwrite" in err
     assert content.read_bytes() == built and (out / "scenes" / "room" / "scene.json").read_bytes() == scene_json
     assert cli.main(build + ["--seed", "1", "--overwrite"]) == 0 and content.read_bytes() != built
+
+
+def _thin_hulls(vertices, faces, kwargs):
+    """A stand-in for CoACD (minutes; this is milliseconds): each triangle of the piece thickened 2 mm either
+    side along its normal, one convex hull per triangle. Exact enough for meshes made of boxes."""
+    import trimesh
+
+    hulls = []
+    for tri in np.asarray(vertices, float)[np.asarray(faces)]:
+        normal = np.cross(tri[1] - tri[0], tri[2] - tri[0])
+        if np.linalg.norm(normal) > 1e-12:
+            hull = trimesh.convex.convex_hull(np.concatenate([tri, tri]) + np.repeat([[1.0], [-1.0]], 3, axis=0)
+                                              * 0.002 * normal / np.linalg.norm(normal))
+            hulls.append((np.asarray(hull.vertices, float), np.asarray(hull.faces, np.int32)))
+    return hulls
+
+
+def _y_up_room_glb(path):
+    """A Y-up glb (as HM3D's) of one 5 x 3 m room (MuJoCo x in [0, 5], y in [0, 3], walls 0.1 m thick and 2.5 m
+    high, floor top at z = 0) with a 0.8 x 1 m table at x in [3, 3.8], y in [1, 2] m, 0.75 m high."""
+    import trimesh
+
+    def box(lo, hi):   # MuJoCo Z-up corners
+        return trimesh.creation.box(bounds=[lo, hi])
+
+    mesh = trimesh.util.concatenate([
+        box([0, 0, -0.1], [5, 3, 0]), box([0, 0, 0], [5, 0.1, 2.5]), box([0, 2.9, 0], [5, 3, 2.5]),
+        box([0, 0, 0], [0.1, 3, 2.5]), box([4.9, 0, 0], [5, 3, 2.5]), box([3.0, 1.0, 0], [3.8, 2.0, 0.75])])
+    mesh.apply_transform([[1, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]])   # Z-up -> habitat's Y-up
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mesh.export(path)
+    return path
+
+
+def _habitat_episode(scene_id, start, theta, goal, geodesic, human):
+    """A Social-HM3D episode as habitat-lab and Falcon write it: Habitat's Y-up frame (MuJoCo (x, y) at floor
+    height h is Habitat (x, h, -y); the navmesh 5 cm above the floor), ``start_rotation`` [x, y, z, w] by
+    ``theta`` about +Y (facing -Z at identity), a person walking to two waypoints."""
+    import math
+
+    def hab(xy):
+        return [float(xy[0]), 0.05, float(-xy[1])]
+
+    return {"episode_id": "0", "scene_id": scene_id, "start_position": hab(start),
+            "start_rotation": [0.0, math.sin(theta / 2), 0.0, math.cos(theta / 2)],
+            "goals": [{"position": hab(goal), "radius": None}], "shortest_paths": None, "start_room": None,
+            "info": {"geodesic_distance": geodesic, "difficulty": "easy", "human_num": 1,
+                     "human_0_waypoint_0_position": hab(human[0]), "human_0_waypoint_0_rotation": 0.3,
+                     "human_0_waypoint_1_position": hab(human[1]), "human_0_waypoint_2_position": hab(human[2])}}
+
+
+def test_habitat_episodes_on_ones_own_mesh_through_no_episodes(tmp_path, capsys, monkeypatch):
+    """The README's route for a habitat-lab user with Social-HM3D episode files and HM3D meshes: the split's
+    files in DIR/val, `scenes build --split val --mesh FILE --no-episodes --out DIR` (the scene only, the
+    user's files untouched), `scenes info DIR`, `eval --split DIR/val`, which checks the episodes against the
+    built map. There was no way but copying files over a build's by hand, and a build replaced them."""
+    import gzip
+    import json
+    import math
+
+    from eval import cli as eval_cli   # noqa: F401  (registers `mjsocial eval`)
+    from mjsocial.asset import decompose
+    from mjsocial.suite.scenes import EpisodeSource
+
+    monkeypatch.setattr(decompose, "_run_coacd", _thin_hulls)
+    scene_id = "hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb"
+    mesh = _y_up_room_glb(tmp_path / "data" / "scene_datasets" / scene_id)
+    out = tmp_path / "social-hm3d"
+    top, content = out / "val" / "val.json.gz", out / "val" / "content" / "TEEsavR23oF.json.gz"
+    content.parent.mkdir(parents=True)
+    top.write_bytes(gzip.compress(json.dumps({"episodes": []}).encode()))
+
+    def write_episode(**changes):
+        spec = dict(start=(1.0, 1.5), theta=-math.pi / 2, goal=(4.4, 1.5), geodesic=4.0,
+                    human=((2.0, 0.5), (4.4, 0.5), (4.4, 2.5))) | changes
+        content.write_bytes(gzip.compress(json.dumps({"episodes": [_habitat_episode(scene_id, **spec)]}).encode()))
+
+    write_episode()
+    users = {path: path.read_bytes() for path in (top, content)}
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--no-episodes", "--workers", "1",
+                     "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"wrote 1 scene(s) to {out / 'scenes'} and no episodes" in printed
+    assert f"`mjsocial eval --split {out / 'val'}`" in printed
+    assert {path: path.read_bytes() for path in users} == users   # untouched
+    assert cli.main(["scenes", "info", str(out)]) == 0 and "TEEsavR23oF" in capsys.readouterr().out
+    asset = SceneAsset.load(out / "scenes" / "TEEsavR23oF")
+    assert abs(asset.floor_height) < 0.01   # read Y-up: the floor slab's top at y = 0
+    # 4.0 m in the file: the detour by hand, around the table grown by the robot's 0.25 m (corners (2.75, 0.75)
+    # and (4.05, 0.75) m): 1.90 + 1.30 + 0.83 m, as habitat's navmesh would measure it; the map's agrees
+    geodesic = asset.navmap.geodesic_distance(np.array([1.0, 1.5]), np.array([4.4, 1.5]), search="astar")
+    assert abs(geodesic - 4.03) < 0.05
+
+    [episode] = EpisodeSource(out, "val").episodes
+    assert episode.scene_id == scene_id and episode.info == {"difficulty": "easy"}
+    np.testing.assert_allclose(episode.start_position, [1.0, 1.5, 0.05])
+    assert abs(episode.start_yaw) < 1e-12   # theta = -pi/2 about habitat's +Y: facing MuJoCo +x, the goal
+    np.testing.assert_allclose(episode.humans[0].waypoints[:, :2], [[4.4, 0.5], [4.4, 2.5]])
+    run = ["eval", "--policy", "forward", "--split", str(out / "val"), "--max-steps", "3", "--out"]
+    assert cli.main(run + [str(tmp_path / "eval")]) == 0
+    [row] = json.loads((tmp_path / "eval" / "episodes.json").read_text())
+    assert (row["scene_id"], row["episode_id"]) == (scene_id, "0")
+    capsys.readouterr()
+
+    # the episodes are checked against the built map: a start on the table, a length made on another map
+    for changes, field in (({"start": (3.4, 1.5)}, "start_position"), ({"geodesic": 9.0}, "info.geodesic_distance")):
+        write_episode(**changes)
+        assert cli.main(run + [str(tmp_path / "refused")]) == 2
+        err = capsys.readouterr().err
+        assert f"{content}: episode '0' (#0): field '{field}'" in err, err
+
+    # a build with episodes would have replaced the user's files: refused before any scene is built
+    monkeypatch.setattr(dataset, "build_scene_asset", lambda *a, **k: pytest.fail("a scene was built"))
+    users = {path: path.read_bytes() for path in (top, content)}
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{top}, {content}: episode file(s) that `mjsocial scenes build` did not write" in err
+    assert "--no-episodes" in err and {path: path.read_bytes() for path in users} == users
+    # and scenes/ is shared: the scene of val's episodes is not rebuilt for another split, episodes or not
+    assert cli.main(["scenes", "build", "--split", "test", "--mesh", str(mesh), "--no-episodes", "--out",
+                     str(out)]) == 2
+    assert "split 'val' has episodes in scene(s) TEEsavR23oF" in capsys.readouterr().err
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--no-episodes",
+                     "--episodes-per-scene", "3", "--out", str(out)]) == 2
+    assert "--episodes-per-scene 3 and --no-episodes: give one of them" in capsys.readouterr().err

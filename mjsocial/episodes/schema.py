@@ -489,15 +489,17 @@ def check_split_target(directory: str | Path, split: str, scenes: Iterable[str],
     stale = sorted(p.name for p in content.glob("*.json.gz") if p.name[:-len(".json.gz")] not in scenes)
     if stale:
         raise FileExistsError(f"{content}: holds episode files of other scenes ({', '.join(stale)}); "
-                              f"write the split to an empty directory or remove them")
+                              f"write the split to an empty directory or remove them (or, to evaluate on "
+                              f"them, build the scenes alone: --no-episodes)")
     targets = [(split_dir / f"{split}.json.gz", None)] + [(content / f"{s}.json.gz", s) for s in sorted(scenes)]
     foreign = [path for path, scene in targets if os.path.lexists(path) and not could_be_built(path, scene)]
     if foreign and not overwrite:
         raise FileExistsError(f"{', '.join(map(str, foreign))}: episode file(s) that `mjsocial scenes build` did not "
                               f"write (not its byte layout, or episodes of other scene ids: habitat's or "
                               f"Social-HM3D's files, say), which writing split {split!r} would replace with sampled "
-                              f"episodes; write to another directory, or pass --overwrite (overwrite=True) to "
-                              f"replace them")
+                              f"episodes; to evaluate on them, build the scenes alone (--no-episodes, "
+                              f"episodes_per_scene=0), or write to another directory, or pass --overwrite "
+                              f"(overwrite=True) to replace them")
     return split_dir
 
 
