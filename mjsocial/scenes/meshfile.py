@@ -43,6 +43,10 @@ UP_AXIS_STOREY_MARGIN = 1.5   # this or more, if read the other way the mesh is 
 # m, the least height of a storey (building codes ask 2.1-2.4 m of headroom): what tells a room read on its side
 # (its true height, 2.5 m, across the other axis) from a corridor or closet narrower than 2/3 of its height
 MIN_STOREY_HEIGHT = 2.0
+# m, a single storey rising this far above its floor is as tall as a 2.4-3 m storey measured in feet (7.9-9.8),
+# with a roof or a raised ceiling: a mesh in feet loads (its extent is building scale, unlike cm or mm) as a
+# scene 3.3 times too large, its doors 3 m wide. Warned of, not refused: a hall can be this tall.
+FEET_RISE = (6.5, 14.0)
 
 MIN_VERTICES = 4              # distinct triangle corners; MuJoCo compiles no mesh with fewer
 MIN_AREA = 1e-6               # m², total surface area: below a square millimetre there is no scene
@@ -115,8 +119,14 @@ def load_mesh_file(path, up_axis: str = "auto", name: str | None = None) -> Scen
                          f"{'y' if y_up else 'z'}-up): a scene has one floor. Split the mesh per storey (cut it at "
                          f"a height between two floors, e.g. in Blender) and build each file as a scene; if it has "
                          f"one storey, these are walls read as floors: pass --up-axis {'z' if y_up else 'y'}")
+    floor_height = detect_floor_height(mesh)
+    rise = float(mesh.bounds[1, 2]) - floor_height
+    if len(levels) == 1 and FEET_RISE[0] <= rise <= FEET_RISE[1]:   # one storey, as tall as one measured in feet
+        log.warning("mesh file %s: it rises %.1f m above its floor, one storey (%s): is it in feet? A storey of "
+                    "2.4-3 m is 8-10 ft; mjsocial reads metres, so scale the mesh by 0.3048 if it is (a hall this "
+                    "tall is fine as it is)", path, rise, f"{levels[0][1]:.0f} m² of floor")
     return SceneMesh(
-        name=name or mesh_scene_name(path), mesh=mesh, floor_height=detect_floor_height(mesh),
+        name=name or mesh_scene_name(path), mesh=mesh, floor_height=floor_height,
         solid_parts=None, doorways=[], floor_area=None, scan_like=not mesh.is_watertight,
         source={"generator": "file", "path": str(path), "sha256": _sha256(path)})
 

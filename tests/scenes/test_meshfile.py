@@ -366,3 +366,16 @@ def test_one_storey_has_one_floor_level(make):
 
     [(z, _)] = floor_levels(make())
     assert z == pytest.approx(0.0)
+
+
+def test_a_storey_as_tall_as_one_in_feet_is_warned_of(tmp_path, caplog):
+    """A flat in feet loaded without a word as a scene 3.3 times too large (its extent is building scale)."""
+    metres, feet = tmp_path / "flat.obj", tmp_path / "flat_ft.obj"
+    _flat().export(metres)
+    _flat().apply_scale(1 / 0.3048).export(feet)
+    with caplog.at_level("WARNING", logger="mjsocial.scenes.meshfile"):
+        load_mesh_file(metres)
+        assert not caplog.text
+        load_mesh_file(feet)
+    assert re.search(r"flat_ft\.obj: it rises 8\.9 m above its floor, one storey \(\d+ m² of floor\): is it in feet\?",
+                     caplog.text), caplog.text
