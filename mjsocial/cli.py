@@ -127,9 +127,19 @@ def _scenes_build(args) -> int:
     print(dataset.format_table(rows))
     if args.no_episodes:
         split_dir = Path(args.out) / args.split
-        print(f"\nwrote {len(rows)} scene(s) to {Path(args.out) / 'scenes'} and no episodes (--no-episodes): put "
-              f"the split's episode files in {split_dir} ({args.split}.json.gz, content/<scene>.json.gz) and "
-              f"evaluate with `mjsocial eval --split {split_dir}`")
+        print(f"\nwrote {len(rows)} scene(s) to {Path(args.out) / 'scenes'} and no episodes (--no-episodes)", end="")
+        if not (split_dir / f"{args.split}.json.gz").is_file():
+            print(f": put the split's episode files in {split_dir} ({args.split}.json.gz, content/<scene>.json.gz) "
+                  f"and evaluate with `mjsocial eval --split {split_dir}`")
+            return 0
+        print(f"; {split_dir} holds episodes", flush=True)
+        try:
+            checked = dataset.check_split_episodes(args.out, args.split, [row["scene"] for row in rows])
+        except ValueError as err:   # the scenes are saved: say so with what is wrong
+            raise ValueError(f"the scenes are built and saved, but the episodes of {split_dir} do not fit them: "
+                             f"{err}") from None
+        print(f"checked its {checked} episode(s) in these scenes against their maps: they fit; evaluate with "
+              f"`mjsocial eval --split {split_dir}`")
     else:
         print(f"\nwrote {len(rows)} scene(s) and {per_scene * len(rows)} episode(s) to {args.out}")
     return 0

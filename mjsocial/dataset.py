@@ -151,6 +151,28 @@ def build_split(out_dir: str | Path, spec: SplitSpec, asset_params: AssetParams 
     return rows
 
 
+def check_split_episodes(out_dir: str | Path, split: str, scenes) -> int:
+    """Check the episodes of ``out_dir/split`` that lie in ``scenes`` (scene names, as `scene_name` gives them)
+    against those scenes' saved assets, as the task does when the split loads (`validate_episodes`); returns
+    how many were checked. For `build_split` without episodes (``episodes_per_scene`` 0), whose split files
+    are one's own: their problems show at the build, not at the first evaluation. Raises `EpisodeFormatError`
+    naming each episode that does not fit."""
+    from mjsocial.episodes import read_split_files, validate_episodes
+    from mjsocial.episodes import scene_name as episode_scene
+
+    scenes, assets, checked = set(scenes), {}, 0
+    for path, episodes in read_split_files(out_dir, split):
+        by_scene = {}
+        for episode in episodes:
+            if episode_scene(episode.scene_id) in scenes:
+                by_scene.setdefault(episode_scene(episode.scene_id), []).append(episode)
+        for name, mine in by_scene.items():
+            asset = assets.setdefault(name, SceneAsset.load(Path(out_dir) / "scenes" / name))
+            validate_episodes(mine, asset.navmap, asset.floor_height, source=path)
+            checked += len(mine)
+    return checked
+
+
 def _check_room_before_decomposing(scene, path: Path, asset_params: AssetParams) -> None:
     """EpisodeSamplingError naming ``path`` for a mesh too small for one episode (`check_room_for_episodes`, on
     the mesh's own navigability map, `mesh_navmap`): a 1.4 m closet was found so only after its decomposition

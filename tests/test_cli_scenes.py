@@ -486,6 +486,8 @@ def test_habitat_episodes_on_ones_own_mesh_through_no_episodes(tmp_path, capsys,
     printed = capsys.readouterr().out
     assert f"wrote 1 scene(s) to {out / 'scenes'} and no episodes" in printed
     assert f"`mjsocial eval --split {out / 'val'}`" in printed
+    # the build checks the episodes there against the scene it built (they were first checked by eval)
+    assert "checked its 1 episode(s) in these scenes against their maps: they fit" in printed
     assert {path: path.read_bytes() for path in users} == users   # untouched
     assert cli.main(["scenes", "info", str(out)]) == 0 and "TEEsavR23oF" in capsys.readouterr().out
     asset = SceneAsset.load(out / "scenes" / "TEEsavR23oF")
@@ -512,6 +514,15 @@ def test_habitat_episodes_on_ones_own_mesh_through_no_episodes(tmp_path, capsys,
         assert cli.main(run + [str(tmp_path / "refused")]) == 2
         err = capsys.readouterr().err
         assert f"{content}: episode '0' (#0): field '{field}'" in err, err
+
+    # and at the build: the scene is saved, the episode that does not fit it named (exit 2)
+    (out / "scenes" / "TEEsavR23oF" / "scene.json").unlink()
+    assert cli.main(["scenes", "build", "--split", "val", "--mesh", str(mesh), "--no-episodes", "--workers", "1",
+                     "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"the scenes are built and saved, but the episodes of {out / 'val'} do not fit them: {content}: " \
+           f"episode '0' (#0): field 'info.geodesic_distance'" in err, err
+    assert (out / "scenes" / "TEEsavR23oF" / "scene.json").is_file()
 
     # a build with episodes would have replaced the user's files: refused before any scene is built
     monkeypatch.setattr(dataset, "build_scene_asset", lambda *a, **k: pytest.fail("a scene was built"))
