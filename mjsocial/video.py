@@ -34,6 +34,7 @@ case, other characters as ``?``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import secrets
@@ -560,21 +561,15 @@ def record_episode(env, policy, *, width: int = 320, height: int = 240, max_step
     timestep = env.reset()
     clip = EpisodeVideo(env, width, height, camera=camera, signals=signals, writer=writer)
     try:
-        steps = 0
-        while True:
-            action, step_signals = _split_policy_output(policy(timestep))
-            clip.add(timestep, step_signals)
-            if timestep.last() or (max_steps is not None and steps >= max_steps):
-                break
-            timestep = env.step(action)
-            steps += 1
-    except BaseException:
-        if writer is not None:
-            writer.abort()
-        raise
-    else:
-        if writer is not None:
-            writer.close()
+        with writer if writer is not None else contextlib.nullcontext():   # closed, or aborted on an error
+            steps = 0
+            while True:
+                action, step_signals = _split_policy_output(policy(timestep))
+                clip.add(timestep, step_signals)
+                if timestep.last() or (max_steps is not None and steps >= max_steps):
+                    break
+                timestep = env.step(action)
+                steps += 1
     finally:
         clip.close()
     return clip
@@ -730,7 +725,6 @@ def write_video(frames, path, fps: float = 8.0) -> Path:
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
             raise ValueError(f"frames must be a non-empty uint8 (T, H, W, 3) array, got {frames.dtype} "
                              f"{frames.shape}")
-        check_video_target(path, fps, (frames.shape[2], frames.shape[1]))
     elif len(frames := list(frames)) == 0:
         raise ValueError("frames must be a non-empty uint8 (T, H, W, 3) array or sequence of (H, W, 3) frames, "
                          "got none")

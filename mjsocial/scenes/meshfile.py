@@ -251,13 +251,21 @@ def detect_floor_height(mesh: trimesh.Trimesh) -> float:
     inside out (its floor faces "down", and a floor slab's underside "up": that underside was taken for the
     floor); an open one (a scan) whose upward faces cover no floor is tried with its downward ones.
     """
+    height = _facing_up(mesh, _floor_facing)
+    return float(mesh.bounds[0, 2]) if height is None else height
+
+
+def _facing_up(mesh: trimesh.Trimesh, find):
+    """``find(mesh, normal_z)`` with the faces' up read as `detect_floor_height` reads it: flipped for a closed
+    mesh whose volume comes out negative, and for an open one, tried the other way round where the first
+    finds nothing (None, or no level)."""
     normal_z = mesh.face_normals[:, 2]
     if mesh.is_watertight and mesh.volume < 0:
         normal_z = -normal_z
-    height = _floor_facing(mesh, normal_z)
-    if height is None and not mesh.is_watertight:
-        height = _floor_facing(mesh, -normal_z)
-    return float(mesh.bounds[0, 2]) if height is None else height
+    found = find(mesh, normal_z)
+    if found in (None, []) and not mesh.is_watertight:
+        found = find(mesh, -normal_z)
+    return found
 
 
 def floor_levels(mesh: trimesh.Trimesh) -> list[tuple[float, float]]:
@@ -267,13 +275,7 @@ def floor_levels(mesh: trimesh.Trimesh) -> list[tuple[float, float]]:
     of a ceiling slab, has none), and none larger within `MIN_STOREY_HEIGHT` (a bed, a table, a step: the
     same storey). A one-storey mesh has one floor, or none (a single object, a mesh less than
     MIN_STOREY_HEIGHT tall); a building one per storey."""
-    normal_z = mesh.face_normals[:, 2]
-    if mesh.is_watertight and mesh.volume < 0:
-        normal_z = -normal_z
-    levels = _levels_facing(mesh, normal_z)
-    if not levels and not mesh.is_watertight:
-        levels = _levels_facing(mesh, -normal_z)
-    return sorted(levels)
+    return sorted(_facing_up(mesh, _levels_facing))
 
 
 def _levels_facing(mesh: trimesh.Trimesh, normal_z: np.ndarray) -> list[tuple[float, float]]:
