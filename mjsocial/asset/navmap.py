@@ -83,6 +83,32 @@ def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by
 
 
 @numba.njit(cache=True)
+def _segment_navigable_from_margin(navigable, free, origin_x, origin_y, resolution, ax, ay, bx, by,
+                                   max_margin) -> bool:
+    """`_segment_navigable` for an ``a`` off the navigable map: the points up to the first navigable one may
+    lie on free cells (the inflation margin, where a robot touching a wall has its centre) for at most
+    ``max_margin`` m (so that the way in cannot run through a doorway too narrow for the robot, all margin);
+    from there on every point must be navigable."""
+    dx, dy = bx - ax, by - ay
+    length = math.sqrt(dx * dx + dy * dy)
+    n = max(2, int(math.ceil(length / (0.25 * resolution))) + 1)
+    step = 1.0 / (n - 1)
+    h, w = navigable.shape
+    entered = False
+    for k in range(n):
+        t = k * step if k < n - 1 else 1.0
+        j = math.floor((ax + t * dx - origin_x) / resolution)
+        i = math.floor((ay + t * dy - origin_y) / resolution)
+        if not (0 <= i < h and 0 <= j < w):
+            return False
+        if navigable[int(i), int(j)]:
+            entered = True
+        elif entered or not free[int(i), int(j)] or t * length > max_margin:
+            return False
+    return entered
+
+
+@numba.njit(cache=True)
 def _astar(indptr, indices, weights, width, resolution, landmarks, source, target, avoid):
     """Cells (flat indices) of a shortest path source -> target over the CSR graph of a `NavMap` grid
     ``width`` cells wide, by A*; empty if target is unreachable.
@@ -428,7 +454,11 @@ class NavMap:
         """Geodesic distance (m) from world x, y to ``goal_xy``, whose `distance_field` is ``field``: the
         straight-line distance where the goal is in line of sight (then it is exact); else, on the map, the
         least over the point's cell and its neighbours of the field there plus the straight distance to
-        that cell's centre, and off it `distance_from_field`; never less than the straight-line distance.
+        that cell's centre. Off it (in the inflation margin), the straight line where the segment to the
+        goal crosses only free cells (for at most the robot's radius) until it enters the map, and stays on
+        it from there; else the straight way into the nearest navigable cell plus the distance from where it
+        enters (`distance_from_field` where that cell does not reach the goal). Never less than the
+        straight-line distance.
 
         The field runs between cell centres: read alone, it is up to about a cell off either way (the
         robot's and the goal's offsets in their cells), which near the goal turned a STOP 0.22 m from it in
@@ -445,6 +475,25 @@ class NavMap:
         if 0 <= i < h and 0 <= j < w and self.navigable[i, j] and math.isfinite(field[i, j]):
             return max(straight, _through_neighbours(field, self.navigable, i, j, x, y, float(x0), float(y0),
                                                      float(res)))
+        if not (0 <= i < h and 0 <= j < w and self.navigable[i, j]):
+            # Off the map (the robot's centre in the margin by a wall it touches): the way in to the nearest
+            # navigable cell, then on from there as on the map. The field at that cell plus the offset
+            # (`distance_from_field`) is the grid's 8-neighbour length, up to 8 % over the straight line:
+            # a STOP 0.183 m from the goal in plain sight read 0.208 m, and touching a wall made the
+            # distance jump by several centimetres (the progress reward by 1.5 times that).
+            if _segment_navigable_from_margin(self.navigable, self.free, float(x0), float(y0), float(res), x, y,
+                                              float(goal_xy[0]), float(goal_xy[1]), float(self.robot_radius)):
+                return straight   # the goal in sight once the way has entered the map
+            ni, nj = self._nearest_navigable[:, min(max(i, 0), h - 1), min(max(j, 0), w - 1)]
+            if math.isfinite(field[ni, nj]):
+                inset = 1e-6 * res    # the point of that cell nearest to (x, y), inside it
+                ex = min(max(x, x0 + nj * res + inset), x0 + (nj + 1) * res - inset)
+                ey = min(max(y, y0 + ni * res + inset), y0 + (ni + 1) * res - inset)
+                on = (math.hypot(ex - float(goal_xy[0]), ey - float(goal_xy[1]))
+                      if self.line_of_sight((ex, ey), goal_xy) else
+                      _through_neighbours(field, self.navigable, int(ni), int(nj), ex, ey, float(x0), float(y0),
+                                          float(res)))
+                return max(straight, math.hypot(x - ex, y - ey) + on)
         return max(straight, self.distance_from_field(field, xy, snap_to_reachable=snap_to_reachable))
 
     def line_of_sight(self, a, b) -> bool:

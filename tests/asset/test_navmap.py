@@ -113,6 +113,41 @@ def test_distance_to_goal_out_of_sight_changes_smoothly_and_is_the_field_at_cell
     assert centres >= 3
 
 
+def test_distance_to_goal_from_the_margin_in_sight_is_the_straight_line():
+    """A robot touching a wall has its centre in the inflation margin, off the map. Measured from the field
+    at the nearest cell, the goal in plain sight read the grid's 8-neighbour length, up to 8 % long: a STOP
+    0.183 m from the goal read 0.208 m (a falcon failure), and the distance jumped as the robot touched a
+    wall. Now it is the straight line where the way enters the map and stays on it."""
+    nm = corridor_map()
+    for xy, goal in (([0.2, 1.0], [3.0, 2.2]),     # 22.6 degrees off the grid's axes: 8 % long on the grid
+                     ([0.24, 1.05], [0.4, 1.0])):  # 0.168 m from the goal, inside falcon's 0.2 m
+        xy, goal = np.array(xy), np.array(goal)
+        assert not nm.is_navigable(xy) and nm.is_navigable(goal) and not nm.line_of_sight(xy, goal)
+        d = nm.distance_to_goal(nm.distance_field(goal), xy, goal)
+        assert d == pytest.approx(np.linalg.norm(goal - xy), abs=1e-12)
+
+
+def test_distance_to_goal_from_the_margin_out_of_sight_is_continuous_and_never_through_a_narrow_gap():
+    nm = corridor_map()
+    goal = np.array([6.5, 0.5])                   # in the other room: behind the wall from the left room's floor
+    field = nm.distance_field(goal)
+    # 5 mm steps from the floor into the margin by the wall at x = 0: the distance grows as the way back does
+    xs = np.arange(0.3, 0.199, -0.005)
+    d = np.array([nm.distance_to_goal(field, [x, 1.0], goal) for x in xs])
+    assert not nm.is_navigable([xs[-1], 1.0]) and nm.is_navigable([xs[0], 1.0])
+    assert np.all(np.abs(np.diff(d)) <= 0.005 + 1e-9), np.abs(np.diff(d)).max()
+    assert d[-1] == pytest.approx(nm.distance_to_goal(field, [0.25 + 1e-9, 1.0], goal) + 0.05, abs=1e-6)
+    # A 0.3 m gap between two rooms, too narrow for the robot: all margin. From its mouth the goal beyond is
+    # in sight through free cells only, but not reachable: the way in may cross the margin for the robot's
+    # radius at most.
+    free = np.zeros((80, 170), bool)
+    free[:, :80], free[:, 90:], free[37:43, 80:90] = True, True, True
+    narrow = NavMap(free, (0.0, 0.0), 0.05, 0.25)
+    mouth, beyond = np.array([3.95, 2.0]), np.array([5.0, 2.0])
+    assert narrow.num_components == 2 and not narrow.is_navigable(mouth)
+    assert narrow.distance_to_goal(narrow.distance_field(beyond), mouth, beyond) == float("inf")
+
+
 def test_distance_field_agrees_with_geodesic_within_grid_error():
     nm = corridor_map()
     goal = np.array([6.5, 3.5])
