@@ -46,7 +46,7 @@ EXTRA_METRICS = (
     ("static_collisions", "static collisions (steps/episode)", "{:.2f}"),
     ("static_collision", "static collision rate", "{:.4f}"),
     ("timeout", "timeout rate", "{:.4f}"),
-    ("min_human_distance", "min human distance (m)", "{:.3f}"),
+    ("min_human_distance", "min human distance, centre to centre (m)", "{:.3f}"),
     ("time_to_collision", "time to human collision (s)", "{:.2f}"),
     ("mean_jerk", "mean jerk (m/s^3)", "{:.2f}"),
     ("max_jerk", "max jerk (m/s^3)", "{:.2f}"),

@@ -12,8 +12,9 @@ Metrics (`episode_metrics`):
 - CrowdNav / SocNavGym extras: ``static_collisions`` (steps with scene contact), ``static_collision``
   (any), ``timeout`` (the episode ran out of steps: it reached the limit without a success, a person
   touched or, where the protocol ends episodes on it, a STOP; so success, H-Coll and timeout exclude each
-  other, as CrowdNav's outcomes do), ``path_length``, ``min_human_distance``, ``time_to_collision``,
-  ``mean_jerk``, ``max_jerk``, ``episode_length``.
+  other, as CrowdNav's outcomes do), ``path_length``, ``min_human_distance`` (between the robot's and the
+  person's centres, as PSC measures: contact is below 0.55 m; CrowdNav's separation is the gap between the
+  bodies, this less 0.55 m), ``time_to_collision``, ``mean_jerk``, ``max_jerk``, ``episode_length``.
 A metric that is undefined for the episode (no humans, no contact, too few steps for a jerk) is None.
 """
 

@@ -23,6 +23,17 @@ non-compliant when any human's distance from the robot's base position is ``< 1.
 distance between centres along the navmesh (``use_geo_distance: true``, straight when no path exists);
 here it is whatever centre-to-centre distance the episode record holds.
 
+Where a physical robot differs from habitat's kinematic agent:
+- habitat's STOP moves nothing, so a STOP called within 0.2 m always succeeds. Here STOP is a wheel command
+  braking over its step (`mjsocial.robot.actions`): from 1 m/s the robot rolls on about 0.15 m, and
+  success is judged where that step ends, the robot nearly at rest. A STOP called 0.062 m from the goal at
+  full speed ended 0.204 m from it, a failure; the oracle baseline calls STOP on the predicted rest point
+  (`eval.baselines.oracle.GoalStop`).
+- robosense's 1.0 m is a straight line, as the paper words it, also through a wall: an episode can succeed
+  with the robot 0.95 m from the goal on the far side of one (1.1-2.8 m away along the floor in 3 of 30
+  oracle val episodes), and its SPL is then 1 for a path shorter than the shortest path. The challenge's
+  own code (habitat's ``DistanceToGoal``) measured along the geodesic.
+
 In both protocols a robot-human contact fails the episode (seed paper: "Collisions result in episode
 failure"; in Falcon the contact ends the episode).
 """

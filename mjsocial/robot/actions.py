@@ -1,8 +1,8 @@
 """Robot actions: discrete habitat-style moves and continuous (v, omega) twists.
 
 Both kinds become a robot-frame twist ``(v [m/s] forward, omega [rad/s] counter-clockwise)``, the target of
-one control step (``CONTROL_DT`` = 0.25 s). The task ramps the commands to it from the last step's twist
-(`twist_ramp`, one twist per physics step) and turns each into wheel angular velocities by unicycle
+one control step (``CONTROL_DT`` = 0.25 s). The task ramps the commands to it from the last step's target
+twist (`twist_ramp`, one twist per physics step) and turns each into wheel angular velocities by unicycle
 inverse kinematics (`mjsocial.robot.model.wheel_speeds`, through `Robot.controls`); `Robot.set_twist`
 instead holds one twist until changed.
 
@@ -25,6 +25,14 @@ first and 0.16 m after twenty (the wheels slip about 0.2 %). A TURN from rest ha
 and 9.85° at rest. Covering 0.25 m within the one step from rest would take 16 m/s², past the ~10 m/s²
 (friction coefficient ~1 times g) that wheels on a floor can push with. Calibration: ``tests/robot`` and
 the task's own steps in ``tests/suite/test_socialnav.py``.
+
+Each step's ramp starts from the last step's target, not from where the last ramp's command got to: a
+FORWARD from rest ends commanding 0.75 m/s, and the next step's commands start from 1 m/s (a FORWARD) or
+0.95 m/s (a STOP), a jump the servos' 7 N m torque limit smooths. A STOP right after a FORWARD from rest
+therefore first speeds the robot up, from 0.75 to 0.88 m/s over two physics steps, before it brakes; a
+continuous v = +1 then -1 keeps rolling forward through the -1 step. The calibration above counts on it:
+ramped from the command reached, a FORWARD then STOP would cover about 0.19 m at 3 m/s², and keeping 0.25 m
+would take the ~4 m/s² of the torque limit.
 
 Continuous: an array of shape (2,), ``(v, omega)`` with ``|v| <= V_MAX`` and ``|omega| <= OMEGA_MAX``
 (both signs allowed: reversing and turning either way).
