@@ -178,6 +178,7 @@ class Robot:
     actuator_ids: tuple[int, ...]
     wheel_radius: float              # m, sphere wheel radius (read from the model)
     wheel_track: float               # m, distance between the two wheel centres (read from the model)
+    ctrl_limits: tuple[tuple[float, float], ...] = ()  # each actuator's ctrlrange (-inf, inf: none)
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, name: str = "robot") -> "Robot":
@@ -211,7 +212,9 @@ class Robot:
             body_id=body_id, camera_id=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, p + "depth"),
             qpos_adr=tuple(int(model.jnt_qposadr[j]) for j in jids),
             dof_adr=tuple(int(model.jnt_dofadr[j]) for j in jids),
-            actuator_ids=tuple(aids), wheel_radius=radius, wheel_track=track)
+            actuator_ids=tuple(aids), wheel_radius=radius, wheel_track=track,
+            ctrl_limits=tuple((float(lo), float(hi)) if model.actuator_ctrllimited[a] else (-math.inf, math.inf)
+                              for a, (lo, hi) in zip(aids, model.actuator_ctrlrange[aids])))
 
     # -- state ------------------------------------------------------------------------------------
 
@@ -295,18 +298,26 @@ class Robot:
 
         diffdrive: wheel angular velocities by unicycle inverse kinematics (`wheel_speeds`); planar:
         forward speed ``v``, lateral speed 0, yaw rate ``omega``. Validation of action bounds is the
-        caller's job (`mjsocial.robot.actions`); here only finiteness is checked.
+        caller's job (`mjsocial.robot.actions`); here the twist must be finite and its controls within the
+        actuators' ctrlrange (which MuJoCo would clamp them to: 3 m/s drove the diffdrive at 1.5 m/s).
         """
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"twist must be finite, got v={v!r}, omega={omega!r}")
         if self.base == "diffdrive":
-            data.ctrl[list(self.actuator_ids)] = wheel_speeds(v, omega, self.wheel_radius, self.wheel_track)
+            ctrl = wheel_speeds(v, omega, self.wheel_radius, self.wheel_track)
         else:
-            data.ctrl[list(self.actuator_ids)] = (v, 0.0, omega)
+            ctrl = (v, 0.0, omega)
+        for name, value, (lo, hi) in zip(self.actuator_names, ctrl, self.ctrl_limits):
+            if not lo <= value <= hi:
+                raise ValueError(f"twist v={v!r} m/s, omega={omega!r} rad/s needs {name} = {value:g}, outside its "
+                                 f"ctrlrange [{lo:g}, {hi:g}]")
+        data.ctrl[list(self.actuator_ids)] = ctrl
 
 
 #: m/s², how fast `twist_ramp` changes the forward speed ``v`` (each wheel rim's share of it): below the
-#: ~4 m/s² the servos' 7 N m torque limit allows, so neither wheel saturates.
+#: ~4 m/s² the servos' 7 N m torque limit allows on average. The servo still reaches that limit in about half
+#: the physics steps of a ramp from rest (7 of 15: at this timestep it alternates between the limit and about
+#: 3.7 N m), and at the jump where a step's ramp starts from the last step's target (`mjsocial.robot.actions`).
 WHEEL_ACCELERATION = 3.0
 #: m/s², how fast `twist_ramp` changes the turning share of the rim speeds (``omega * track / 2``). Gentler
 #: than `WHEEL_ACCELERATION`: stopping a turn abruptly lets the chassis swing on. Measured at the 1/60 s

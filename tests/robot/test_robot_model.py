@@ -166,6 +166,19 @@ def test_velocity_is_in_robot_frame(base):
     assert robot.world_velocity(data) == pytest.approx([0.0, 0.5], abs=0.01)   # facing +y: world +y
 
 
+@pytest.mark.parametrize("base, v, omega, actuator", [("diffdrive", 3.0, 0.0, "left_wheel"),
+                                                      ("diffdrive", 1.0, 4.0, "right_wheel"),
+                                                      ("planar", 3.0, 0.0, "forward"), ("planar", 0.0, -3.5, "yaw")])
+def test_set_twist_refuses_controls_outside_the_actuators_ctrlrange(base, v, omega, actuator):
+    """MuJoCo clamps ctrl to ctrlrange: set_twist(3.0, 0) drove the diffdrive at 1.5 m/s, the planar base at 2."""
+    model, data, robot = flat_world(base)
+    before = data.ctrl.copy()
+    with pytest.raises(ValueError, match=f"{actuator} = .* outside its ctrlrange"):
+        robot.set_twist(data, v, omega)
+    assert np.array_equal(data.ctrl, before)
+    robot.set_twist(data, 1.0, 0.5)   # within range: accepted
+
+
 # --- Mutation-audit additions: the wheel-command ramp, the actuator controls, the robot-frame velocity ------
 
 

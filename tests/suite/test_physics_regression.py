@@ -196,7 +196,8 @@ def test_full_speed_into_a_wall_never_crosses_it(episode, action):
     penetration = _Penetration(env.physics)
     for xy, yaw in _wall_starts(navmap, env.task.goal, 8, rng):
         env.reset()
-        env.physics.scene.robot.set_pose(env.physics.data.ptr, xy[0], xy[1], yaw)
+        env.physics.scene.robot.set_pose(env.physics.data.ptr, xy[0], xy[1], yaw,
+                                         env.physics.scene.asset.floor_height)
         mujoco.mj_forward(env.physics.model.ptr, env.physics.data.ptr)
         start_label = free_labels[tuple(navmap.world_to_cell(xy))]
         centres, contact, deepest = [xy], [], 0.0
@@ -244,7 +245,8 @@ def crossing():
     env = _collision_env()
     env.reset()
     navmap = env.physics.scene.asset.navmap
-    env.physics.scene.robot.set_pose(env.physics.data.ptr, 0.0, 0.0, 0.0)  # out of everyone's way
+    env.physics.scene.robot.set_pose(env.physics.data.ptr, 0.0, 0.0, 0.0,
+                                     env.physics.scene.asset.floor_height)  # out of everyone's way
     walk = []
     for _ in range(40):
         assert not env.step(0).last()
@@ -270,7 +272,7 @@ def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touc
     env.reset()
     physics = env.physics
     assert physics.scene.asset.navmap.is_navigable(spot)
-    physics.scene.robot.set_pose(physics.data.ptr, spot[0], spot[1], 0.0)
+    physics.scene.robot.set_pose(physics.data.ptr, spot[0], spot[1], 0.0, physics.scene.asset.floor_height)
     mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
     assert np.linalg.norm(env.task.crowd.positions - spot, axis=1).min() > CONTACT_DISTANCE + 0.2
 
@@ -303,6 +305,56 @@ def test_human_contact_flag_is_exact_and_ends_the_episode(crossing, offset, touc
             break
         assert not ts.last()
     assert (contact_step is not None) == touches, f"offset {offset} m: contact at step {contact_step}"
+
+
+def test_human_contact_made_in_a_steps_final_state_is_reported_on_that_step():
+    """The robot driving at 1 m/s into a person standing still, from 50 start offsets 5 mm apart: the contact is
+    reported on the first control step whose states touch the person, also where only the final state does
+    (the substeps' sensors see each state before its integration; without the final-state check 4 of the 50
+    were reported a step late). The test above keeps the robot still, where that check never matters."""
+    env = _collision_env()
+    env.reset()
+    physics, task = env.physics, env.task
+    model, data, scene, n = physics.model.ptr, physics.data.ptr, physics.scene, task.substeps(physics)
+    navmap = scene.asset.navmap
+    clearance = ndimage.distance_transform_edt(navmap.free) * navmap.resolution
+    x0, y0 = navmap.cell_to_world(np.unravel_index(np.argmax(clearance), clearance.shape))
+    assert clearance.max() > 1.0, "no open spot for the robot and the person"
+    people = task.crowd.count
+    standing = np.tile([x0 + 0.9, y0 + 50.0], (n, people, 1))   # everyone parked far off but person 0
+    standing[:, 0] = (x0 + 0.9, y0)
+    controls = scene.robot.controls(np.tile([1.0, 0.0], (n, 1)))
+    probe, full = mujoco.MjData(model), int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+    def touches(state):
+        mujoco.mj_setState(model, probe, state, full)
+        probe.mocap_pos[:], probe.mocap_quat[:] = data.mocap_pos, data.mocap_quat
+        mujoco.mj_forward(model, probe)
+        return bool(probe.sensordata[scene.human_contact_sensors].any())
+
+    late = []
+    for start in np.arange(0.0, 0.25, 0.005):
+        env.reset()
+        scene.robot.set_pose(data, x0 + start - 0.3, y0, 0.0, scene.asset.floor_height)
+        mujoco.mj_forward(model, data)
+        data.qvel[scene.robot.dof_adr[0]] = 1.0                 # already at full speed, wheels rolling
+        for j in (1, 2):
+            data.qvel[scene.robot.dof_adr[j]] = 1.0 / scene.robot.wheel_radius
+        touched = reported = None
+        for k in range(6):
+            physics.queue_robot_controls(controls)
+            physics.queue_human_motion(standing, np.zeros((n, people)))
+            physics.step(n)
+            if touched is None and any(touches(state) for state in physics.substep_states):
+                touched = k
+            if reported is None and physics.human_contact:
+                reported = k
+            if touched is not None and reported is not None:
+                break
+        assert touched is not None, f"start {start:.3f} m: the robot never reached the person"
+        if reported != touched:
+            late.append((round(float(start), 3), touched, reported))
+    assert not late, f"(start m, step touching, step reported): {late}"
 
 
 # ---------------------------------------------------------------------------------------------------------
