@@ -89,8 +89,9 @@ def orca_velocities(
     time_horizon_obst = _positive("time_horizon_obst", _per_agent("time_horizon_obst", time_horizon_obst, n))
     neighbor_dist = _nonnegative("neighbor_dist", _per_agent("neighbor_dist", neighbor_dist, n))
     max_neighbors = _max_neighbors(max_neighbors, n)
-    if not (np.ndim(dt) == 0 and not isinstance(dt, (str, bytes)) and is_finite(np.asarray(dt).item()) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    if not (np.ndim(dt) == 0 and not isinstance(dt, (str, bytes)) and is_finite(np.asarray(dt).item())
+            and dt >= _SHORTEST_DT):
+        raise ValueError(f"dt must be a number of seconds >= {_SHORTEST_DT:g}, got {dt!r}")
     if not isinstance(obstacles, ObstacleSet):
         obstacles = ObstacleSet.from_polygons(obstacles)
     if reciprocates is None:
@@ -140,12 +141,16 @@ def obstacle_arrays(obstacles: ObstacleSet) -> tuple:
 #: Input magnitudes beyond this overflow the solver's squares (a 1e300 m/s velocity came out at 1.4e299 m/s,
 #: over a 1 m/s speed limit).
 _LARGEST = 1e150
+#: s; 1 / dt scales the collision constraint: below about 1e-155 s it overflowed, and two overlapping agents
+#: walking at each other kept going.
+_SHORTEST_DT = 1e-9
 
 
 def _agent_array(name, value, tail, n=None) -> np.ndarray:
     array = real_array(name, value)
     if array.ndim != 1 + len(tail) or array.shape[1:] != tail or (n is not None and len(array) != n):
-        want = f"({'N' if n is None else n}{''.join(f', {d}' for d in tail)})"
+        dims = ["N" if n is None else str(n), *map(str, tail)]
+        want = f"({', '.join(dims)}{',' if len(dims) == 1 else ''})"
         raise ValueError(f"{name} must have shape {want}, got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite, got {array.tolist()}")
@@ -254,7 +259,8 @@ def _solve(positions, velocities, pref_velocities, radii, max_speeds, share, tim
 @numba.njit(cache=True)
 def _agent_neighbours(i, positions, neighbor_dist, max_neighbors, neighbours, dist_sqs):
     """RVO2's ``insertAgentNeighbor`` over the others in index order (the order of RVO2's agent tree when
-    there are at most 10 agents; beyond that only exact ties may be ordered differently): agent ``i``'s
+    there are at most 10 agents; beyond that, where distances tie exactly at the ``max_neighbors`` cut-off,
+    RVO2's tree order may keep other neighbours than index order, and the velocities differ): agent ``i``'s
     ``max_neighbors`` nearest others at distance < ``neighbor_dist`` (m), nearest first, ties by index.
 
     Writes their indices to ``neighbours[:count]`` and squared distances (m²) to ``dist_sqs[:count]``

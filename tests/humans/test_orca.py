@@ -366,6 +366,7 @@ def _two_agents(**overrides):
         ("dt", 0.0),
         ("dt", "0.1"),
         ("dt", None),
+        ("dt", 1e-156),   # 1 / dt overflowed: overlapping agents walking at each other kept going
         ("obstacles", [[[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]]),  # clockwise
         ("obstacles", [[[0.0, 0.0]]]),
         ("obstacles", [[[0.0, 0.0], [np.nan, 1.0]]]),
@@ -388,6 +389,13 @@ def _two_agents(**overrides):
 def test_bad_input_raises_naming_the_argument(name, value):
     with pytest.raises(ValueError, match=name):
         orca_velocities(**_two_agents(**{name: value}))
+
+
+def test_shape_errors_write_shapes_as_python_does():
+    with pytest.raises(ValueError, match=r"radii must have shape \(2,\), got \(3,\)$"):   # was "(2)"
+        orca_velocities(**_two_agents(radii=np.full(3, 0.3)))
+    with pytest.raises(ValueError, match=r"positions must have shape \(N, 2\), got \(2, 3\)$"):
+        orca_velocities(**_two_agents(positions=np.zeros((2, 3))))
 
 
 @pytest.mark.parametrize("many", [10**6, 2**62, 1e19, 2**64, 2**70])
