@@ -127,12 +127,14 @@ class SocialNavEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; see the module docstring for ``seed`` and ``options``. Returns (obs, info)."""
         self._check_open()
-        check_seed(seed)   # before Gymnasium reseeds np_random: a refused seed changes nothing
+        check_seed(seed)   # before Gymnasium reseeds np_random: a refused seed, or option, changes nothing
+        if options:
+            self._select_episode(options)
         super().reset(seed=seed)
         if seed is not None:
             self._reseed_task(seed)
-        if options:
-            self._select_episode(options)
+            if options:
+                self._select_episode(options)   # the reseed restarted the episode order
         timestep = self.dm_env.reset()
         self._needs_reset = False
         return self._observation(timestep.observation), self._info()
@@ -164,10 +166,13 @@ class SocialNavEnv(gymnasium.Env):
 
     def render(self):
         """An RGB frame, uint8 ``(height, width, 3)``, of the robot seen from behind and above (state tasks,
-        whose models have no visual mesh, show the collision hulls in its place)."""
-        if self.render_mode != "rgb_array":
-            raise RuntimeError(f"render() needs render_mode='rgb_array'; this env has render_mode={self.render_mode!r}")
+        whose models have no visual mesh, show the collision hulls in its place). With ``render_mode`` None,
+        as Gymnasium's own environments do: a warning, and None."""
         self._check_open()
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() was called on an env made without a render_mode: nothing is rendered; "
+                                  "make it with render_mode='rgb_array'")
+            return None
         from mjsocial.sensors import RgbCamera, free_camera  # GL only where an image is needed
         from mjsocial.video import FollowCamera
 

@@ -267,6 +267,20 @@ def test_a_seed_the_task_cannot_take_is_refused_before_anything_is_reseeded(disc
     assert discrete_env.np_random.bit_generator.state == before and discrete_env.task.seed == 3
 
 
+def test_a_refused_reset_option_reseeds_nothing(discrete_env):
+    """The task was reseeded (3 -> 7, the episode order restarted) before the option was refused."""
+    discrete_env.reset(seed=3)
+    discrete_env.reset()
+    before = discrete_env.np_random.bit_generator.state, discrete_env.task._next_index
+    with pytest.raises(ValueError, match="episode index 1000000 out of range"):
+        discrete_env.reset(seed=7, options={"episode_index": 10**6})
+    assert (discrete_env.np_random.bit_generator.state, discrete_env.task._next_index) == before
+    assert discrete_env.task.seed == 3
+    # a good option with a seed still picks that episode
+    episodes = discrete_env.task.source.episodes
+    assert discrete_env.reset(seed=7, options={"episode_index": 2})[1]["episode_id"] == episodes[2].episode_id
+
+
 def test_render_of_a_state_task_draws_the_hulls_for_walls():
     """A state-mode model has no visual mesh: its walls and furniture are the collision hulls (geom group 3,
     hidden by default), which the frame must show; a depth task draws its visual mesh instead."""
@@ -300,8 +314,8 @@ def test_render_follows_the_robot(discrete_env):
     np.testing.assert_allclose(camera.lookat, [x, y, discrete_env.physics.scene.asset.floor_height + 0.5])
     assert camera.azimuth == pytest.approx(np.degrees(yaw)) and camera.elevation < 0   # behind, looking down
     env = SocialNavEnv.from_dm_env(discrete_env.dm_env)
-    with pytest.raises(RuntimeError, match="render_mode"):
-        env.render()
+    with pytest.warns(UserWarning, match="render_mode"):   # Gymnasium's envs: a warning and None
+        assert env.render() is None
     with pytest.raises(ValueError, match="render_mode"):
         SocialNavEnv.from_dm_env(discrete_env.dm_env, render_mode="human")
 
@@ -362,3 +376,35 @@ def test_environments_do_not_outlive_their_last_reference():
         del env
     gc.collect()
     assert [(source(), asset()) for source, asset in refs] == [(None, None)] * 3
+
+
+def _make_state_env(seed_offset):
+    return SocialNavEnv("medium_state", task_kwargs={"seed": seed_offset})
+
+
+def test_async_vector_env_with_spawn_matches_the_sync_one_bit_for_bit():
+    """The README's way to run envs in processes: `AsyncVectorEnv(..., context="spawn")` (a depth env
+    renders in each worker; state envs keep this fast). Same seeds, same rollouts as in this process."""
+    import functools
+
+    from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
+
+    factories = [functools.partial(_make_state_env, i) for i in range(2)]
+    actions = np.array([[1, 2], [1, 1], [3, 1]])
+    rollouts = []
+    for make in (lambda: SyncVectorEnv(factories), lambda: AsyncVectorEnv(factories, context="spawn")):
+        envs = make()
+        try:
+            obs, _ = envs.reset(seed=5)
+            steps = [obs] + [envs.step(a)[:2] for a in actions]
+        finally:
+            envs.close()
+        rollouts.append(steps)
+    (sync_obs, *sync_steps), (async_obs, *async_steps) = rollouts
+    assert sync_obs.keys() == async_obs.keys()
+    for key in sync_obs:
+        np.testing.assert_array_equal(sync_obs[key], async_obs[key])
+    for (obs_s, reward_s), (obs_a, reward_a) in zip(sync_steps, async_steps):
+        np.testing.assert_array_equal(reward_s, reward_a)
+        for key in obs_s:
+            np.testing.assert_array_equal(obs_s[key], obs_a[key])
