@@ -196,7 +196,8 @@ def _mismatch_notes(measured: Sequence[Entry]) -> list[str]:
     counts = sorted({e.episodes for e in measured if e.episodes is not None})
     if len(counts) > 1:
         notes.append(f"Note: the measured rows differ in episode count ({', '.join(map(str, counts))}).")
-    keys = sorted({k for e in measured for k in e.task_config} - {"protocol"})   # the protocol has its note
+    # The protocol has its note; the scene cache changes no result (and results.json before it lack it).
+    keys = sorted({k for e in measured for k in e.task_config} - {"protocol", "scene_cache_size"})
     for key in keys:
         values = sorted({json.dumps(e.task_config.get(key)) for e in measured})
         if len(values) > 1:

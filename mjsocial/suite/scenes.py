@@ -4,7 +4,9 @@
 scene's navigability map (a start inside an obstacle is an error naming the file, episode and field), and
 keeps the episodes of the requested area classes. `SceneModel` is one scene made simulable: the static
 scene, the robot and `max_humans` mocap people compiled into one `mujoco.MjModel`, with the ids the
-task needs. Both are cached per scene for the life of the task.
+task needs. The source loads every scene's asset once (it validates the episodes against them) and keeps
+them; the task keeps the `SceneModel`s (and their depth cameras' GL contexts) of only the
+`TaskConfig.scene_cache_size` scenes it used last, and rebuilds one that comes up again.
 """
 
 from __future__ import annotations

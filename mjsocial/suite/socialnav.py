@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 
 import mujoco
@@ -70,6 +71,8 @@ class TaskConfig:
     future_horizon: int = 4               # control steps of planned human motion in the privileged targets
     max_humans: int = 6                   # people simulated: the first max_humans of an episode's; state and
                                           # privileged arrays have this many slots
+    scene_cache_size: int = 4             # scene models (and their depth cameras' GL contexts) kept for reuse:
+                                          # the most recently used; it changes no observation or reward
 
     def __post_init__(self):
         for name, value, valid in (("action", self.action, ("discrete", "continuous")),
@@ -96,7 +99,7 @@ class TaskConfig:
             raise ValueError(f"protocol {self.protocol!r} needs a STOP action; continuous tasks have none "
                              f"(use protocol='robosense')")
         for name, least in (("depth_size", 1), ("depth_pool", 1), ("lidar_beams", 0), ("max_steps", 1),
-                            ("future_horizon", 1), ("max_humans", 0)):
+                            ("future_horizon", 1), ("max_humans", 0), ("scene_cache_size", 1)):
             value = getattr(self, name)
             if not checks.is_integer(value) or value < least:
                 raise ValueError(f"TaskConfig.{name} must be an integer >= {least}, got {value!r}")
@@ -486,6 +489,25 @@ def _as_index(ids) -> slice | np.ndarray:
     return ids
 
 
+class _KeptScene:
+    """A scene the task keeps for reuse: its compiled model, its sensors (made at its first observation)
+    and its wheel-control ramps; `close` frees the depth camera's GL context."""
+
+    __slots__ = ("scene_id", "scene", "sensors", "controls")
+
+    def __init__(self, scene_id: str, scene: SceneModel):
+        self.scene_id = scene_id
+        self.scene = scene
+        self.sensors = None   # (DepthCamera or None, PlanarLidar or None), see SocialNav._sensors
+        self.controls = {}    # (previous twist, target twist, substeps) -> controls, see SocialNav._ramp_controls
+
+    def close(self) -> None:
+        if self.sensors is not None and self.sensors[0] is not None:
+            self.sensors[0].close()
+        self.sensors = None
+        self.controls.clear()
+
+
 class SocialNav(base.Task):
     """Point-goal navigation among people; see the module docstring.
 
@@ -498,6 +520,10 @@ class SocialNav(base.Task):
         from the operating system's entropy, as dm_control's ``random=None`` does; ``task.seed`` holds it,
         so such a run can be replayed.
       shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
+
+    The task keeps the compiled models of the ``config.scene_cache_size`` scenes it used last, each with its
+    depth camera (a GL context) or lidar and its wheel-control ramps; a scene that falls out is freed (and
+    rebuilt, identical, if it comes up again). The scene the physics is bound to is never the one let go.
     """
 
     def __init__(self, config: TaskConfig, source: EpisodeSource, seed=None, shuffle: bool = False):
@@ -512,9 +538,8 @@ class SocialNav(base.Task):
         self.shuffle = bool(shuffle)
         self.protocol = get_protocol(config.protocol)
         self.reward_config = rewards.get_reward_config(config.reward)
-        self._scene_models: dict[str, SceneModel] = {}
-        self._cameras = {}
-        self._controls = {}  # kept ramps, see _ramp_controls
+        self._scene_models: OrderedDict[str, _KeptScene] = OrderedDict()   # least recently used first
+        self._bound: SceneModel | None = None   # the scene initialize_episode bound the physics to
         self._next_index = 0
         self._draws = 0       # episodes drawn so far (shuffle): part of each one's seed
         self.episode = None
@@ -541,27 +566,63 @@ class SocialNav(base.Task):
 
     # -- scenes ---------------------------------------------------------------------------------------
     def scene_model(self, scene_id: str) -> SceneModel:
-        if scene_id not in self._scene_models:
-            self._scene_models[scene_id] = SceneModel.build(
-                self.source.asset(scene_id), self.config.base, self.config.max_humans,
-                visual=self.config.observation == "depth")
-        return self._scene_models[scene_id]
+        """The compiled model of ``scene_id``: the kept one, else built (and kept, letting the least recently
+        used scene go beyond ``config.scene_cache_size``)."""
+        kept = self._scene_models.get(scene_id)
+        if kept is None:
+            kept = _KeptScene(scene_id, SceneModel.build(self.source.asset(scene_id), self.config.base,
+                                                         self.config.max_humans,
+                                                         visual=self.config.observation == "depth"))
+        self._keep(kept)
+        return kept.scene
+
+    def _keep(self, kept: _KeptScene) -> None:
+        """Make ``kept`` the most recently used scene, then free the least recently used ones beyond the
+        cache size, but never ``kept`` nor the scene the physics is bound to."""
+        previous = self._scene_models.get(kept.scene_id)
+        if previous is not None and previous is not kept:   # another build of the scene, no longer used
+            previous.close()
+        self._scene_models[kept.scene_id] = kept
+        self._scene_models.move_to_end(kept.scene_id)
+        self._evict()
+
+    def _evict(self) -> None:
+        """Free the least recently used scenes beyond ``config.scene_cache_size``: never the most recent, nor
+        the one the physics is bound to (asked for another scene mid-episode, the cache holds one more)."""
+        latest = next(reversed(self._scene_models), None)
+        for scene_id, kept in list(self._scene_models.items()):
+            if len(self._scene_models) <= self.config.scene_cache_size:
+                break
+            if scene_id != latest and kept.scene is not self._bound:
+                del self._scene_models[scene_id]
+                kept.close()
+
+    def _kept(self, scene: SceneModel) -> _KeptScene:
+        """The cache entry of ``scene`` (a physics' scene). A scene the cache let go (a physics copied or
+        unpickled before) is kept again as the most recently used, with sensors and ramps of its own."""
+        for kept in reversed(self._scene_models.values()):   # the scene in use is the last, or next to it
+            if kept.scene is scene:
+                return kept
+        scene_id = next((sid for sid in dict.fromkeys(e.scene_id for e in self.source.episodes)
+                         if self.source.asset(sid) is scene.asset), scene.asset.name)
+        kept = _KeptScene(scene_id, scene)
+        self._keep(kept)
+        return kept
 
     def first_scene_model(self) -> SceneModel:
         return self.scene_model(self.source.episodes[0].scene_id)
 
     def close(self) -> None:
         """Free the depth cameras (their GL contexts) and drop the scene models kept for reuse."""
-        for camera, _ in self._cameras.values():
-            if camera is not None:
-                camera.close()
-        self._cameras.clear()
+        for kept in self._scene_models.values():
+            kept.close()
         self._scene_models.clear()
-        self._controls.clear()
+        self._bound = None
 
     def _sensors(self, scene: SceneModel):
-        key = id(scene)
-        if key not in self._cameras:
+        """(DepthCamera or None, PlanarLidar or None) of ``scene``, made at its first use and kept with it."""
+        kept = self._kept(scene)
+        if kept.sensors is None:
             from mjsocial.sensors import DepthCamera, PlanarLidar  # GL only where an image is needed
 
             cfg = self.config
@@ -573,8 +634,8 @@ class SocialNav(base.Task):
             lidar = (PlanarLidar(scene.model, body=scene.robot.body_name, offset=(0.0, 0.0, constants.LIDAR_HEIGHT),
                                  n_beams=cfg.lidar_beams, hidden_groups=LIDAR_HIDDEN_GROUPS)
                      if cfg.lidar_beams > 0 else None)
-            self._cameras[key] = (camera, lidar)
-        return self._cameras[key]
+            kept.sensors = (camera, lidar)
+        return kept.sensors
 
     # -- dm_control Task API ---------------------------------------------------------------------------
     def action_spec(self, physics):
@@ -619,6 +680,8 @@ class SocialNav(base.Task):
         ep = self.episode = self._pick_episode()
         scene = self.scene_model(ep.scene_id)
         physics.bind(scene)
+        self._bound = scene
+        self._evict()   # the scene bound until now, if the cache is full
         episode_seed = self._episode_seed(ep)
         rng = np.random.default_rng(episode_seed)
         scene.robot.set_pose(physics.data.ptr, ep.start_position[0], ep.start_position[1], ep.start_yaw,
@@ -675,16 +738,17 @@ class SocialNav(base.Task):
     def _ramp_controls(self, physics, target: tuple, substeps: int) -> np.ndarray:
         """(substeps, n_actuators) controls ramping the robot from the last twist to ``target``
         (`twist_ramp`). Kept per scene: discrete actions give 16 (previous, target) pairs."""
-        key = (id(physics.scene), self._twist, target, substeps)
-        controls = self._controls.get(key)
+        kept = self._kept(physics.scene).controls
+        key = (self._twist, target, substeps)
+        controls = kept.get(key)
         if controls is None:
             robot = physics.scene.robot
             controls = robot.controls(twist_ramp(self._twist, target, substeps, physics.model.opt.timestep,
                                                  robot.wheel_track))
             controls.flags.writeable = False
-            if len(self._controls) >= 1024:  # continuous actions: rarely the same twice
-                self._controls.clear()
-            self._controls[key] = controls
+            if len(kept) >= 1024:  # continuous actions: rarely the same twice
+                kept.clear()
+            kept[key] = controls
         return controls
 
     @staticmethod

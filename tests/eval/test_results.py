@@ -362,6 +362,8 @@ def test_compare_notes_every_way_the_rows_were_not_measured_alike(tmp_path):
     rows measured alike get none."""
     alike = [_fake_results(tmp_path, "a", 1.0), _fake_results(tmp_path, "b", 0.0)]
     assert "Note:" not in leaderboard.compare(alike)
+    cached = _fake_results(tmp_path, "cached", 1.0, config={"scene_cache_size": 1})   # changes no result
+    assert "Note:" not in leaderboard.compare(alike + [cached])
     board = leaderboard.compare(alike + [
         _fake_results(tmp_path, "no_people", 1.0, config={"humans": False, "max_steps": 40}),
         _fake_results(tmp_path, "other_files", 1.0, files={"content/a.json.gz": "bb"}, count=6)])

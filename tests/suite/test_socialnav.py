@@ -32,7 +32,9 @@ def test_all_tasks_load_and_unknown_names_are_errors():
 
 
 @pytest.mark.parametrize("field, value", [("max_steps", 0), ("depth_size", 0), ("depth_pool", 1.5),
-                                          ("lidar_beams", -1), ("future_horizon", 0), ("max_humans", True)])
+                                          ("lidar_beams", -1), ("future_horizon", 0), ("max_humans", True),
+                                          ("scene_cache_size", 0), ("scene_cache_size", 1.5),
+                                          ("scene_cache_size", True), ("scene_cache_size", "2")])
 def test_bad_config_numbers_are_errors_naming_the_field(field, value):
     with pytest.raises(ValueError, match=rf"TaskConfig.{field} must be an integer >= \d, got {value!r}"):
         TaskConfig(**{field: value})
@@ -163,6 +165,61 @@ def test_an_episode_drawn_again_at_random_meets_new_people_and_one_in_file_order
     in_order, _ = _episode_draws(0, 2 * count)
     half = count
     assert in_order[:half] == in_order[half:] and len({d[0] for d in in_order}) == half
+
+
+def _shuffled_depth_run(monkeypatch, episodes, **task_kwargs):
+    """Play ``episodes`` episodes (two steps each) of a shuffled depth task over the shipped scenes; yields
+    the env, the timestep and the GL contexts made so far after each reset and step, then once closed."""
+    from mjsocial.sensors import gl
+
+    made, init = [], gl.OffscreenContext.__init__
+
+    def recording(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        made.append(self)
+
+    monkeypatch.setattr(gl.OffscreenContext, "__init__", recording)
+    env = suite.load("socialnav", "all", task_kwargs={"seed": 0, "shuffle": True, **task_kwargs})
+    for _ in range(episodes):
+        yield env, env.reset(), made
+        for action in (DiscreteAction.TURN_LEFT, DiscreteAction.MOVE_FORWARD):
+            yield env, env.step(int(action)), made
+    env.close()
+    yield env, None, made
+
+
+@pytest.mark.parametrize("size", [1, 2])
+def test_a_shuffled_run_keeps_at_most_scene_cache_size_scenes_and_gl_contexts(monkeypatch, size):
+    """A task kept every scene it visited, each with a GL context, until close: a shuffled run over
+    Social-HM3D's hundreds of scenes grew without bound. Now the least recently used go, cameras closed."""
+    scenes, cameras = set(), []
+    for env, timestep, made in _shuffled_depth_run(monkeypatch, 10, scene_cache_size=size):
+        task = env.task
+        if timestep is None:   # closed: everything freed
+            assert not task._scene_models and made and all(c.gl is None for c in made)
+            break
+        assert len(task._scene_models) <= size
+        assert sum(c.gl is not None for c in made) <= size
+        scenes.add(task.episode.scene_id)
+        camera = task._sensors(env.physics.scene)[0]
+        if camera not in cameras:
+            cameras.append(camera)
+        kept = [k.sensors[0] for k in task._scene_models.values() if k.sensors]
+        assert camera in kept and [c for c in cameras if c._ctx is not None] == [c for c in cameras if c in kept]
+    assert len(scenes) == 3 and len(cameras) > 3   # every shipped scene, and one built again after it went
+
+
+def test_the_scene_cache_changes_no_observation_or_reward(monkeypatch):
+    """Scenes let go and built again play bit for bit as kept ones: the same seed, the same episodes,
+    observations and rewards with a cache of one scene as with the default."""
+    def run(**task_kwargs):
+        return [(env.task.episode.episode_id, timestep.reward, timestep.observation["depth"].tobytes(),
+                 timestep.observation["pointgoal_with_gps_compass"].tobytes())
+                for env, timestep, _ in _shuffled_depth_run(monkeypatch, 7, **task_kwargs) if timestep]
+
+    small, default = run(scene_cache_size=1), run()
+    assert len({episode for episode, *_ in small}) >= 3
+    assert small == default
 
 
 def test_observations_match_their_specs_and_hide_privileged_targets():
