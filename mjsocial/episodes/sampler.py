@@ -27,7 +27,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from mjsocial import constants
+from mjsocial import checks, constants
 from mjsocial.asset.navmap import NavMap
 from mjsocial.episodes.episode import Episode, HumanSpec
 from mjsocial.episodes.schema import scene_name
@@ -56,10 +56,22 @@ class EpisodeParams:
     max_tries: int = 2000                       # goals per episode, points per person; then give up
 
     def __post_init__(self):
-        if not 0 <= self.min_geodesic <= self.max_geodesic:
+        for name in ("min_geodesic", "max_geodesic", "min_geodesic_to_euclid_ratio", "goal_radius",
+                     "start_goal_clearance", "human_clearance", "min_human_robot_distance", "min_human_separation",
+                     "min_waypoint_spacing"):
+            value = getattr(self, name)
+            if not (checks.is_finite(value) and value >= 0) or (name == "goal_radius" and not value > 0):
+                raise ValueError(f"EpisodeParams.{name} must be a finite number >= 0"
+                                 f"{' (m)' if name != 'min_geodesic_to_euclid_ratio' else ''}"
+                                 f"{', > 0' if name == 'goal_radius' else ''}, got {value!r}")
+        if not self.min_geodesic <= self.max_geodesic:
             raise ValueError(f"need 0 <= min_geodesic <= max_geodesic, got {self.min_geodesic}, {self.max_geodesic}")
-        if self.waypoints_per_human < 2:
-            raise ValueError(f"waypoints_per_human must be >= 2, got {self.waypoints_per_human}")
+        for name, least in (("waypoints_per_human", 2), ("retries_per_goal", 1), ("max_tries", 1)):
+            value = getattr(self, name)
+            if not checks.is_integer(value) or value < least:
+                raise ValueError(f"EpisodeParams.{name} must be an integer >= {least}, got {value!r}")
+        if not checks.is_bool(self.strict_ratio):
+            raise ValueError(f"EpisodeParams.strict_ratio must be True or False, got {self.strict_ratio!r}")
 
 
 def stable_hash(text: str) -> int:

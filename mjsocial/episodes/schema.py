@@ -564,7 +564,8 @@ def validate_episodes(episodes: Iterable[Episode], navmap: NavMap, floor_height:
     Every start, goal, human start and human waypoint must lie within ``floor_tolerance`` m of
     ``floor_height`` (m, MuJoCo z) and on ``navmap``'s navigable cells; the goal must be reachable from the
     start, and each person's waypoints from that person's start; no person may start touching the robot
-    (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once);
+    (centres closer than ``ROBOT_RADIUS + HUMAN_RADIUS``: the episode would end in a collision at once), nor
+    two people start inside each other (closer than ``2 * HUMAN_RADIUS``);
     ``info.geodesic_distance`` (SPL's shortest path) may be no shorter than the straight line and must agree
     with the map's shortest path within `GEODESIC_TOLERANCE` (about 3 ms of search per episode).
     ``source`` (a file or a name) starts each message, followed by the episode and the field as the file
@@ -618,6 +619,14 @@ def _episode_problem(episode: Episode, navmap: NavMap, floor_height: float, floo
             return (f"field 'info.human_{i}_waypoint_0_position': {_describe(human.start_position)} is {gap:.3f} m "
                     f"from start_position {_describe(episode.start_position)}: the person would start touching "
                     f"the robot (contact below {ROBOT_RADIUS + HUMAN_RADIUS} m between centres)")
+    starts = [human.start_position[:2] for human in episode.humans]
+    for i in range(len(starts)):
+        for j in range(i):
+            gap = float(np.linalg.norm(starts[i] - starts[j]))
+            if gap < 2 * HUMAN_RADIUS:
+                return (f"field 'info.human_{i}_waypoint_0_position': {_describe(episode.humans[i].start_position)} "
+                        f"is {gap:.3f} m from human {j}'s start {_describe(episode.humans[j].start_position)}: the "
+                        f"two would start inside each other (contact below {2 * HUMAN_RADIUS} m between centres)")
     groups = [(episode.start_position, [("goals[0].position", episode.goal_position)], "the start")]
     for i, human in enumerate(episode.humans):
         groups.append((human.start_position,

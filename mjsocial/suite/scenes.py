@@ -136,6 +136,9 @@ class EpisodeSource:
                                     f"{', '.join(found) or 'none'})")
         if isinstance(area_classes, str):
             raise ValueError(f"area_classes must be a sequence of classes, got the string {area_classes!r}")
+        if isinstance(episode_ids, (set, frozenset)):
+            raise ValueError(f"episode_ids must be an ordered sequence (a list or tuple: the episodes play in its "
+                             f"order), got a {type(episode_ids).__name__}, whose order changes from run to run")
         if episode_ids is not None and not isinstance(episode_ids, (str, bytes)):
             try:
                 episode_ids = list(episode_ids)   # a tuple, an array, an iterator
@@ -199,6 +202,9 @@ class EpisodeSource:
             if len(found) > 1:
                 raise ValueError(f"episode id {key!r} is in several scenes of split {split!r} "
                                  f"({', '.join(e.scene_id for e in found)}): give (scene_id, episode_id)")
+            if any(e is found[0] for e in chosen):
+                raise ValueError(f"episode_ids names episode {(found[0].scene_id, found[0].episode_id)!r} twice; "
+                                 f"each episode once (the task plays them in turn, round and round)")
             chosen.append(found[0])
         return chosen
 

@@ -156,3 +156,15 @@ def test_a_scene_too_small_for_any_episode_is_refused_at_once_and_no_other(name)
                                                            rf"\({area:.2f} m² where the robot's centre fits.*"
                                                            r"min_geodesic = 1\.5 m apart"):
                 refuse()
+
+
+@pytest.mark.parametrize("field, value", [("retries_per_goal", 0), ("max_tries", 0), ("waypoints_per_human", 2.5),
+                                          ("goal_radius", -1.0), ("goal_radius", 0.0),
+                                          ("min_geodesic_to_euclid_ratio", float("nan")),
+                                          ("min_human_separation", -0.1), ("human_clearance", float("inf")),
+                                          ("max_geodesic", "12"), ("strict_ratio", 1)])
+def test_bad_episode_params_are_refused_naming_the_field(field, value):
+    """retries_per_goal=0 gave 'rejections: none', waypoints_per_human=2.5 a bare TypeError, a negative
+    goal_radius an error later in Episode, a NaN ratio or a negative separation was used as given."""
+    with pytest.raises(ValueError, match=rf"EpisodeParams\.{field} must be"):
+        EpisodeParams(**{field: value})

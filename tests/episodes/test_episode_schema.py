@@ -413,6 +413,20 @@ def test_person_starting_on_the_robot_is_refused(two_rooms):
     validate_episodes([_episode(humans=[near])], two_rooms, 0.0, "x")
 
 
+def test_people_starting_inside_each_other_are_refused(two_rooms):
+    """Two people on one spot passed validation (ORCA then pushed them apart); the sampler keeps them 0.6 m
+    apart, the capsules' contact distance."""
+    def person(x):
+        return HumanSpec([x, 3.0, 0.0], 0.0, [[6.0, 3.0, 0.0], [3.0, 1.0, 0.0]])
+
+    with pytest.raises(EpisodeFormatError, match=r"field 'info.human_1_waypoint_0_position'.* is 0.000 m from "
+                                                 r"human 0's start .*start inside each other"):
+        validate_episodes([_episode(humans=[person(2.5), person(2.5)])], two_rooms, 0.0, "x")
+    with pytest.raises(EpisodeFormatError, match=r"human_2_waypoint_0_position'.* is 0.590 m from human 0's"):
+        validate_episodes([_episode(humans=[person(2.0), person(3.5), person(2.59)])], two_rooms, 0.0, "x")
+    validate_episodes([_episode(humans=[person(2.5), person(3.1)])], two_rooms, 0.0, "x")
+
+
 def test_position_on_another_storey_is_refused(two_rooms):
     with pytest.raises(EpisodeFormatError, match=r"field 'start_position'.*\+2.000 m off the floor"):
         validate_episodes([_episode(start_position=[1.0, 1.0, 2.0])], two_rooms, 0.0, "x")

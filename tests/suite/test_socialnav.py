@@ -127,6 +127,19 @@ def test_episode_ids_may_be_any_iterable_of_ids_or_pairs():
         assert suite.socialnav.EpisodeSource(None, "val", episode_ids=given).episodes == first
 
 
+def test_episode_ids_naming_an_episode_twice_or_unordered_are_refused():
+    """A repeat was accepted, and then reset(options={"episode_id": ...}) said the id was 'in several scenes'
+    (val-000-small, val-000-small); a set played in an order that changed with PYTHONHASHSEED."""
+    first = suite.socialnav.EpisodeSource(None, "val").episodes[0]
+    for twice in ([first.episode_id, first.episode_id], [first.episode_id, (first.scene_id, first.episode_id)]):
+        with pytest.raises(ValueError, match=rf"episode_ids names episode \('{first.scene_id}', "
+                                             rf"'{first.episode_id}'\) twice"):
+            suite.socialnav.EpisodeSource(None, "val", episode_ids=twice)
+    for unordered in ({first.episode_id}, frozenset([first.episode_id])):
+        with pytest.raises(ValueError, match=r"episode_ids must be an ordered sequence .* got a (frozen)?set"):
+            suite.socialnav.EpisodeSource(None, "val", episode_ids=unordered)
+
+
 @pytest.mark.parametrize("seed", [-1, 2**32, 1.5, True])
 def test_bad_seeds_are_errors(seed):
     with pytest.raises(ValueError, match=rf"seed must be None or an integer in \[0, 2\*\*32\), got {seed!r}"):
