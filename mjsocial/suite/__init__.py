@@ -36,7 +36,19 @@ elif os.environ.get("MUJOCO_GL", "").strip().lower() in ("egl", "osmesa"):
     # a desktop's choice for dm_control's viewer) are dm_control's business.
     import mjsocial.sensors  # noqa: F401
 
-from mjsocial.suite import socialnav  # noqa: E402
+try:
+    from mjsocial.suite import socialnav  # noqa: E402
+except ImportError as err:
+    # MUJOCO_GL=egl with libEGL present but no working driver (libegl1 without libegl-mesa0): dm_control
+    # initialises the display at import and says only "Cannot initialize a headless EGL display".
+    from mjsocial.sensors import gl
+
+    name = gl.requested_backend()
+    if name not in gl.INSTALL_HINT or name.upper() not in str(err).upper():
+        raise
+    raise gl.GLBackendError(f"MUJOCO_GL={name}: dm_control could not initialise it ({err}). {gl.INSTALL_HINT[name]}; "
+                            f"or set MUJOCO_GL to another of {', '.join(gl.VALID_BACKENDS)}, or leave it unset to "
+                            f"run the state tasks, which render nothing") from err
 
 _DOMAINS = {"socialnav": socialnav}
 

@@ -110,6 +110,23 @@ def test_importing_the_suite_with_a_missing_named_library_says_how_to_install():
     assert proc.stdout.split() == ["egl", "(8,", "8,", "3)"]
 
 
+def test_importing_the_suite_with_a_named_egl_that_has_no_driver_says_how_to_install():
+    """libEGL without Mesa's driver (libegl1, no libegl-mesa0): dm_control's import said only "Cannot initialize
+    a headless EGL display". Hiding the EGL vendor files makes this machine look like that."""
+    no_driver = dict(__EGL_VENDOR_LIBRARY_FILENAMES="/nonexistent.json", __EGL_VENDOR_LIBRARY_DIRS="/nonexistent",
+                     PYOPENGL_PLATFORM=None)
+    proc = _run("from mjsocial import suite", MUJOCO_GL="egl", **no_driver)
+    assert proc.returncode != 0
+    assert "GLBackendError: MUJOCO_GL=egl: dm_control could not initialise it" in proc.stderr, proc.stderr[-2000:]
+    assert "apt-get install libegl1 libegl-mesa0" in proc.stderr and "leave it unset" in proc.stderr
+    # as the message says: unset, the state tasks run
+    code = ("from mjsocial import suite; env = suite.load('socialnav', 'medium_state', task_kwargs={'seed': 0}); "
+            "env.reset(); print(env.step(1).observation['humans'].shape)")
+    proc = _run(code, MUJOCO_GL=None, **no_driver)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip().splitlines()[-1] == "(6, 5)"
+
+
 def test_named_backend_that_fails_says_how_to_install():
     code = ("import mjsocial.sensors; from mjsocial.sensors import gl; c = gl.create_context(8, 8); c.free(); "
             "print('ok')")
