@@ -3,7 +3,9 @@
 Output. ``DepthCamera.render(data)`` returns a float32 array of shape ``(height, width, 1)``: planar depth
 (distance along the camera's optical axis, metres, *not* the Euclidean ray length) clipped to
 ``[0, far]`` and divided by ``far``, so values lie in ``[0, 1]``. Pixels that see no geometry within
-``far`` (background, or geometry beyond ``far``) are exactly 1.0. Row 0 is the top of the image; column 0
+``far`` (background, a hole in a mesh, or geometry beyond ``far``) are exactly 1.0: habitat-sim reads a
+mesh hole as 0 ("no depth value"), a difference that shows with scanned meshes. Row 0 is the top of the
+image; column 0
 its left, as seen looking along the camera's -z axis (MuJoCo cameras look along their local -z, +y up).
 
 Clipping planes. MuJoCo's ``model.vis.map.znear/zfar`` are fractions of ``model.stat.extent``, so the
@@ -50,10 +52,14 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
+from mjsocial import checks
 from mjsocial.constants import DEPTH_MAX, GROUP_COLLISION, GROUP_ROBOT
 from mjsocial.sensors import gl
 
 DEFAULT_HIDDEN_GROUPS = (GROUP_ROBOT, GROUP_COLLISION, 4, 5)
+#: m, the nearest near plane: the depth buffer's precision runs out below it (near 1e-5 m read a wall 3 m
+#: away 1.7 % off, 1e-7 m 22 %; 1e-4 m 0.04 %).
+MIN_NEAR = 1e-4
 FAR_MARGIN = 0.05            # far clipping plane = far * (1 + FAR_MARGIN); anything beyond far reads 1.0
 POOL_MODES = ("mean", "min")
 
@@ -79,8 +85,10 @@ def camera_id(model: mujoco.MjModel, camera: str | int) -> int:
     """The id of camera ``camera`` (name or id); raises ValueError naming the model's cameras if absent."""
     if isinstance(camera, str):
         cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-    else:
+    elif checks.is_integer(camera):
         cam_id = int(camera)
+    else:
+        raise ValueError(f"camera must be a camera name or an integer id, got {camera!r}")
     if not 0 <= cam_id < model.ncam:
         names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
         raise ValueError(f"camera {camera!r} not in the model; its cameras are {names}")
@@ -156,16 +164,18 @@ class DepthCamera(gl.ContextOwner):
                  near: float = 0.05, far: float = DEPTH_MAX,
                  hidden_groups: Sequence[int] = DEFAULT_HIDDEN_GROUPS,
                  pool: int = 1, pool_mode: str = "mean"):
-        if width < 1 or height < 1:
-            raise ValueError(f"width and height must be positive pixels, got {width}×{height}")
-        if not 0.0 < near < far:
-            raise ValueError(f"need 0 < near < far (metres), got near={near!r}, far={far!r}")
+        if not (checks.is_integer(width) and checks.is_integer(height) and width >= 1 and height >= 1):
+            raise ValueError(f"width and height must be whole numbers of pixels >= 1, got {width!r}×{height!r}")
+        if not (checks.is_finite(near) and checks.is_finite(far) and MIN_NEAR <= near < far):
+            raise ValueError(f"need {MIN_NEAR} <= near < far, both finite (metres), got near={near!r}, far={far!r}")
         if int(pool) != pool or pool < 1:
             raise ValueError(f"pool must be a positive integer, got {pool!r}")
         if pool_mode not in POOL_MODES:
             raise ValueError(f"pool_mode must be one of {POOL_MODES}, got {pool_mode!r}")
         self.model = model
         self.camera_id = camera_id(model, camera)
+        if model.cam_projection[self.camera_id] == mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC:
+            raise ValueError(f"camera {camera!r} is orthographic; only perspective cameras are supported")
         self.width, self.height, self.near, self.far = int(width), int(height), float(near), float(far)
         self.far_plane = self.far * (1.0 + FAR_MARGIN)
         self.pool, self.pool_mode = int(pool), pool_mode

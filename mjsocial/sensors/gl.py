@@ -41,9 +41,11 @@ the chosen backend directly, so they work whatever the import order. Code that a
 ``mujoco``'s renderers should call :func:`setup` (or set ``MUJOCO_GL``) before importing ``mujoco`` or
 ``dm_control``; this module imports neither at import time.
 
-Processes. Forking a process after any GL use in the parent hangs the child. Worker pools must use the
-``spawn`` or ``forkserver`` start method (``multiprocessing.get_context("spawn")``) and create their
-renderers inside the worker.
+Processes. Forking a process after GL use in the parent can hang the child: with llvmpipe's helper threads
+(``LP_NUM_THREADS`` > 0) a forked child's first frame never came (2026-12-14, this machine); with the
+default of none set here it rendered, but a GPU driver's threads, or an ``LP_NUM_THREADS`` set for videos,
+bring the hang back. Worker pools must use the ``spawn`` or ``forkserver`` start method
+(``multiprocessing.get_context("spawn")``) and create their renderers inside the worker.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
+from mjsocial import checks
 from mjsocial.constants import DEPTH_MAX
 from mjsocial.sensors.depth import DEFAULT_HIDDEN_GROUPS
 
@@ -45,12 +46,15 @@ class PlanarLidar:
                  max_range: float = DEPTH_MAX, hidden_groups: Sequence[int] = DEFAULT_HIDDEN_GROUPS):
         if (body is None) == (site is None):
             raise ValueError("give exactly one of body= or site= for the lidar origin")
-        if n_beams < 1:
-            raise ValueError(f"n_beams must be positive, got {n_beams!r}")
-        if not 0.0 < fov_deg <= 360.0:
+        if not checks.is_integer(n_beams) or n_beams < 1:
+            raise ValueError(f"n_beams must be a whole number >= 1, got {n_beams!r}")
+        if not (checks.is_finite(fov_deg) and 0.0 < fov_deg <= 360.0):
             raise ValueError(f"fov_deg must be in (0, 360] degrees, got {fov_deg!r}")
-        if max_range <= 0.0:
-            raise ValueError(f"max_range must be positive metres, got {max_range!r}")
+        if not (checks.is_finite(max_range) and max_range > 0.0):
+            raise ValueError(f"max_range must be a finite number > 0 m, got {max_range!r}")
+        for g in hidden_groups:
+            if not (checks.is_integer(g) and 0 <= g < mujoco.mjNGROUP):
+                raise ValueError(f"hidden_groups: geom group {g!r} out of range [0, {mujoco.mjNGROUP})")
         self.model = model
         if site is not None:
             self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
@@ -103,6 +107,9 @@ class PlanarLidar:
                            self.max_range)
         if out is None:
             out = np.empty(self.n_beams, np.float64)
+        elif not (isinstance(out, np.ndarray) and out.shape == (self.n_beams,) and out.dtype == np.float64):
+            raise ValueError(f"out must be a float64 array of shape ({self.n_beams},), got "
+                             f"{getattr(out, 'dtype', type(out).__name__)} {getattr(out, 'shape', '')}")
         miss = (self._geomid < 0) | (self._dist < 0) | (self._dist > self.max_range)
         np.copyto(out, self._dist)
         out[miss] = self.max_range

@@ -129,6 +129,25 @@ def test_out_buffer_and_bad_arguments(scene, camera):
         DepthCamera(model, scenes.CAMERA, near=0.0)
 
 
+@pytest.mark.parametrize("kwargs, message", [
+    ({"far": float("inf")}, "near < far, both finite"),       # every pixel came out NaN
+    ({"near": 1e-5}, r"need 0.0001 <= near"),                  # a wall 3 m away read 1.7 % off
+    ({"width": 64.7}, "whole numbers of pixels"), ({"height": True}, "whole numbers of pixels"),
+    ({"camera": 0.5}, "camera must be a camera name or an integer id")])
+def test_bad_arguments_are_refused_not_truncated(scene, kwargs, message):
+    model, _ = scene
+    with pytest.raises(ValueError, match=message):
+        DepthCamera(model, **{"camera": scenes.CAMERA, **kwargs})
+
+
+def test_an_orthographic_camera_is_refused_when_made():
+    """It was refused only at the first render."""
+    model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><camera name="c" projection="orthographic"/>'
+                                           '</worldbody></mujoco>')
+    with pytest.raises(ValueError, match="camera 'c' is orthographic"):
+        DepthCamera(model, "c", 8, 8)
+
+
 def test_falcon_preset_is_256_area_pooled_to_128(scene):
     """Falcon's observation: 256² rendered, each 2 x 2 block averaged (area interpolation), 10 m clip."""
     model, data = scene

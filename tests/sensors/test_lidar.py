@@ -61,3 +61,24 @@ def test_bad_arguments(room):
         PlanarLidar(model)
     with pytest.raises(ValueError, match="nowhere"):
         PlanarLidar(model, body="nowhere")
+
+
+@pytest.mark.parametrize("field, value", [("n_beams", 2.5), ("n_beams", True), ("n_beams", 0),
+                                          ("max_range", float("nan")), ("max_range", float("inf")),
+                                          ("fov_deg", float("nan")), ("hidden_groups", (9,)),
+                                          ("hidden_groups", (1.5,))])
+def test_bad_arguments_are_refused_not_truncated(room, field, value):
+    """n_beams 2.5 gave 2 beams and True 1; a NaN or inf max_range NaN or inf ranges; group 9 was ignored."""
+    model, _ = room
+    with pytest.raises(ValueError, match=field):
+        PlanarLidar(model, body=scenes.ROBOT_BODY, **{field: value})
+
+
+def test_scan_out_buffer_is_checked(room):
+    model, data = room
+    lidar = PlanarLidar(model, body=scenes.ROBOT_BODY, n_beams=8)
+    out = np.empty(8)
+    assert lidar.scan(data, out=out) is out
+    for bad in (np.empty(7), np.empty(8, np.float32), [0.0] * 8):
+        with pytest.raises(ValueError, match=r"out must be a float64 array of shape \(8,\)"):
+            lidar.scan(data, out=bad)
