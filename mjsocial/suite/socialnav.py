@@ -1,10 +1,11 @@
 """Social navigation domain: a wheeled robot reaches a point goal among walking people.
 
 The robot sees only its egocentric depth camera and a GPS+compass goal vector (or, in state mode, the
-people around it); it acts with habitat's discrete actions or a continuous (v, omega) twist, one control
-step every `CONTROL_DT` = 0.25 s, for at most 500 steps. People walk their episode waypoints along
-geodesic paths and avoid each other, the walls and (if visible) the robot with ORCA; touching one ends the
-episode. Reward: Falcon's terms (`mjsocial.rewards`); metrics: the seed paper's, per protocol.
+people around it in line of sight of that camera, `TaskConfig.human_occlusion`); it acts with habitat's
+discrete actions or a continuous (v, omega) twist, one control step every `CONTROL_DT` = 0.25 s, for at
+most 500 steps. People walk their episode waypoints along geodesic paths and avoid each other, the walls
+and (if visible) the robot with ORCA; touching one ends the episode. Reward: Falcon's terms
+(`mjsocial.rewards`); metrics: the seed paper's, per protocol.
 
 One difference from Falcon's reward: the proximity term's distances to people are straight lines between
 centres, as the metrics' (PSC, minimum distance) are, where Falcon measures them along its navmesh. So a
@@ -59,6 +60,10 @@ class TaskConfig:
     depth_pool: int = 1                   # render depth_size * depth_pool and average-pool (Falcon: 2)
     lidar_beams: int = 0                  # > 0 adds a planar 360° lidar scan in state mode (LIDAR_HEIGHT up)
     human_sensor_range: float = 10.0      # m, people farther away are not in the state observation
+    human_occlusion: bool = True          # state mode lists only people in line of sight of the robot's depth
+                                          # camera (walls and furniture hide them, `observations.LineOfSight`);
+                                          # False lists everyone within human_sensor_range, CrowdNav's full
+                                          # observability. Depth tasks: True only (they list no people)
     protocol: str = "robosense"           # success and PSC definitions (mjsocial.metrics.PROTOCOLS)
     reward: str | rewards.RewardConfig = "falcon"  # a preset of mjsocial.rewards.PRESETS, a RewardConfig, or
                                           # a dict of its coefficients over Falcon's ({"success": 5.0})
@@ -90,7 +95,7 @@ class TaskConfig:
             if c not in constants.AREA_CLASSES:
                 raise ValueError(f"TaskConfig.area_classes: unknown class {c!r}; expected {constants.AREA_CLASSES}")
         object.__setattr__(self, "area_classes", tuple(str(c) for c in self.area_classes))
-        for name in ("humans", "robot_visible"):
+        for name in ("humans", "robot_visible", "human_occlusion"):
             if not checks.is_bool(getattr(self, name)):
                 raise ValueError(f"TaskConfig.{name} must be True or False, got {getattr(self, name)!r}")
             object.__setattr__(self, name, bool(getattr(self, name)))
@@ -114,6 +119,9 @@ class TaskConfig:
         if self.lidar_beams and self.observation != "state":
             raise ValueError(f"TaskConfig.lidar_beams={self.lidar_beams} needs observation='state' (the depth "
                              f"tasks have no lidar)")
+        if not self.human_occlusion and self.observation != "state":
+            raise ValueError("TaskConfig.human_occlusion=False needs observation='state' (the depth tasks list "
+                             "no people: their camera shows only what is in its sight)")
         noise = self.odometry_noise
         if isinstance(noise, str) or not _is_sequence(noise) or len(noise) != 2:
             raise ValueError(f"TaskConfig.odometry_noise must be (multiplicative, additive m), two numbers >= 0, "
@@ -490,21 +498,22 @@ def _as_index(ids) -> slice | np.ndarray:
 
 
 class _KeptScene:
-    """A scene the task keeps for reuse: its compiled model, its sensors (made at its first observation)
-    and its wheel-control ramps; `close` frees the depth camera's GL context."""
+    """A scene the task keeps for reuse: its compiled model, its sensors (made at its first observation),
+    its line-of-sight test and its wheel-control ramps; `close` frees the depth camera's GL context."""
 
-    __slots__ = ("scene_id", "scene", "sensors", "controls")
+    __slots__ = ("scene_id", "scene", "sensors", "sight", "controls")
 
     def __init__(self, scene_id: str, scene: SceneModel):
         self.scene_id = scene_id
         self.scene = scene
         self.sensors = None   # (DepthCamera or None, PlanarLidar or None), see SocialNav._sensors
+        self.sight = None     # observations.LineOfSight, state tasks with human_occlusion (visible_humans)
         self.controls = {}    # (previous twist, target twist, substeps) -> controls, see SocialNav._ramp_controls
 
     def close(self) -> None:
         if self.sensors is not None and self.sensors[0] is not None:
             self.sensors[0].close()
-        self.sensors = None
+        self.sensors = self.sight = None
         self.controls.clear()
 
 
@@ -806,6 +815,19 @@ class SocialNav(base.Task):
             raise ValueError("episode metrics need at least one step; none has been taken since the reset")
         return self.recorder.metrics(self.protocol)
 
+    def visible_humans(self, physics) -> np.ndarray | None:
+        """(N,) bool, in the crowd's order: the people the state observation may list, those within
+        ``human_sensor_range`` in line of sight of the robot's depth camera (`observations.LineOfSight`:
+        only the collision hulls occlude). None where it lists everyone within range: ``human_occlusion``
+        off, or a depth task (no state observation)."""
+        if self.config.observation != "state" or not self.config.human_occlusion:
+            return None
+        scene, kept = physics.scene, self._kept(physics.scene)
+        if kept.sight is None:
+            kept.sight = observations.LineOfSight(scene.model, scene.robot.body_id, scene.robot.camera_id)
+        return kept.sight.visible(physics.data.ptr, physics.robot_pose()[:2], self.crowd.positions, self.crowd.radii,
+                             scene.asset.floor_height, self.config.human_sensor_range)
+
     def get_observation(self, physics):
         pose_estimate = self.odometry.pose
         obs = {"pointgoal_with_gps_compass": observations.pointgoal(pose_estimate, self.goal)}
@@ -816,13 +838,16 @@ class SocialNav(base.Task):
             obs["robot_velocity"] = physics.robot_velocity()[[0, 2]].astype(np.float32)
             obs["humans"], obs["humans_mask"] = observations.humans_in_robot_frame(
                 physics.robot_pose(), self.crowd.positions, self.crowd.velocities, self.crowd.radii,
-                self.config.max_humans, self.config.human_sensor_range)
+                self.config.max_humans, self.config.human_sensor_range, self.visible_humans(physics))
             if lidar is not None:
                 obs["lidar"] = lidar.scan(physics.data.ptr).astype(np.float32)
         return obs
 
     def privileged_observation(self, physics) -> dict:
-        """Training targets a policy must never see: people count, positions, planned motion, pose."""
+        """Training targets a policy must never see: people count, positions, planned motion, pose. They
+        count every person, hidden or not (`observations.privileged`); only ``human_rows``, which pairs the
+        state observation's rows with them, follows its sensor range and line of sight."""
         return observations.privileged(physics.robot_pose(), self.crowd, self.config.max_humans,
-                                       self.config.future_horizon, self.config.human_sensor_range)
+                                       self.config.future_horizon, self.config.human_sensor_range,
+                                       self.visible_humans(physics))
 

@@ -260,9 +260,10 @@ def test_state_mode_renders_nothing_and_sees_people_in_the_robot_frame():
     obs = env.reset().observation
     assert set(obs) == {"pointgoal_with_gps_compass", "robot_velocity", "humans", "humans_mask", "lidar"}
     n = int(obs["humans_mask"].sum())
-    assert n == len(env.task.crowd.positions) == 4
+    visible = env.task.visible_humans(env.physics)   # walls hide three of the four people here
+    assert n == visible.sum() == 1 and len(env.task.crowd.positions) == 4
     pose = env.physics.robot_pose()
-    nearest = min(np.linalg.norm(env.task.crowd.positions - pose[:2], axis=1))
+    nearest = min(np.linalg.norm(env.task.crowd.positions[visible] - pose[:2], axis=1))
     assert np.hypot(*obs["humans"][0, :2]) == pytest.approx(nearest, abs=1e-5)
     assert np.all(obs["humans"][:n, 4] == pytest.approx(constants.HUMAN_RADIUS))
     assert obs["lidar"].shape == (180,) and 0 < obs["lidar"].min() < obs["lidar"].max() <= 10.0

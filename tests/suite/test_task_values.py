@@ -9,6 +9,7 @@ Robot frame: x forward, y left; a world point p seen from pose (x, y, yaw) is R(
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -31,9 +32,30 @@ def in_robot_frame(pose, points) -> np.ndarray:
     return (np.asarray(points, float) - pose[:2]) @ rotation(-pose[2]).T
 
 
-def expected_state_humans(env, max_humans: int, sensor_range: float):
+def in_line_of_sight(env, person: int) -> bool:
+    """Whether a plain ``mj_ray`` from the robot's camera to the person's axis at 0.5, 1.0 or 1.6 m above
+    the floor meets no collision hull before the person's near surface (the fraction of the segment where
+    its planar distance to the axis falls to the radius)."""
+    physics, crowd = env.physics, env.task.crowd
+    model, data = physics.model.ptr, physics.data.ptr
+    origin = data.cam_xpos[physics.scene.robot.camera_id].copy()
+    groups = np.zeros(mujoco.mjNGROUP, np.uint8)
+    groups[constants.GROUP_COLLISION] = 1
+    planar = math.dist(origin[:2], crowd.positions[person])
+    surface = max(planar - crowd.radii[person], 0.0) / planar
+    for height in (0.5, 1.0, 1.6):
+        target = np.r_[crowd.positions[person], physics.scene.asset.floor_height + height]
+        geomid = np.array([-1], np.int32)
+        x = mujoco.mj_ray(model, data, origin, target - origin, groups, 1, physics.scene.robot.body_id, geomid)
+        if geomid[0] < 0 or x >= surface:
+            return True
+    return False
+
+
+def expected_state_humans(env, max_humans: int, sensor_range: float, occlusion: bool = False):
     """The state observation's people, built from the crowd: rows (x, y, vx, vy, r) in the robot frame,
-    nearest first, only those within ``sensor_range``, zero-padded; and the mask."""
+    nearest first, only those within ``sensor_range`` (and in line of sight, with ``occlusion``),
+    zero-padded; and the mask."""
     pose = env.physics.robot_pose()
     crowd = env.task.crowd
     rot = rotation(-pose[2])
@@ -42,7 +64,8 @@ def expected_state_humans(env, max_humans: int, sensor_range: float):
     distances = np.linalg.norm(crowd.positions - pose[:2], axis=1)
     rows = np.zeros((max_humans, 5))
     mask = np.zeros(max_humans)
-    order = [i for i in np.argsort(distances, kind="stable") if distances[i] <= sensor_range][:max_humans]
+    order = [i for i in np.argsort(distances, kind="stable") if distances[i] <= sensor_range
+             and (not occlusion or in_line_of_sight(env, i))][:max_humans]
     for row, i in enumerate(order):
         rows[row] = (*positions[i], *velocities[i], crowd.radii[i])
         mask[row] = 1.0
@@ -53,8 +76,9 @@ def test_state_humans_are_positions_and_velocities_rotated_into_the_robot_frame(
     """``obs["humans"]`` rows are each person's position and velocity turned into the robot frame
     (R(-yaw) applied to the offset and to the world velocity), nearest first, with the radius; the mask
     marks the filled rows. medium_state seed 0 starts at yaw ≈ 90°, so a frame left unrotated is far off;
-    the velocities are checked after some steps, once the people walk."""
-    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0})
+    the velocities are checked after some steps, once the people walk. Everyone within range is listed
+    (``human_occlusion=False``: three of the four are behind walls)."""
+    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "human_occlusion": False})
     timestep = env.reset()
     assert abs(env.physics.robot_pose()[2] - 1.566) < 0.01  # the frames differ by about 90°
     walked = 0
@@ -76,8 +100,10 @@ def test_state_humans_are_positions_and_velocities_rotated_into_the_robot_frame(
 
 def test_human_sensor_range_drops_people_farther_away():
     """With ``human_sensor_range=3.0`` only the people within 3 m of the robot are in the state
-    observation (medium_state seed 0: two of four at reset), nearest first; the rows after them are zero."""
-    env = suite.load("socialnav", "medium_state", task_kwargs={"seed": 0, "human_sensor_range": 3.0})
+    observation (medium_state seed 0: two of four at reset), nearest first; the rows after them are zero
+    (walls hide no one here: ``human_occlusion=False``)."""
+    env = suite.load("socialnav", "medium_state",
+                     task_kwargs={"seed": 0, "human_sensor_range": 3.0, "human_occlusion": False})
     timestep = env.reset()
     seen = []
     for step, action in enumerate([None, STOP, STOP, FORWARD]):
@@ -94,6 +120,30 @@ def test_human_sensor_range_drops_people_farther_away():
         np.testing.assert_allclose(obs["humans"], rows, atol=1e-5)
         seen.append(near)
     assert seen[0] == 2
+
+
+def test_state_humans_are_the_people_in_line_of_sight():
+    """By default (``human_occlusion``) the state observation lists only the people within range whom a
+    ray from the camera reaches before any collision hull, rebuilt here with one ``mj_ray`` per point:
+    all_state seed 0, drawn at random, 150 random steps over several episodes, with people both hidden
+    and seen within range."""
+    env = suite.load("socialnav", "all_state", task_kwargs={"seed": 0, "shuffle": True})
+    rng = np.random.default_rng(0)
+    timestep = env.reset()
+    hidden = seen = 0
+    for step in range(150):
+        if timestep.last():
+            timestep = env.reset()
+        obs, cfg = timestep.observation, env.task.config
+        rows, mask = expected_state_humans(env, cfg.max_humans, cfg.human_sensor_range, occlusion=True)
+        np.testing.assert_array_equal(obs["humans_mask"], mask, err_msg=f"step {step}")
+        np.testing.assert_allclose(obs["humans"], rows, atol=1e-5, err_msg=f"step {step}")
+        in_range = int(np.sum(np.linalg.norm(env.task.crowd.positions - env.physics.robot_pose()[:2], axis=1)
+                              <= cfg.human_sensor_range))
+        seen += int(mask.sum())
+        hidden += in_range - int(mask.sum())
+        timestep = env.step(int(rng.integers(1, 4)))
+    assert seen > 50 and hidden > 50, (seen, hidden)
 
 
 def test_privileged_positions_and_plans_are_in_the_robot_frame():
