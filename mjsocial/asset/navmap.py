@@ -476,8 +476,9 @@ class NavMap:
             return max(straight, _through_neighbours(field, self.navigable, i, j, x, y, float(x0), float(y0),
                                                      float(res)))
         if not (0 <= i < h and 0 <= j < w and self.navigable[i, j]):
-            # Off the map (the robot's centre in the margin by a wall it touches): the way in to the nearest
-            # navigable cell, then on from there as on the map. The field at that cell plus the offset
+            # Off the map (the robot's centre in the margin by a wall it touches): straight where the goal is in
+            # sight once the way enters the map; else the way in to the nearest navigable cell, then on from
+            # there as on the map. The field at that cell plus the offset
             # (`distance_from_field`) is the grid's 8-neighbour length, up to 8 % over the straight line:
             # a STOP 0.183 m from the goal in plain sight read 0.208 m, and touching a wall made the
             # distance jump by several centimetres (the progress reward by 1.5 times that).

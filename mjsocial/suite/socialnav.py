@@ -531,8 +531,9 @@ class SocialNav(base.Task):
       shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
 
     The task keeps the compiled models of the ``config.scene_cache_size`` scenes it used last, each with its
-    depth camera (a GL context) or lidar and its wheel-control ramps; a scene that falls out is freed (and
-    rebuilt, identical, if it comes up again). The scene the physics is bound to is never the one let go.
+    depth camera (a GL context) or lidar, its line-of-sight test and its wheel-control ramps; a scene that
+    falls out is freed (and rebuilt, identical, if it comes up again). The scene the physics is bound to is
+    never the one let go.
     """
 
     def __init__(self, config: TaskConfig, source: EpisodeSource, seed=None, shuffle: bool = False):
@@ -825,8 +826,8 @@ class SocialNav(base.Task):
         scene, kept = physics.scene, self._kept(physics.scene)
         if kept.sight is None:
             kept.sight = observations.LineOfSight(scene.model, scene.robot.body_id, scene.robot.camera_id)
-        return kept.sight.visible(physics.data.ptr, physics.robot_pose()[:2], self.crowd.positions, self.crowd.radii,
-                             scene.asset.floor_height, self.config.human_sensor_range)
+        return kept.sight.visible(physics.data.ptr, physics.robot_pose()[:2], self.crowd.positions,
+                                  self.crowd.radii, scene.asset.floor_height, self.config.human_sensor_range)
 
     def get_observation(self, physics):
         pose_estimate = self.odometry.pose
