@@ -528,7 +528,9 @@ class SocialNav(base.Task):
         time round); the same seed gives the same observations bit for bit. None (the default) draws one
         from the operating system's entropy, as dm_control's ``random=None`` does; ``task.seed`` holds it,
         so such a run can be replayed.
-      shuffle: draw episodes at random (training) instead of in file order (evaluation, the default).
+      shuffle: draw episodes at random (training) instead of in file order (evaluation, the default): every
+        episode once a pass, each pass in a new random order, as habitat-lab's shuffled EpisodeIterator
+        (without its grouping by scene).
 
     The task keeps the compiled models of the ``config.scene_cache_size`` scenes it used last, each with its
     depth camera (a GL context) or lidar, its line-of-sight test and its wheel-control ramps; a scene that
@@ -552,6 +554,7 @@ class SocialNav(base.Task):
         self._bound: SceneModel | None = None   # the scene initialize_episode bound the physics to
         self._next_index = 0
         self._draws = 0       # episodes drawn so far (shuffle): part of each one's seed
+        self._order = None    # this pass's order of the episodes (shuffle)
         self.episode = None
         self.reward_terms: dict[str, float] = {}
         self.episode_metrics: dict | None = None
@@ -671,8 +674,11 @@ class SocialNav(base.Task):
     def _pick_episode(self):
         episodes = self.source.episodes
         if self.shuffle:
+            # As habitat-lab's EpisodeIterator shuffles: every episode once a pass, each pass in a new order.
+            if self._draws % len(episodes) == 0:
+                self._order = self.random.permutation(len(episodes))
             self._draws += 1
-            return episodes[self.random.randint(len(episodes))]
+            return episodes[self._order[(self._draws - 1) % len(episodes)]]
         episode = episodes[self._next_index % len(episodes)]
         self._next_index += 1
         return episode

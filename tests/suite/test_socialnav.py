@@ -164,8 +164,9 @@ def test_an_episode_drawn_again_at_random_meets_new_people_and_one_in_file_order
     the odometry noise anew: they used to replay the first draw's, a fixed crowd per episode to learn by
     heart. In file order each time round is alike, and the same seed repeats everything."""
     kwargs = dict(shuffle=True, odometry="wheels", odometry_noise=(0.05, 0.0))
-    draws, _ = _episode_draws(0, 12, **kwargs)
-    assert draws == _episode_draws(0, 12, **kwargs)[0]
+    _, count = _episode_draws(0, 1)
+    draws, _ = _episode_draws(0, 2 * count, **kwargs)
+    assert draws == _episode_draws(0, 2 * count, **kwargs)[0]
     firsts, again = {}, 0
     for episode_id, speeds, noise in draws:
         if episode_id in firsts:
@@ -173,11 +174,29 @@ def test_an_episode_drawn_again_at_random_meets_new_people_and_one_in_file_order
             assert firsts[episode_id][0] != speeds or not speeds, episode_id   # some have no one in them
             again += bool(speeds)
         firsts.setdefault(episode_id, (speeds, noise))
-    assert again >= 2, "too few episodes with people came up twice in 12 draws: draw more"
-    _, count = _episode_draws(0, 1)
+    assert again >= 2, "too few episodes with people came up twice: draw more"
     in_order, _ = _episode_draws(0, 2 * count)
     half = count
     assert in_order[:half] == in_order[half:] and len({d[0] for d in in_order}) == half
+
+
+def test_a_shuffled_task_plays_every_episode_once_a_pass_each_pass_in_a_new_order():
+    """As habitat-lab's shuffled EpisodeIterator. Drawn with replacement, 8 draws of 30 episodes repeated one
+    episode with seed 0 and two with seed 1, while others waited."""
+    env = suite.load("socialnav", "all_state", task_kwargs={"seed": 1, "shuffle": True})
+    episodes = [(e.scene_id, e.episode_id) for e in env.task.source.episodes]
+    passes = []
+    for _ in range(3):
+        drawn = []
+        for _ in episodes:
+            env.reset()
+            drawn.append((env.task.episode.scene_id, env.task.episode.episode_id))
+        passes.append(drawn)
+    assert all(sorted(p) == sorted(episodes) for p in passes)
+    assert len({tuple(p) for p in passes}) == 3 and passes[0] != episodes   # new orders, not file order
+    env.task.reseed(1)   # the same seed: the same passes again
+    assert [(env.reset() and env.task.episode.scene_id, env.task.episode.episode_id)
+            for _ in episodes] == passes[0]
 
 
 def _shuffled_depth_run(monkeypatch, episodes, **task_kwargs):
@@ -206,7 +225,7 @@ def test_a_shuffled_run_keeps_at_most_scene_cache_size_scenes_and_gl_contexts(mo
     """A task kept every scene it visited, each with a GL context, until close: a shuffled run over
     Social-HM3D's hundreds of scenes grew without bound. Now the least recently used go, cameras closed."""
     scenes, cameras = set(), []
-    for env, timestep, made in _shuffled_depth_run(monkeypatch, 10, scene_cache_size=size):
+    for env, timestep, made in _shuffled_depth_run(monkeypatch, 12, scene_cache_size=size):
         task = env.task
         if timestep is None:   # closed: everything freed
             assert not task._scene_models and made and all(c.gl is None for c in made)
