@@ -5,8 +5,9 @@ scene's navigability map (a start inside an obstacle is an error naming the file
 keeps the episodes of the requested area classes. `SceneModel` is one scene made simulable: the static
 scene, the robot and `max_humans` mocap people compiled into one `mujoco.MjModel`, with the ids the
 task needs. The source loads every scene's asset once (it validates the episodes against them) and keeps
-them; the task keeps the `SceneModel`s (and their depth cameras' GL contexts) of only the
-`TaskConfig.scene_cache_size` scenes it used last, and rebuilds one that comes up again.
+the `EpisodeSource.ASSETS_KEPT` it handed out last (and those still in use); the task keeps the
+`SceneModel`s (and their depth cameras' GL contexts) of only the `TaskConfig.scene_cache_size` scenes it
+used last, and rebuilds one that comes up again.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import os
+import weakref
 from pathlib import Path
 
 import mujoco
@@ -115,7 +117,16 @@ class EpisodeSource:
     split:        "train", "val", "test", or any ``<split>`` folder in ``data_dir``.
     area_classes: keep episodes whose scene is of these classes.
     episode_ids:  keep only these ``(scene_id, episode_id)`` pairs or plain episode ids, in this order.
+
+    Every scene is loaded once at construction, to validate its episodes; afterwards the source keeps the
+    `ASSETS_KEPT` assets it handed out last, and any asset still in use elsewhere (a task's compiled
+    `SceneModel` holds its own): asked again, it hands out that same object, else it loads the scene anew.
+    A scene's navigability map grows caches as it is used (the goals' distance fields, the people's paths,
+    A*'s landmarks: 15 MB for the large val scene's 194 × 261 cells after 3000 steps; they grow with the
+    grid), and the source kept every scene's: a shuffled run over many scenes held every visited one's.
     """
+
+    ASSETS_KEPT = 8
 
     def __init__(self, data_dir: str | Path | None, split: str, area_classes=constants.AREA_CLASSES,
                  episode_ids=None):
@@ -128,7 +139,8 @@ class EpisodeSource:
                              f"{split!r}: for a directory written by `mjsocial scenes build`, pass data_dir=DIR "
                              f"and split=<name> (its splits: DIR/<name>/<name>.json.gz)")
         self.data_dir = Path(data_dir) if data_dir is not None else DEFAULT_DATA_DIR
-        self._assets: dict[str, SceneAsset] = {}
+        self._assets: collections.OrderedDict[str, SceneAsset] = collections.OrderedDict()  # least recent first
+        self._in_use: weakref.WeakValueDictionary[str, SceneAsset] = weakref.WeakValueDictionary()
         split_dir = self.data_dir / split
         if not split_dir.is_dir():
             found = split_names(self.data_dir)
@@ -223,11 +235,21 @@ class EpisodeSource:
         return matches[0]
 
     def asset(self, scene_id: str) -> SceneAsset:
-        """The scene asset of ``scene_id``, loaded once and kept by this source (and freed with it)."""
-        if scene_id not in self._assets:
+        """The scene asset of ``scene_id``: the one kept or still in use, else loaded (see the class doc)."""
+        asset = self._assets.get(scene_id) or self._in_use.get(scene_id)
+        if asset is None:
             directory = self.data_dir / "scenes" / scene_name(scene_id)   # as `resolve_scene` looks for it
             if not (directory / "scene.json").exists():
                 raise FileNotFoundError(f"scene {scene_id!r}: no scene asset at {directory} "
                                         f"(build it with `mjsocial scenes build`)")
-            self._assets[scene_id] = SceneAsset.load(directory)
-        return self._assets[scene_id]
+            asset = SceneAsset.load(directory)
+            self._in_use[scene_id] = asset
+        self._assets[scene_id] = asset
+        self._assets.move_to_end(scene_id)
+        while len(self._assets) > self.ASSETS_KEPT:
+            self._assets.popitem(last=False)
+        return asset
+
+    def scene_id_of(self, asset: SceneAsset) -> str | None:
+        """The scene id whose asset ``asset`` is (one this source handed out and someone still holds), or None."""
+        return next((scene_id for scene_id, held in self._in_use.items() if held is asset), None)

@@ -616,8 +616,7 @@ class SocialNav(base.Task):
         for kept in reversed(self._scene_models.values()):   # the scene in use is the last, or next to it
             if kept.scene is scene:
                 return kept
-        scene_id = next((sid for sid in dict.fromkeys(e.scene_id for e in self.source.episodes)
-                         if self.source.asset(sid) is scene.asset), scene.asset.name)
+        scene_id = self.source.scene_id_of(scene.asset) or scene.asset.name
         kept = _KeptScene(scene_id, scene)
         self._keep(kept)
         return kept

@@ -254,6 +254,44 @@ def test_the_scene_cache_changes_no_observation_or_reward(monkeypatch):
     assert small == default
 
 
+def test_the_source_keeps_a_bounded_number_of_scene_assets_and_hands_out_those_in_use_again(monkeypatch):
+    """The source kept every scene's asset, navigability map caches and all (15 MB for the large val scene
+    after 3000 steps), for its whole life: a shuffled run over many scenes held every visited one's."""
+    import gc
+    import weakref
+
+    monkeypatch.setattr(suite.socialnav.EpisodeSource, "ASSETS_KEPT", 1)
+    source = suite.socialnav.EpisodeSource(None, "val")
+    scene_ids = list(dict.fromkeys(e.scene_id for e in source.episodes))
+    assert len(scene_ids) == 3 and len(source._assets) == 1   # all three validated, one kept
+    held = source.asset(scene_ids[0])
+    dropped = weakref.ref(source.asset(scene_ids[1]))
+    source.asset(scene_ids[2])
+    gc.collect()
+    assert dropped() is None                                   # neither kept nor in use: freed
+    assert source.asset(scene_ids[0]) is held                  # in use elsewhere: the same object
+    assert source.scene_id_of(held) == scene_ids[0]
+    again = source.asset(scene_ids[1])                         # loaded anew, alike
+    assert np.array_equal(again.navmap.free, source.asset(scene_ids[1]).navmap.free)
+    # A task over all three scenes, one kept each way, plays as with the defaults
+    def run(**task_kwargs):
+        env = suite.load("socialnav", "all_state", task_kwargs={"seed": 0, "shuffle": True, **task_kwargs})
+        out = []
+        for _ in range(7):
+            env.reset()
+            out.append((env.task.episode.scene_id, env.task.episode.episode_id, env.step(1).reward,
+                        env.step(3).reward))
+        env.close()
+        return out
+
+    bounded = run(scene_cache_size=1)
+    monkeypatch.undo()
+    assert bounded == run() and len({e for _, e, *_ in bounded}) == 7
+    scenes = [scene for scene, *_ in bounded]
+    assert len(set(scenes)) == 3 and any(a != b and a in scenes[:i] for i, (a, b) in
+                                         enumerate(zip(scenes[1:], scenes), 1))   # one came back: reloaded
+
+
 def test_observations_match_their_specs_and_hide_privileged_targets():
     env = suite.load("socialnav", "small", task_kwargs={"seed": 0})
     timestep = env.reset()
