@@ -66,29 +66,12 @@ def _segment_clears(a, b, x: float, y: float, r: float) -> bool:
 
 
 @numba.njit(cache=True)
-def _segment_navigable(navigable, origin_x, origin_y, resolution, ax, ay, bx, by) -> bool:
-    """`NavMap.line_of_sight`: the points ``a + t (b - a)`` at ``t = k / (n - 1)`` (numpy's linspace), each
-    looked up in its cell as `NavMap.is_navigable` does."""
-    dx, dy = bx - ax, by - ay
-    n = max(2, int(math.ceil(math.sqrt(dx * dx + dy * dy) / (0.25 * resolution))) + 1)
-    step = 1.0 / (n - 1)
-    h, w = navigable.shape
-    for k in range(n):
-        t = k * step if k < n - 1 else 1.0
-        j = math.floor((ax + t * dx - origin_x) / resolution)
-        i = math.floor((ay + t * dy - origin_y) / resolution)
-        if not (0 <= i < h and 0 <= j < w and navigable[int(i), int(j)]):
-            return False
-    return True
-
-
-@numba.njit(cache=True)
-def _segment_navigable_from_margin(navigable, free, origin_x, origin_y, resolution, ax, ay, bx, by,
-                                   max_margin) -> bool:
-    """`_segment_navigable` for an ``a`` off the navigable map: the points up to the first navigable one may
-    lie on free cells (the inflation margin, where a robot touching a wall has its centre) for at most
-    ``max_margin`` m (so that the way in cannot run through a doorway too narrow for the robot, all margin);
-    from there on every point must be navigable."""
+def _segment_navigable(navigable, free, origin_x, origin_y, resolution, ax, ay, bx, by, max_margin) -> bool:
+    """Whether the points ``a + t (b - a)`` at ``t = k / (n - 1)`` (numpy's linspace, every quarter cell),
+    each looked up in its cell as `NavMap.is_navigable` does, are navigable; those up to the first navigable
+    one may instead lie on ``free`` cells for at most ``max_margin`` m (an ``a`` in the inflation margin,
+    where a robot touching a wall has its centre; bounded so that the way in cannot run through a doorway
+    too narrow for the robot, all margin). ``max_margin`` < 0: every point navigable (`NavMap.line_of_sight`)."""
     dx, dy = bx - ax, by - ay
     length = math.sqrt(dx * dx + dy * dy)
     n = max(2, int(math.ceil(length / (0.25 * resolution))) + 1)
@@ -482,8 +465,8 @@ class NavMap:
             # (`distance_from_field`) is the grid's 8-neighbour length, up to 8 % over the straight line:
             # a STOP 0.183 m from the goal in plain sight read 0.208 m, and touching a wall made the
             # distance jump by several centimetres (the progress reward by 1.5 times that).
-            if _segment_navigable_from_margin(self.navigable, self.free, float(x0), float(y0), float(res), x, y,
-                                              float(goal_xy[0]), float(goal_xy[1]), float(self.robot_radius)):
+            if _segment_navigable(self.navigable, self.free, float(x0), float(y0), float(res), x, y,
+                                  float(goal_xy[0]), float(goal_xy[1]), float(self.robot_radius)):
                 return straight   # the goal in sight once the way has entered the map
             ni, nj = self._nearest_navigable[:, min(max(i, 0), h - 1), min(max(j, 0), w - 1)]
             if math.isfinite(field[ni, nj]):
@@ -500,8 +483,8 @@ class NavMap:
     def line_of_sight(self, a, b) -> bool:
         """Whether the straight segment a -> b (world x, y, metres) stays on navigable cells (sampled every
         quarter cell, both ends included)."""
-        return _segment_navigable(self.navigable, self.origin[0], self.origin[1], float(self.resolution),
-                                  float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+        return _segment_navigable(self.navigable, self.navigable, self.origin[0], self.origin[1],
+                                  float(self.resolution), float(a[0]), float(a[1]), float(b[0]), float(b[1]), -1.0)
 
     def shortest_path(self, start_xy, goal_xy, clearance: float = 0.0, search: str = "dijkstra",
                       avoid=None) -> np.ndarray:
